@@ -1,0 +1,1 @@
+"""Numerical core: numpy (and scipy) only; no click, no SVG libraries, no file I/O."""

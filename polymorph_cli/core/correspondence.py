@@ -1,0 +1,221 @@
+"""Stage 1 (paper §5.1): complete a partial correspondence to a full one.
+
+All indices here are into counter-clockwise rings (`ring.Ring.points`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import CorrespondenceError
+from ..types import FloatArray, IntArray
+from . import geometry
+
+#: A best rotation-aware fit at least this good means "the same shape, turned": the start
+#: pair follows the rotation. Below it the shapes differ and the start pair is chosen
+#: without rotation, so different upright shapes do not gain a spin.
+SIMILAR_FIT = 0.97
+
+
+@dataclass(frozen=True)
+class StartChoice:
+    """The automatically chosen start pair and what the choice was based on."""
+
+    source_vertex: int
+    target_vertex: int
+    rotation: float  # radians, the rotation the fit implies (0 for an upright choice)
+    fit: float  # normalised correlation in [0, 1]
+    rotation_aware: bool
+
+
+def check_pairs(pairs: IntArray, n_p: int, n_q: int) -> IntArray:
+    """Validate (k, 2) pairs and return them sorted by source index.
+
+    Raises CorrespondenceError for out-of-range, repeated or crossing pairs.
+    """
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    for i, j in pairs:
+        if not (0 <= i < n_p):
+            raise CorrespondenceError(f"pair {i}:{j}: source index {i} is out of range 0..{n_p - 1}")
+        if not (0 <= j < n_q):
+            raise CorrespondenceError(f"pair {i}:{j}: target index {j} is out of range 0..{n_q - 1}")
+    for col, what in ((0, "source"), (1, "target")):
+        values, counts = np.unique(pairs[:, col], return_counts=True)
+        if np.any(counts > 1):
+            raise CorrespondenceError(
+                f"{what} vertex {int(values[counts > 1][0])} appears in more than one pair"
+            )
+    pairs = pairs[np.argsort(pairs[:, 0], kind="stable")]
+    if len(pairs) >= 3:
+        j = pairs[:, 1]
+        descents = int(np.sum(np.roll(j, -1) < j))
+        if descents != 1:
+            k = int(np.flatnonzero(np.roll(j, -1) < j)[1 if descents > 1 else 0])
+            a, b = pairs[k], pairs[(k + 1) % len(pairs)]
+            raise CorrespondenceError(
+                f"pairs {a[0]}:{a[1]} and {b[0]}:{b[1]} cross: pairs must run in the same "
+                "cyclic order around both polygons"
+            )
+    return pairs
+
+
+def _nearest(sorted_values: FloatArray, x: FloatArray) -> IntArray:
+    """Index of the nearest entry of `sorted_values` for each x (ties to the lower index)."""
+    k = np.searchsorted(sorted_values, x)
+    k = np.clip(k, 1, len(sorted_values) - 1)
+    left = sorted_values[k - 1]
+    right = sorted_values[k]
+    return np.where(x - left <= right - x, k - 1, k)
+
+
+def _segment_params(s: FloatArray, perimeter: float, start: int, count: int) -> FloatArray:
+    """Normalised arc length of vertices start .. start + count (cyclic) along the segment."""
+    n = len(s)
+    idx = start + np.arange(count + 1)
+    raw = s[idx % n] + perimeter * (idx // n) - s[start]
+    return raw / raw[-1]
+
+
+def complete(p: FloatArray, q: FloatArray, pairs: IntArray) -> tuple[IntArray, IntArray]:
+    """Full correspondence by the paper's closest-vertex rule.
+
+    Parameters
+    ----------
+    p, q : (m, 2), (n, 2) arrays
+        Counter-clockwise rings.
+    pairs : (k, 2) int array, k >= 1
+        Validated pairs sorted by source index (`check_pairs`).
+
+    Returns
+    -------
+    src, tgt : (M,) int arrays
+        Matched vertex indices; both run once around their ring in cyclic order, starting at
+        the first pair. A vertex matched to several vertices of the other ring repeats.
+    """
+    m, n = len(p), len(q)
+    s_p, len_p = geometry.arc_length_params(p)
+    s_q, len_q = geometry.arc_length_params(q)
+    src_parts, tgt_parts = [], []
+    k = len(pairs)
+    for idx in range(k):
+        i0, j0 = (int(v) for v in pairs[idx])
+        i1, j1 = (int(v) for v in pairs[(idx + 1) % k])
+        a = (i1 - i0) % m or m
+        b = (j1 - j0) % n or n
+        u = _segment_params(s_p, len_p, i0, a)
+        w = _segment_params(s_q, len_q, j0, b)
+        # Each interior vertex to the closest vertex of the other segment, and vice versa.
+        ia = np.arange(1, a)
+        jb = np.arange(1, b)
+        pa = np.concatenate([[0], ia, _nearest(u, w[1:-1])])
+        pb = np.concatenate([[0], _nearest(w, u[1:-1]), jb])
+        key = np.unique(pa * (b + 1) + pb)  # sorted lexicographically by (pa, pb)
+        pa, pb = key // (b + 1), key % (b + 1)
+        keep = ~((pa == a) & (pb == b))  # the closing pair starts the next segment
+        src_parts.append((i0 + pa[keep]) % m)
+        tgt_parts.append((j0 + pb[keep]) % n)
+    return np.concatenate(src_parts), np.concatenate(tgt_parts)
+
+
+def resample(p: FloatArray, count: int, values: FloatArray | None = None) -> FloatArray:
+    """`count` points evenly spaced by arc length of p, the first at vertex 0; with `values`
+    ((n, 2), one per vertex), those are interpolated at the same parameters instead."""
+    s, perimeter = geometry.arc_length_params(p)
+    v = p if values is None else values
+    closed = np.vstack([v, v[:1]])
+    knots = np.concatenate([s, [perimeter]])
+    at = np.arange(count) * (perimeter / count)
+    x = np.interp(at, knots, closed[:, 0])
+    y = np.interp(at, knots, closed[:, 1])
+    return np.stack([x, y], axis=1)
+
+
+def _as_complex(p: FloatArray) -> np.ndarray:
+    c = geometry.area_centroid(p)
+    return (p[:, 0] - c[0]) + 1j * (p[:, 1] - c[1])
+
+
+def _pick(score: FloatArray, angle: FloatArray) -> int:
+    """Best score; among near-ties (symmetric shapes) the smallest rotation."""
+    best = score.max()
+    near = np.flatnonzero(score >= best - 1e-9 * max(abs(best), 1.0))
+    return int(near[np.argmin(np.abs(angle[near]))])
+
+
+def _correlation(zp: np.ndarray, zq: np.ndarray) -> np.ndarray:
+    """Normalised sum_k zq[k + s] conj(zp[k]) for every cyclic shift s, by FFT."""
+    corr = np.fft.ifft(np.fft.fft(zq) * np.conj(np.fft.fft(zp)))
+    return corr / np.sqrt(np.vdot(zp, zp).real * np.vdot(zq, zq).real)
+
+
+def choose_start(
+    p: FloatArray,
+    q: FloatArray,
+    p_coarse: FloatArray | None = None,
+    q_coarse: FloatArray | None = None,
+    samples: int = 1024,
+) -> StartChoice:
+    """Choose the target vertex to pair with source vertex 0, by FFT cross-correlation over
+    every cyclic shift of arc-length resamplings (O(N log N)).
+
+    If the shapes are near-similar (rotation-aware fit |correlation| >= SIMILAR_FIT), the
+    best rotation-aware shift is taken, so a turned copy is recognised. Otherwise the shift
+    whose low-resolution polygons (`p_coarse`, `q_coarse`: the convex evolution level, per
+    vertex) agree best without rotation (real part), so that the global rotation the
+    interpolation derives from those same vectors stays small and upright pairs of
+    different shapes do not spin.
+    """
+    m, n = len(p), len(q)
+    count = int(min(samples, max(64, 2 * max(m, n))))
+    corr = _correlation(_as_complex(resample(p, count)), _as_complex(resample(q, count)))
+    angle = np.angle(corr)
+    aware = _pick(np.abs(corr), angle)
+    rotation_aware = float(np.abs(corr[aware])) >= SIMILAR_FIT
+    if rotation_aware:
+        score, shift = np.abs(corr), aware
+    else:
+        if p_coarse is not None and q_coarse is not None:
+            corr = _correlation(
+                _as_complex(resample(p, count, p_coarse)), _as_complex(resample(q, count, q_coarse))
+            )
+        score = corr.real
+        shift = _pick(score, np.zeros(count))
+    # Parabolic refinement of the peak to a fraction of a sample.
+    y0, y1, y2 = score[(shift - 1) % count], score[shift], score[(shift + 1) % count]
+    denom = y0 - 2 * y1 + y2
+    frac = 0.5 * (y0 - y2) / denom if denom < 0 else 0.0
+    offset = ((shift + float(np.clip(frac, -0.5, 0.5))) / count) % 1.0
+    s_q, len_q = geometry.arc_length_params(q)
+    u = np.concatenate([s_q / len_q, [1.0]])
+    j0 = int(_nearest(u, np.array([offset]))[0]) % n
+    if m == n:
+        j0 = _refine_equal_counts(p, q, j0, rotation_aware, window=2 * n // count + 2)
+    zq0 = _as_complex(np.roll(q, -j0, axis=0)[: min(m, n)]) if m == n else None
+    if rotation_aware and zq0 is not None:
+        rotation = float(np.angle(np.vdot(_as_complex(p), zq0)))
+    else:
+        rotation = float(angle[shift]) if rotation_aware else 0.0
+    return StartChoice(
+        source_vertex=0,
+        target_vertex=j0,
+        rotation=rotation,
+        fit=float(score[shift]),
+        rotation_aware=rotation_aware,
+    )
+
+
+def _refine_equal_counts(
+    p: FloatArray, q: FloatArray, j0: int, rotation_aware: bool, window: int
+) -> int:
+    """With equal vertex counts, test the vertex shifts near the estimate exactly."""
+    n = len(q)
+    zp, zq = _as_complex(p), _as_complex(q)
+    shifts = (j0 + np.arange(-window, window + 1)) % n
+    shifts = np.unique(shifts)
+    idx = (shifts[:, None] + np.arange(n)[None, :]) % n
+    corr = (zq[idx] * np.conj(zp)[None, :]).sum(axis=1)
+    score = np.abs(corr) if rotation_aware else corr.real
+    angle = np.angle(corr) if rotation_aware else np.zeros(len(shifts))
+    return int(shifts[_pick(score, angle)])

@@ -1,0 +1,202 @@
+"""Stage 2a (paper §3.2): polygon evolution by curvature flow until the polygon is convex.
+
+Two schemes, both moving every input vertex along one path:
+
+``explicit`` — the paper's: each step moves vertex i by a * k_i along its bisector normal,
+with k_i from the paper's discrete derivatives and a = 0.2 * (shortest edge)^2 (the stable
+step).
+
+``implicit`` (default) — the same flow (the paper's second difference is exactly its
+curvature times the bisector normal) integrated semi-implicitly: each step solves
+(I - tau L) p_new = p_old, with L the arc-length Laplacian of the current polygon, a cyclic
+tridiagonal system solved in O(n). The first step is the explicit stable size at the mean
+edge, and every later step is `step_growth` times the previous one, so the time axis is
+sampled evenly in log-scale: fine detail (which lives at times ~ h^2) is resolved by the
+early small steps and the coarse shape by the late large ones. Convexity arrives after
+O(log n) steps instead of O(n^2).
+
+In both, vertices that collapse together (closer than `merge_distance` mean edges, as the
+two vertices at the bottom of a notch do) are merged and move as one from then on:
+otherwise the explicit stable step shrinks to nothing (the flow stalls) and the implicit
+system's weights overflow. Every input vertex keeps its own path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import lapack
+
+from ..errors import ConvergenceError
+from ..types import FloatArray, IntArray, MorphParams
+from . import geometry
+
+EXPLICIT_STEP = 0.2  # explicit scheme: step as a fraction of the squared shortest edge
+
+
+@dataclass(frozen=True)
+class Evolution:
+    """Stored levels of one polygon's evolution.
+
+    levels : (d + 1, n, 2) array
+        levels[0] is the input, levels[d] the first convex polygon; d is the depth.
+    steps : int
+        Flow steps actually taken (>= d).
+    """
+
+    levels: FloatArray
+    steps: int
+
+    @property
+    def depth(self) -> int:
+        return len(self.levels) - 1
+
+
+def _solve_cyclic_tridiagonal(
+    lower: FloatArray, diag: FloatArray, upper: FloatArray, rhs: FloatArray
+) -> FloatArray:
+    """Solve row i: lower[i] x[i-1] + diag[i] x[i] + upper[i] x[i+1] = rhs[i] (cyclic).
+
+    Sherman-Morrison around LAPACK's tridiagonal solver; rhs is (n, k).
+    """
+    n = len(diag)
+    gamma = -diag[0]
+    d = diag.copy()
+    d[0] -= gamma
+    d[-1] -= lower[0] * upper[-1] / gamma
+    u = np.zeros(n)
+    u[0], u[-1] = gamma, upper[-1]
+    both = np.column_stack([rhs, u])
+    _, _, _, x, info = lapack.dgtsv(lower[1:], d, upper[:-1], both)
+    if info != 0:  # cannot happen for the diagonally dominant systems built here
+        raise ConvergenceError(f"tridiagonal solve failed (LAPACK info {info})")
+    y, z = x[:, :-1], x[:, -1]
+    v_dot = lambda w: w[0] + w[-1] * lower[0] / gamma  # noqa: E731
+    factor = v_dot(y) / (1.0 + v_dot(z))
+    return y - np.outer(z, factor)
+
+
+def implicit_step(p: FloatArray, tau: float) -> FloatArray:
+    """One backward-Euler step of curve shortening flow with lumped arc-length mass."""
+    lengths = geometry.edge_lengths(p)
+    prev = np.roll(lengths, 1)
+    mass = 0.5 * (prev + lengths)
+    forward = tau / (mass * lengths)
+    backward = tau / (mass * prev)
+    return _solve_cyclic_tridiagonal(-backward, 1.0 + forward + backward, -forward, p)
+
+
+def explicit_displacement(p: FloatArray) -> tuple[FloatArray, float]:
+    """The paper's step direction k_i * n_i and the stable step factor."""
+    lengths = geometry.edge_lengths(p)
+    prev = np.roll(lengths, 1)
+    nxt_p, prv_p = np.roll(p, -1, axis=0), np.roll(p, 1, axis=0)
+    span = (prev + lengths)[:, None]
+    first = (nxt_p - prv_p) / span
+    second = ((nxt_p - p) / lengths[:, None] - (p - prv_p) / prev[:, None]) / span
+    k = (first[:, 0] * second[:, 1] - second[:, 0] * first[:, 1]) / np.maximum(
+        np.hypot(*first.T) ** 3, 1e-300
+    )
+    # Signed curvature times the left normal: inward at convex vertices, outward at concave.
+    move = k[:, None] * geometry.inward_normals(p)
+    return move, EXPLICIT_STEP * float(lengths.min()) ** 2
+
+
+class _LevelBuffer:
+    """Keeps evenly spaced snapshots (every `stride` steps, stride doubling when full), so
+    memory stays O(n * max_levels) however many steps the flow takes."""
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = max(2 * capacity, 2)
+        self.stride = 1
+        self.steps: list[int] = []
+        self.states: list[FloatArray] = []
+
+    def offer(self, step: int, state: FloatArray) -> None:
+        if step % self.stride:
+            return
+        self.steps.append(step)
+        self.states.append(state)
+        if len(self.states) > self.capacity:
+            self.stride *= 2
+            kept = [(s, x) for s, x in zip(self.steps, self.states) if s % self.stride == 0]
+            self.steps = [s for s, _ in kept]
+            self.states = [x for _, x in kept]
+
+    def levels(self, final_step: int, final: FloatArray, max_levels: int) -> FloatArray:
+        """At most max_levels + 1 snapshots, evenly spaced in step index, ending at final."""
+        steps = np.array(self.steps + [final_step])
+        states = self.states + [final]
+        depth = min(final_step, max_levels)
+        if depth == 0:
+            return final[None]
+        want = np.round(np.arange(depth + 1) * (final_step / depth))
+        pick = np.unique(np.abs(steps[None, :] - want[:, None]).argmin(axis=1))
+        return np.stack([states[k] for k in pick])
+
+
+def evolve(p: FloatArray, params: MorphParams) -> Evolution:
+    """Evolve a counter-clockwise simple ring until it is strictly convex.
+
+    The work is done in normalised coordinates (centroid at 0, unit area), so every
+    threshold is relative and a similar copy evolves into the similar copy.
+    """
+    centre = geometry.area_centroid(p)
+    scale = np.sqrt(abs(geometry.signed_area(p)))
+    q = (p - centre) / scale
+    levels, steps = _flow(q, params)
+    return Evolution(levels=levels * scale + centre, steps=steps)
+
+
+def _merge_short_edges(
+    active: FloatArray, owner: IntArray, below: float
+) -> tuple[FloatArray, IntArray]:
+    """Merge every run of vertices joined by edges shorter than `below` into one vertex at
+    the run's mean; `owner` maps input vertices to active ones."""
+    short = geometry.edge_lengths(active) < below
+    if not short.any():
+        return active, owner
+    n = len(active)
+    if short.all():
+        short[np.argmax(geometry.edge_lengths(active))] = False
+    # Runs start after a long edge; rotate so index 0 starts a run.
+    first = int(np.flatnonzero(~short)[0]) + 1
+    order = (np.arange(n) + first) % n
+    starts = np.concatenate([[True], ~short[order][:-1]])
+    run = np.cumsum(starts) - 1
+    count = np.bincount(run)
+    merged = np.stack(
+        [np.bincount(run, weights=active[order, k]) / count for k in range(2)], axis=1
+    )
+    run_of = np.empty(n, dtype=np.int64)
+    run_of[order] = run
+    return merged, run_of[owner]
+
+
+def _flow(q: FloatArray, params: MorphParams) -> tuple[FloatArray, int]:
+    """The evolution loop shared by both schemes: step, merge collapsing vertices, stop at
+    convexity, keep evenly spaced snapshots."""
+    n = len(q)
+    mean_edge = float(geometry.edge_lengths(q).mean())
+    tau = params.first_step * mean_edge**2
+    owner = np.arange(n)  # active vertex each input vertex follows
+    active = q
+    buffer = _LevelBuffer(params.max_levels)
+    step = 0
+    while not (len(active) >= 3 and geometry.is_strictly_convex(active)):
+        if step >= params.max_steps or len(active) < 3:
+            raise ConvergenceError(
+                f"polygon evolution ({params.scheme}) did not become convex within {step} steps"
+            )
+        buffer.offer(step, active[owner])
+        if params.scheme == "implicit":
+            active = implicit_step(active, tau)
+            tau *= params.step_growth
+        else:
+            move, a = explicit_displacement(active)
+            active = active + a * move
+        step += 1
+        below = params.merge_distance * float(geometry.edge_lengths(active).mean())
+        active, owner = _merge_short_edges(active, owner, below)
+    return buffer.levels(step, active[owner], params.max_levels), step

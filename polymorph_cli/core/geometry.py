@@ -1,0 +1,206 @@
+"""Planar polygon geometry on (n, 2) float arrays: area, orientation, convexity, simplicity."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..types import FloatArray, IntArray
+
+
+def signed_area(p: FloatArray) -> float:
+    """Shoelace area of an (n, 2) ring; positive for counter-clockwise order."""
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def area_centroid(p: FloatArray) -> FloatArray:
+    """Centroid of the region an (n, 2) simple ring encloses (vertex mean if degenerate)."""
+    q = p - p.mean(axis=0)  # centring keeps the shoelace sums well conditioned
+    nxt = np.roll(q, -1, axis=0)
+    cross = q[:, 0] * nxt[:, 1] - nxt[:, 0] * q[:, 1]
+    a = cross.sum()
+    if abs(a) <= 1e-300:
+        return p.mean(axis=0)
+    c = ((q + nxt) * cross[:, None]).sum(axis=0) / (3.0 * a)
+    return c + p.mean(axis=0)
+
+
+def edge_lengths(p: FloatArray) -> FloatArray:
+    """Length of edge i, from vertex i to vertex i + 1 (cyclic)."""
+    return np.hypot(*(np.roll(p, -1, axis=0) - p).T)
+
+
+def diameter_bound(p: FloatArray) -> float:
+    """Diagonal of the bounding box: the length scale tolerances are relative to."""
+    return float(np.hypot(*(p.max(axis=0) - p.min(axis=0))))
+
+
+def turning_cross(p: FloatArray) -> FloatArray:
+    """Normalised cross product of the two edges at every vertex: sin of the turning angle."""
+    e_in = p - np.roll(p, 1, axis=0)
+    e_out = np.roll(p, -1, axis=0) - p
+    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
+    norm = np.hypot(*e_in.T) * np.hypot(*e_out.T)
+    return cross / np.maximum(norm, 1e-300)
+
+
+def is_strictly_convex(p: FloatArray, margin: float = 1e-9) -> bool:
+    """True if the counter-clockwise ring turns left by more than `margin` (sine) at every
+    vertex and turns once in all.
+
+    The margin makes the decision stable under round-off, so a rotated or scaled copy
+    reaches convexity at the same evolution step.
+    """
+    if np.any(turning_cross(p) <= margin):
+        return False
+    e_in = p - np.roll(p, 1, axis=0)
+    e_out = np.roll(p, -1, axis=0) - p
+    turn = np.arctan2(
+        e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0],
+        (e_in * e_out).sum(axis=1),
+    )
+    return bool(abs(turn.sum() - 2 * np.pi) < 1e-6)
+
+
+def inward_normals(p: FloatArray) -> FloatArray:
+    """Unit bisector normals pointing to the left of a counter-clockwise ring (inside at
+    convex vertices); the edge normal where the bisector is undefined."""
+    e_in = p - np.roll(p, 1, axis=0)
+    e_out = np.roll(p, -1, axis=0) - p
+    t_in = e_in / np.maximum(np.hypot(*e_in.T), 1e-300)[:, None]
+    t_out = e_out / np.maximum(np.hypot(*e_out.T), 1e-300)[:, None]
+    t = t_in + t_out
+    n = np.stack([-t[:, 1], t[:, 0]], axis=1)
+    norm = np.hypot(*n.T)
+    flat = norm < 1e-12  # a spike turning back on itself: use the incoming edge's normal
+    n[flat] = np.stack([-t_in[flat, 1], t_in[flat, 0]], axis=1)
+    norm[flat] = 1.0
+    return n / norm[:, None]
+
+
+def arc_length_params(p: FloatArray) -> tuple[FloatArray, float]:
+    """Cumulative arc length at each vertex (starting at 0) and the perimeter."""
+    lengths = edge_lengths(p)
+    s = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
+    return s, float(lengths.sum())
+
+
+def _orient(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+    return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (
+        c[..., 0] - a[..., 0]
+    )
+
+
+def _on_segment(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+    """For c collinear with segment ab: is c within its bounding box?"""
+    return (
+        (np.minimum(a[..., 0], b[..., 0]) <= c[..., 0])
+        & (c[..., 0] <= np.maximum(a[..., 0], b[..., 0]))
+        & (np.minimum(a[..., 1], b[..., 1]) <= c[..., 1])
+        & (c[..., 1] <= np.maximum(a[..., 1], b[..., 1]))
+    )
+
+
+def segments_intersect(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> FloatArray:
+    """Vectorised closed-segment test: does ab meet cd (touching counts)?"""
+    o1, o2 = _orient(a, b, c), _orient(a, b, d)
+    o3, o4 = _orient(c, d, a), _orient(c, d, b)
+    proper = (np.sign(o1) * np.sign(o2) < 0) & (np.sign(o3) * np.sign(o4) < 0)
+    touch = (
+        ((o1 == 0) & _on_segment(a, b, c))
+        | ((o2 == 0) & _on_segment(a, b, d))
+        | ((o3 == 0) & _on_segment(c, d, a))
+        | ((o4 == 0) & _on_segment(c, d, b))
+    )
+    return proper | touch
+
+
+def _candidate_pairs(p: FloatArray) -> IntArray:
+    """Edge pairs (i < j, not adjacent) whose bounding boxes share a grid cell."""
+    n = len(p)
+    a, b = p, np.roll(p, -1, axis=0)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    origin = p.min(axis=0)
+    extent = float(max(np.max(p.max(axis=0) - origin), 1e-300))
+    cells_per_side = int(min(max(np.sqrt(n), 1.0), 1024.0))
+    cell = extent / cells_per_side * (1 + 1e-9)
+    i0 = np.floor((lo - origin) / cell).astype(np.int64)
+    i1 = np.floor((hi - origin) / cell).astype(np.int64)
+    nx = i1[:, 0] - i0[:, 0] + 1
+    ny = i1[:, 1] - i0[:, 1] + 1
+    counts = nx * ny
+    edge = np.repeat(np.arange(n), counts)
+    # Offset of each (edge, cell) entry within its edge's cell rectangle.
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    k = np.arange(len(edge)) - start[edge]
+    cx = i0[edge, 0] + k % nx[edge]
+    cy = i0[edge, 1] + k // nx[edge]
+    cell_id = cx * (cells_per_side + 2) + cy
+    order = np.lexsort((edge, cell_id))
+    edge, cell_id = edge[order], cell_id[order]
+    # Pair every entry with the later entries of the same cell.
+    group_start_flag = np.concatenate([[True], cell_id[1:] != cell_id[:-1]])
+    group_id = np.cumsum(group_start_flag) - 1
+    group_first = np.flatnonzero(group_start_flag)
+    group_size = np.diff(np.concatenate([group_first, [len(edge)]]))
+    rank = np.arange(len(edge)) - group_first[group_id]
+    partners = group_size[group_id] - 1 - rank
+    left = np.repeat(np.arange(len(edge)), partners)
+    run_start = np.concatenate([[0], np.cumsum(partners)[:-1]])
+    right = left + 1 + (np.arange(len(left)) - np.repeat(run_start, partners))
+    ei, ej = edge[left], edge[right]
+    lo_e, hi_e = np.minimum(ei, ej), np.maximum(ei, ej)
+    adjacent = (hi_e - lo_e == 1) | ((lo_e == 0) & (hi_e == n - 1)) | (lo_e == hi_e)
+    key = np.unique(lo_e[~adjacent] * n + hi_e[~adjacent])
+    return np.stack([key // n, key % n], axis=1)
+
+
+def crossing_edges(p: FloatArray, limit: int | None = None) -> IntArray:
+    """Pairs (i, j), i < j, of edges of the ring that meet although they are not neighbours,
+    plus neighbouring edges that fold back onto each other. Edge i joins vertex i to i + 1.
+
+    A uniform grid keeps the work near O(n) for ordinary polygons.
+    """
+    n = len(p)
+    if n < 3:
+        return np.zeros((0, 2), dtype=np.int64)
+    nxt = np.roll(p, -1, axis=0)
+    found = []
+    # Neighbouring edges only meet beyond their shared vertex if they are collinear and
+    # point back at each other.
+    e_out = nxt - p
+    e_in = p - np.roll(p, 1, axis=0)
+    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
+    dot = (e_in * e_out).sum(axis=1)
+    fold = np.flatnonzero((cross == 0) & (dot < 0))
+    if len(fold):
+        prev = (fold - 1) % n
+        found.append(np.stack([np.minimum(prev, fold), np.maximum(prev, fold)], axis=1))
+    pairs = _candidate_pairs(p)
+    if len(pairs):
+        hit = segments_intersect(p[pairs[:, 0]], nxt[pairs[:, 0]], p[pairs[:, 1]], nxt[pairs[:, 1]])
+        found.append(pairs[hit])
+    if not found:
+        return np.zeros((0, 2), dtype=np.int64)
+    out = np.unique(np.concatenate(found), axis=0)
+    return out[:limit] if limit is not None else out
+
+
+def is_simple(p: FloatArray) -> bool:
+    return len(crossing_edges(p, limit=1)) == 0
+
+
+def drop_repeats(p: FloatArray, tol: float = 0.0) -> FloatArray:
+    """The ring without vertices within `tol` (relative to its size) of their predecessor."""
+    gap = np.hypot(*(p - np.roll(p, 1, axis=0)).T)
+    keep = gap > tol * diameter_bound(p)
+    if not keep.any():
+        return p[:1]
+    return p[keep]
+
+
+def frame_is_simple(p: FloatArray) -> bool:
+    """Simplicity of a morph frame. Duplicated vertices coincide at the ends of a morph up
+    to round-off, so repeats within 1e-12 of the size are dropped first."""
+    q = drop_repeats(p, 1e-12)
+    return len(q) >= 3 and is_simple(q)

@@ -1,0 +1,166 @@
+"""The five stages wired together: `prepare` once per pair (stages 1-3), `Prepared.frames`
+per batch of times (stages 4-5)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import CorrespondenceError, InputError
+from ..types import FloatArray, IntArray, MorphParams
+from . import correspondence, evolution, representation
+from .interpolate import Interpolator, make_interpolator
+from .reconstruct import reconstruct
+from .representation import Representation
+from .ring import Ring, make_ring
+
+#: Computes a ring's representation; the cache layer passes a caching version.
+Represent = Callable[[FloatArray, MorphParams], Representation]
+
+
+def represent(points: FloatArray, params: MorphParams) -> Representation:
+    """Stage 2 for one counter-clockwise ring."""
+    return representation.build(evolution.evolve(points, params))
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """A source/target pair ready for interpolation.
+
+    source_index, target_index : (M,) int arrays
+        Input vertex indices of source and target at each output vertex: the full
+        correspondence, in the source's input orientation.
+    """
+
+    params: MorphParams
+    source: Ring
+    target: Ring
+    source_index: IntArray
+    target_index: IntArray
+    depth_source: int
+    depth_target: int
+    steps_source: int
+    steps_target: int
+    start: correspondence.StartChoice | None
+    interpolator: Interpolator
+    _output_order: IntArray
+
+    @property
+    def depth(self) -> int:
+        """Correlated depth: evolution levels each vertex path has after stage 3."""
+        return self.interpolator.a.shape[1] - 1
+
+    @property
+    def global_rotation(self) -> float:
+        return self.interpolator.global_rotation
+
+    def frame(self, t: float) -> FloatArray:
+        """(M, 2) intermediate polygon at time t in [0, 1]."""
+        poly = reconstruct(self.interpolator.centroid(t), self.interpolator.vectors(t))
+        return poly[self._output_order]
+
+    def frames(self, times: Sequence[float] | FloatArray) -> FloatArray:
+        """(F, M, 2) intermediate polygons."""
+        times = np.asarray(times, dtype=np.float64).reshape(-1)
+        out = np.empty((len(times), len(self._output_order), 2))
+        for k, t in enumerate(times):
+            out[k] = self.frame(float(t))
+        return out
+
+
+def _ring_pairs(pairs: object, source: Ring, target: Ring) -> IntArray:
+    n_src, n_tgt = len(source.from_input), len(target.from_input)
+    try:
+        arr = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    except (TypeError, ValueError):
+        raise CorrespondenceError("pairs must be a list of [source, target] index pairs") from None
+    for i, j in arr:
+        if not 0 <= i < n_src:
+            raise CorrespondenceError(f"pair {i}:{j}: source index {i} is out of range 0..{n_src - 1}")
+        if not 0 <= j < n_tgt:
+            raise CorrespondenceError(f"pair {i}:{j}: target index {j} is out of range 0..{n_tgt - 1}")
+    mapped = np.stack([source.from_input[arr[:, 0]], target.from_input[arr[:, 1]]], axis=1)
+    for col, ring, what in ((0, source, "source"), (1, target, "target")):
+        _, first, counts = np.unique(mapped[:, col], return_index=True, return_counts=True)
+        if np.any(counts > 1):
+            k = first[counts > 1][0]
+            raise CorrespondenceError(
+                f"{what} vertex {arr[k, col]} appears in more than one pair"
+                " (repeated vertices count as one)"
+            )
+    return mapped
+
+
+def prepare(
+    source: object,
+    target: object,
+    pairs: object = None,
+    params: MorphParams | None = None,
+    *,
+    names: tuple[str, str] = ("source", "target"),
+    represent_fn: Represent = represent,
+) -> Prepared:
+    """Stages 1-3: complete the correspondence, build and correlate both representations.
+
+    Parameters
+    ----------
+    source, target : (n, 2) array-likes
+        Simple polygons, either orientation, open rings.
+    pairs : (k, 2) int array-like or None
+        Partial correspondence as input vertex indices; None or empty chooses a start pair.
+    names : (str, str)
+        How error messages name the two polygons.
+    represent_fn : callable
+        Stage 2 for one ring (the CLI passes a caching one).
+    """
+    params = params or MorphParams()
+    p = make_ring(source, names[0])
+    q = make_ring(target, names[1])
+    # Evolution does not depend on the correspondence; the automatic start pair uses its
+    # coarsest level, so stage 2 runs before stage 1 here.
+    rep_p = represent_fn(p.points, params)
+    rep_q = represent_fn(q.points, params)
+    start = None
+    if pairs is None or len(np.asarray(pairs).reshape(-1)) == 0:
+        start = correspondence.choose_start(p.points, q.points, rep_p.coarsest(), rep_q.coarsest())
+        ring_pairs = np.array([[start.source_vertex, start.target_vertex]])
+    else:
+        ring_pairs = _ring_pairs(pairs, p, q)
+    try:
+        ring_pairs = correspondence.check_pairs(ring_pairs, p.n, q.n)
+    except CorrespondenceError as exc:
+        raise CorrespondenceError(f"{exc} (after orienting both polygons counter-clockwise)") from None
+    src, tgt = correspondence.complete(p.points, q.points, ring_pairs)
+    r0, r1 = representation.correlate(rep_p.take(src), rep_q.take(tgt))
+    interp = make_interpolator(r0, r1, use_in_out=params.use_in_out)
+    m = len(src)
+    order = (-np.arange(m)) % m if p.reversed else np.arange(m)
+    return Prepared(
+        params=params,
+        source=p,
+        target=q,
+        source_index=p.input_index[src][order],
+        target_index=q.input_index[tgt][order],
+        depth_source=rep_p.depth,
+        depth_target=rep_q.depth,
+        steps_source=rep_p.steps,
+        steps_target=rep_q.steps,
+        start=start,
+        interpolator=interp,
+        _output_order=order,
+    )
+
+
+def morph(
+    source: object,
+    target: object,
+    pairs: object = None,
+    frames: int = 21,
+    params: MorphParams | None = None,
+) -> FloatArray:
+    """(frames, M, 2) polygons at t evenly spaced from 0 to 1 inclusive."""
+    if frames < 2:
+        raise InputError(f"frames must be at least 2, got {frames}")
+    return prepare(source, target, pairs, params).frames(np.linspace(0.0, 1.0, frames))

@@ -1,0 +1,93 @@
+"""Turning raw vertex lists into validated counter-clockwise rings with index maps."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import PolygonError
+from ..types import FloatArray, IntArray
+from . import geometry
+
+
+@dataclass(frozen=True)
+class Ring:
+    """A validated simple polygon, oriented counter-clockwise.
+
+    points:
+        (n, 2) distinct consecutive vertices, counter-clockwise.
+    input_index:
+        (n,) index in the input list of each vertex of `points`.
+    from_input:
+        (n_input,) index in `points` of each input vertex (a run of repeated vertices maps
+        to its first vertex).
+    reversed:
+        True if the input was clockwise and was reversed.
+    """
+
+    points: FloatArray
+    input_index: IntArray
+    from_input: IntArray
+    reversed: bool
+
+    @property
+    def n(self) -> int:
+        return len(self.points)
+
+
+def make_ring(vertices: object, name: str = "polygon") -> Ring:
+    """Validate an (n, 2) vertex list and orient it counter-clockwise.
+
+    A last vertex equal to the first is dropped; consecutive repeated vertices are merged.
+    Raises PolygonError naming `name` for non-finite values, fewer than three distinct
+    vertices, zero area or self-intersection.
+    """
+    try:
+        p = np.array(vertices, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise PolygonError(f"{name}: vertices must be a list of [x, y] number pairs") from None
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise PolygonError(f"{name}: vertices must be a list of [x, y] number pairs")
+    if not np.all(np.isfinite(p)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(p), axis=1))[0])
+        raise PolygonError(f"{name}: vertex {bad} has a non-finite coordinate")
+    n_input = len(p)
+    if n_input >= 2 and np.array_equal(p[0], p[-1]):
+        n_input -= 1
+        p = p[:-1]
+    if n_input == 0:
+        raise PolygonError(f"{name}: no vertices")
+    keep = np.ones(n_input, dtype=bool)
+    keep[1:] = np.any(p[1:] != p[:-1], axis=1)
+    input_index = np.flatnonzero(keep)
+    # The wrap-around: trailing copies of vertex 0 belong to vertex 0's run.
+    while len(input_index) > 1 and np.array_equal(p[input_index[-1]], p[0]):
+        input_index = input_index[:-1]
+    from_input = np.searchsorted(input_index, np.arange(n_input), side="right") - 1
+    from_input[np.all(p == p[0], axis=1) & (np.arange(n_input) >= input_index[-1])] = 0
+    pts = p[input_index]
+    if len(pts) < 3:
+        raise PolygonError(f"{name}: needs at least 3 distinct vertices, got {len(pts)}")
+    area = geometry.signed_area(pts)
+    if abs(area) <= 1e-12 * geometry.diameter_bound(pts) ** 2:
+        raise PolygonError(f"{name}: polygon has zero area")
+    crossing = geometry.crossing_edges(pts, limit=1)
+    if len(crossing):
+        i, j = (int(k) for k in crossing[0])
+        m = len(pts)
+
+        def edge(k: int) -> str:
+            return f"{int(input_index[k])}-{int(input_index[(k + 1) % m])}"
+
+        raise PolygonError(
+            f"{name}: polygon is not simple: edge {edge(i)} meets edge {edge(j)} "
+            "(edges named by their input vertex indices)"
+        )
+    reverse = area < 0
+    if reverse:
+        order = (-np.arange(len(pts))) % len(pts)  # keeps vertex 0 first
+        pts = pts[order]
+        input_index = input_index[order]
+        from_input = (-from_input) % len(pts)
+    return Ring(points=pts, input_index=input_index, from_input=from_input, reversed=reverse)

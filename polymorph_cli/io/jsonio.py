@@ -1,0 +1,106 @@
+"""JSON case, polygon and frames files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..types import FloatArray
+
+FRAMES_FORMAT = "polymorph-frames"
+FRAMES_VERSION = 1
+
+
+def _load(path: Path) -> Any:
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+
+
+def _vertices(value: Any, where: str) -> list:
+    ok = isinstance(value, list) and all(
+        isinstance(v, list) and len(v) == 2 and all(_is_number(c) for c in v) for v in value
+    )
+    if not ok:
+        raise InputError(f"{where}: expected a list of [x, y] number pairs")
+    return value
+
+
+def _is_number(c: Any) -> bool:
+    return isinstance(c, (int, float)) and not isinstance(c, bool)
+
+
+def parse_pairs_value(value: Any, where: str) -> list[list[int]] | None:
+    if value is None:
+        return None
+    ok = isinstance(value, list) and all(
+        isinstance(p, list) and len(p) == 2 and all(isinstance(i, int) and not isinstance(i, bool) for i in p)
+        for p in value
+    )
+    if not ok:
+        raise InputError(f"{where}: correspondence must be a list of [source, target] index pairs")
+    return value or None
+
+
+def read_case(path: Path) -> tuple[list, list, list[list[int]] | None]:
+    """A case file: {"source": [[x, y], ...], "target": [...], "correspondence": [[i, j], ...]}."""
+    data = _load(path)
+    if not isinstance(data, dict) or "source" not in data or "target" not in data:
+        raise InputError(f"{path}: a case file needs \"source\" and \"target\" vertex lists")
+    source = _vertices(data["source"], f"{path}: source")
+    target = _vertices(data["target"], f"{path}: target")
+    pairs = parse_pairs_value(data.get("correspondence"), str(path))
+    return source, target, pairs
+
+
+def read_polygon(path: Path) -> list:
+    """A polygon file: {"polygon": [[x, y], ...]} or a bare [[x, y], ...]."""
+    data = _load(path)
+    if isinstance(data, dict):
+        if "polygon" not in data:
+            raise InputError(f"{path}: a polygon file needs a \"polygon\" vertex list")
+        data = data["polygon"]
+    return _vertices(data, str(path))
+
+
+def rounded(a: FloatArray, precision: int) -> list:
+    """Nested lists rounded to `precision` decimals, -0.0 folded into 0.0."""
+    return (np.round(np.asarray(a, dtype=np.float64), precision) + 0.0).tolist()
+
+
+def frames_document(
+    times: FloatArray, frames: FloatArray, precision: int, extra: dict[str, Any]
+) -> str:
+    doc = {
+        "format": FRAMES_FORMAT,
+        "version": FRAMES_VERSION,
+        **extra,
+        "t": rounded(times, 12),
+        "frames": rounded(frames, precision),
+    }
+    return json.dumps(doc, separators=(",", ":")) + "\n"
+
+
+def read_frames(path: Path) -> tuple[FloatArray, FloatArray, dict[str, Any]]:
+    data = _load(path)
+    if not isinstance(data, dict) or data.get("format") != FRAMES_FORMAT:
+        raise InputError(f"{path}: not a {FRAMES_FORMAT} file")
+    try:
+        t = np.array(data["t"], dtype=np.float64)
+        frames = np.array(data["frames"], dtype=np.float64)
+    except (KeyError, TypeError, ValueError):
+        raise InputError(f"{path}: malformed frames file") from None
+    if frames.ndim != 3 or frames.shape[2] != 2 or len(t) != len(frames):
+        raise InputError(f"{path}: malformed frames file")
+    return t, frames, data

@@ -1,0 +1,63 @@
+"""One SVG file per frame, all sharing the viewBox of the union of the frames."""
+
+from __future__ import annotations
+
+import svgwrite
+
+from ..types import FloatArray
+
+
+def _fmt(v: float, precision: int) -> str:
+    s = f"{round(float(v), precision) + 0.0:.{precision}f}"
+    return s.rstrip("0").rstrip(".") if "." in s else s
+
+
+def frame_svgs(
+    frames: FloatArray,
+    precision: int = 3,
+    fill: str = "#4a7bd0",
+    stroke: str = "#1b2f59",
+    y_down: bool = False,
+) -> list[str]:
+    """SVG documents for (F, M, 2) frames.
+
+    Coordinates keep the input's system; with y_down False (JSON input is taken as y-up)
+    a transform flips the picture so it does not show upside down.
+    """
+    lo = frames.reshape(-1, 2).min(axis=0)
+    hi = frames.reshape(-1, 2).max(axis=0)
+    size = hi - lo
+    pad = 0.02 * float(max(size.max(), 1e-12))
+    x0, y0 = lo - pad
+    w, h = size + 2 * pad
+    if y_down:
+        view = (x0, y0, w, h)
+        transform = None
+    else:
+        view = (x0, -(y0 + h), w, h)
+        transform = "scale(1,-1)"
+    width = 400.0
+    height = width * h / w
+    stroke_width = 0.004 * float(max(w, h))
+    out = []
+    for frame in frames:
+        dwg = svgwrite.Drawing(
+            size=(_fmt(width, 1), _fmt(height, 1)),
+            viewBox=" ".join(_fmt(v, precision) for v in view),
+            profile="tiny",
+            debug=False,
+        )
+        points = [(round(float(x), precision) + 0.0, round(float(y), precision) + 0.0) for x, y in frame]
+        attrs = dict(
+            fill=fill,
+            stroke=stroke,
+            stroke_width=_fmt(stroke_width, precision),
+            stroke_linejoin="round",
+        )
+        if transform:
+            attrs["transform"] = transform
+        poly = dwg.polygon(points=points, **attrs)
+        dwg.add(poly)
+        out.append(dwg.tostring() + "\n")
+    return out
+

@@ -1,0 +1,77 @@
+"""Frozen parameter objects and array aliases; validation only."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from .errors import InputError
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+SCHEMES = ("implicit", "explicit")
+Scheme = Literal["implicit", "explicit"]
+
+#: Bumped whenever a change alters representations, so caches keyed on it go stale.
+ALGORITHM_VERSION = 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class MorphParams:
+    """Every parameter that changes a morph.
+
+    scheme:
+        ``"implicit"`` (default): semi-implicit curvature flow with time steps growing
+        geometrically from the finest scale. ``"explicit"``: the paper's explicit scheme,
+        vertices moved by ``a * k`` along the bisector normal with a stable step and
+        collapsing vertices merged.
+    max_levels:
+        Upper bound on the stored levels of one representation (the paper's depth).
+    first_step:
+        First time step in units of the squared mean edge length.
+    step_growth:
+        Ratio between consecutive implicit time steps (> 1).
+    max_steps:
+        Evolution step budget before giving up with ConvergenceError.
+    merge_distance:
+        Vertices closer than this many mean edge lengths are merged during evolution.
+    use_in_out:
+        The paper's in/out heuristic; off interpolates every vector pair by rotation.
+    """
+
+    scheme: Scheme = "implicit"
+    max_levels: int = 32
+    first_step: float = 0.25
+    step_growth: float = 1.25
+    max_steps: int = 20000
+    merge_distance: float = 1e-3
+    use_in_out: bool = True
+
+    def __post_init__(self) -> None:
+        if self.scheme not in SCHEMES:
+            raise InputError(f"unknown scheme {self.scheme!r}; choose one of {', '.join(SCHEMES)}")
+        if not (isinstance(self.max_levels, int) and self.max_levels >= 1):
+            raise InputError(f"max_levels must be an integer >= 1, got {self.max_levels!r}")
+        if not (self.first_step > 0 and np.isfinite(self.first_step)):
+            raise InputError(f"first_step must be positive, got {self.first_step!r}")
+        if not (self.step_growth >= 1 and np.isfinite(self.step_growth)):
+            raise InputError(f"step_growth must be >= 1, got {self.step_growth!r}")
+        if not (0 <= self.merge_distance < 1):
+            raise InputError(f"merge_distance must be in [0, 1), got {self.merge_distance!r}")
+        if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
+            raise InputError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+    def cache_key(self) -> str:
+        """Hash of every field and the algorithm version."""
+        blob = json.dumps({"v": ALGORITHM_VERSION, **self.as_dict()}, sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]

@@ -1,0 +1,185 @@
+"""Regenerate the sample pairs in this folder.
+
+Glyph outlines come from DejaVu Sans Bold (Bitstream Vera licence, free to redistribute);
+regenerating them needs fontTools and the font, which polymorph itself does not need:
+
+    pip install fonttools && python samples/make_samples.py [path/to/DejaVuSans-Bold.ttf]
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+FONT = "/usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.ttf"
+
+
+def signed_area(p: np.ndarray) -> float:
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def glyph(char: str, font_path: str, per_curve: int = 6) -> np.ndarray:
+    """Outer contour of a glyph, quadratic curves flattened, scaled to height 100."""
+    from fontTools.pens.recordingPen import DecomposingRecordingPen
+    from fontTools.ttLib import TTFont
+
+    font = TTFont(font_path)
+    gs = font.getGlyphSet()
+    pen = DecomposingRecordingPen(gs)
+    gs[font.getBestCmap()[ord(char)]].draw(pen)
+    contours, cur = [], []
+    for op, args in pen.value:
+        if op == "moveTo":
+            cur = [np.array(args[0], float)]
+        elif op == "lineTo":
+            cur.append(np.array(args[0], float))
+        elif op == "qCurveTo":
+            pts = [np.array(a, float) for a in args]
+            on = pts[-1]
+            offs = pts[:-1]
+            start = cur[-1]
+            for k, c in enumerate(offs):
+                end = on if k == len(offs) - 1 else 0.5 * (c + offs[k + 1])
+                for s in np.arange(1, per_curve + 1) / per_curve:
+                    cur.append((1 - s) ** 2 * start + 2 * s * (1 - s) * c + s**2 * end)
+                start = end
+        elif op in ("closePath", "endPath"):
+            ring = np.array(cur)
+            if np.allclose(ring[0], ring[-1]):
+                ring = ring[:-1]
+            contours.append(ring)
+    outer = max(contours, key=lambda r: abs(signed_area(r)))
+    outer = outer - outer.min(axis=0)
+    return np.round(outer * (100.0 / outer[:, 1].max()), 3)
+
+
+def star(points: int, r_out: float, r_in: float, turn: float = 0.0) -> np.ndarray:
+    a = np.arange(2 * points) * np.pi / points + turn
+    r = np.where(np.arange(2 * points) % 2 == 0, r_out, r_in)
+    return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+
+
+def cross(arm: float = 1.0, half: float = 0.3) -> np.ndarray:
+    h, a = half, arm
+    return np.array(
+        [[h, -h], [a, -h], [a, h], [h, h], [h, a], [-h, a], [-h, h], [-a, h], [-a, -h],
+         [-h, -h], [-h, -a], [h, -a]]
+    )
+
+
+def comb_outline(teeth: int, width: float, tooth: float, base: float) -> list[list[float]]:
+    pitch = width / teeth
+    gap = 0.45 * pitch
+    pts = [[0.0, 0.0], [width, 0.0]]
+    for k in reversed(range(teeth)):
+        right = (k + 1) * pitch - (gap if k != teeth - 1 else 0.0)
+        left = k * pitch
+        if k != teeth - 1:
+            pts.append([right + gap, base])
+            pts.append([right, base])
+        pts.append([right, base + tooth])
+        pts.append([left, base + tooth])
+    pts.append([0.0, base])
+    return pts[:-1] if pts[-1] == pts[-2] else pts
+
+
+def hand() -> np.ndarray:
+    """Palm with four fingers and a thumb, fingertips rounded."""
+    def finger(x: float, y: float, w: float, length: float, angle: float, k: int = 5) -> list:
+        d = np.array([np.sin(angle), np.cos(angle)])
+        n = np.array([d[1], -d[0]])
+        base_l = np.array([x, y]) - n * w / 2
+        base_r = np.array([x, y]) + n * w / 2
+        tip_c = np.array([x, y]) + d * length
+        arc = [tip_c + (w / 2) * (np.cos(a) * n + np.sin(a) * d) for a in np.linspace(0, np.pi, k)]
+        return [base_r, base_r + d * length] + arc[1:-1] + [base_l + d * length, base_l]
+
+    pts: list = [np.array([10.0, 0.0]), np.array([60.0, 0.0]), np.array([64.0, 40.0])]
+    xs = [(57.0, 8.0, 36.0, 0.2), (45.0, 8.5, 46.0, 0.07), (32.0, 8.5, 50.0, -0.07),
+          (19.0, 8.0, 42.0, -0.2)]
+    for x, w, length, ang in xs:
+        pts += finger(x, 50.0, w, length, ang)
+    pts.append(np.array([8.0, 45.0]))
+    pts += finger(5.0, 25.0, 11.0, 30.0, -1.1)
+    return np.round(np.array(pts), 3)
+
+
+def spiral(turns: float = 1.75, width: float = 0.22, k: int = 60) -> np.ndarray:
+    s = np.linspace(0.0, 1.0, k)
+    a = 2 * np.pi * turns * s
+    r_out = 0.35 + s * 1.0
+    r_in = r_out - width
+    outer = np.stack([r_out * np.cos(a), r_out * np.sin(a)], axis=1)
+    inner = np.stack([r_in * np.cos(a), r_in * np.sin(a)], axis=1)
+    return np.round(np.vstack([outer, inner[::-1]]) * 50.0, 3)
+
+
+def notch(depth: float = 0.85, k: int = 8) -> np.ndarray:
+    """A square block with a deep narrow notch cut from the top."""
+    pts = [[0, 0], [1, 0], [1, 1], [0.56, 1]]
+    pts += [[0.56, 1 - depth], [0.44, 1 - depth]]
+    pts += [[0.44, 1], [0, 1]]
+    return np.array(pts, float) * 100.0
+
+
+def bulge(k: int = 40) -> np.ndarray:
+    a = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    r = 1.0 + 0.35 * np.exp(-(((a - np.pi / 2 + np.pi) % (2 * np.pi) - np.pi) ** 2) / 0.3)
+    return np.round(np.stack([r * np.cos(a), r * np.sin(a)], axis=1) * 50.0 + 50.0, 3)
+
+
+def circle(k: int) -> np.ndarray:
+    a = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    return np.round(np.stack([np.cos(a), np.sin(a)], axis=1) * 50.0, 4)
+
+
+def flower(k: int, petals: int = 7) -> np.ndarray:
+    a = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    r = 1.0 + 0.3 * np.cos(petals * a)
+    return np.round(np.stack([r * np.cos(a), r * np.sin(a)], axis=1) * 50.0, 4)
+
+
+def rotate(p: np.ndarray, degrees: float, scale: float = 1.0, shift=(0.0, 0.0)) -> np.ndarray:
+    t = np.deg2rad(degrees)
+    m = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+    return np.round(scale * p @ m.T + np.asarray(shift), 6)
+
+
+def write(name: str, source: np.ndarray, target: np.ndarray, pairs=None, note: str = "") -> None:
+    case = {"note": note, "source": source.tolist(), "target": target.tolist()}
+    if pairs:
+        case["correspondence"] = pairs
+    (HERE / f"{name}.json").write_text(json.dumps(case, indent=1) + "\n")
+
+
+def main() -> None:
+    font = sys.argv[1] if len(sys.argv) > 1 else FONT
+    write("star-to-cross", np.round(star(5, 50, 20, np.pi / 2), 4), cross(50, 15),
+          note="five-pointed star into a plus sign, automatic correspondence")
+    write("S-to-2", glyph("S", font), glyph("2", font),
+          note="glyphs S and 2 (DejaVu Sans Bold), upright: no spin expected")
+    write("L-to-T", glyph("L", font), glyph("T", font), note="glyphs L and T (DejaVu Sans Bold)")
+    write("comb-to-hand", np.array(comb_outline(5, 100.0, 60.0, 20.0)), hand(),
+          note="a five-tooth comb into a hand")
+    write("spiral-to-comb", spiral(), np.array(comb_outline(6, 100.0, 60.0, 20.0)),
+          note="a spiral band into a comb: hard")
+    write("notch-to-bulge", notch(), bulge(), note="a deep notch against a bulge")
+    write("circle30-to-flower800", circle(30), flower(800),
+          note="very different vertex counts: 30 against 800")
+    f = glyph("F", font)
+    write("F-rotated", f, rotate(np.roll(f, 7, axis=0), 135.0, 0.6, (40.0, -20.0)),
+          note="F into a rotated, scaled copy with shifted vertex order: a rigid morph")
+    e = glyph("E", font)
+    write("E-to-F-pairs", e, f, pairs=[[0, 0], [3, 3]],
+          note="E into F with two user correspondence pairs")
+    write("star-to-star-turned", np.round(star(6, 50, 25), 4), np.round(star(6, 50, 10, 0.4), 4),
+          note="six-pointed star into a thinner, turned one")
+
+
+if __name__ == "__main__":
+    main()
