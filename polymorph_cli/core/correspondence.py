@@ -187,18 +187,27 @@ def choose_start(
     denom = y0 - 2 * y1 + y2
     frac = 0.5 * (y0 - y2) / denom if denom < 0 else 0.0
     offset = ((shift + float(np.clip(frac, -0.5, 0.5))) / count) % 1.0
+    s_p, len_p = geometry.arc_length_params(p)
     s_q, len_q = geometry.arc_length_params(q)
-    u = np.concatenate([s_q / len_q, [1.0]])
-    j0 = int(_nearest(u, np.array([offset]))[0]) % n
+    w = np.concatenate([s_q / len_q, [1.0]])
     if m == n:
+        i0 = 0
+        j0 = int(_nearest(w, np.array([offset]))[0]) % n
         j0 = _refine_equal_counts(p, q, j0, rotation_aware, window=2 * n // count + 2)
+    else:
+        # The vertex pair that realises the best arc-length offset most closely.
+        want = (s_p / len_p + offset) % 1.0
+        near = _nearest(w, want)
+        miss = np.abs(w[near] - want)
+        i0 = int(np.argmin(miss))
+        j0 = int(near[i0]) % n
     zq0 = _as_complex(np.roll(q, -j0, axis=0)[: min(m, n)]) if m == n else None
     if rotation_aware and zq0 is not None:
         rotation = float(np.angle(np.vdot(_as_complex(p), zq0)))
     else:
         rotation = float(angle[shift]) if rotation_aware else 0.0
     return StartChoice(
-        source_vertex=0,
+        source_vertex=i0,
         target_vertex=j0,
         rotation=rotation,
         fit=float(score[shift]),

@@ -1,0 +1,33 @@
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SAMPLES = Path(__file__).resolve().parent.parent / "samples"
+
+
+def load_sample(name: str) -> dict:
+    return json.loads((SAMPLES / f"{name}.json").read_text())
+
+
+def sample_names() -> list[str]:
+    return sorted(p.stem for p in SAMPLES.glob("*.json"))
+
+
+def star_polygon(rng: np.random.Generator, n: int, spread: float = 0.6) -> np.ndarray:
+    """A random star-shaped (hence simple) counter-clockwise polygon."""
+    angles = 2 * np.pi * (np.arange(n) + rng.uniform(0.05, 0.95, n)) / n
+    radii = 1.0 + spread * rng.uniform(-1, 1, n)
+    return np.stack([radii * np.cos(angles), radii * np.sin(angles)], axis=1)
+
+
+def similarity(p: np.ndarray, degrees: float, scale: float, shift=(0.0, 0.0)) -> np.ndarray:
+    t = np.deg2rad(degrees)
+    m = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+    return scale * p @ m.T + np.asarray(shift)
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)

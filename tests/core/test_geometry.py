@@ -1,0 +1,54 @@
+import numpy as np
+
+from polymorph_cli.core import geometry
+from tests.conftest import star_polygon
+
+SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+
+
+def test_area_and_centroid_of_square():
+    assert geometry.signed_area(SQUARE) == 1.0
+    assert geometry.signed_area(SQUARE[::-1]) == -1.0
+    np.testing.assert_allclose(geometry.area_centroid(SQUARE), [0.5, 0.5])
+
+
+def test_convexity_needs_strict_left_turns_and_one_winding():
+    assert geometry.is_strictly_convex(SQUARE)
+    assert not geometry.is_strictly_convex(SQUARE[::-1])
+    with_collinear = np.insert(SQUARE, 1, [0.5, 0.0], axis=0)
+    assert not geometry.is_strictly_convex(with_collinear)
+    a = np.linspace(0, 4 * np.pi, 20, endpoint=False)  # a pentagon... wound twice
+    twice = np.stack([np.cos(a), np.sin(a)], axis=1)
+    assert not geometry.is_strictly_convex(twice)
+
+
+def test_crossing_edges_names_the_pair():
+    bowtie = np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
+    assert geometry.crossing_edges(bowtie).tolist() == [[0, 2]]
+    assert geometry.is_simple(SQUARE)
+
+
+def test_touching_vertex_and_fold_back_are_not_simple():
+    touching = np.array([[0, 0], [2, 0], [2, 2], [1, 0], [0, 2]], float)  # vertex 3 on edge 0
+    assert not geometry.is_simple(touching)
+    spike = np.array([[0, 0], [2, 0], [1, 0], [1, 1]], float)  # edge 1 folds back on edge 0
+    assert not geometry.is_simple(spike)
+
+
+def test_grid_simplicity_agrees_with_brute_force(rng):
+    for trial in range(30):
+        n = int(rng.integers(4, 60))
+        p = rng.uniform(-1, 1, (n, 2)) if trial % 2 else star_polygon(rng, n)
+        nxt = np.roll(p, -1, axis=0)
+        brute = set()
+        for i in range(n):
+            for j in range(i + 2, n):
+                if i == 0 and j == n - 1:
+                    continue
+                if geometry.segments_intersect(p[i], nxt[i], p[j], nxt[j]):
+                    brute.add((i, j))
+        assert {tuple(x) for x in geometry.crossing_edges(p).tolist()} == brute
+
+
+def test_large_star_polygon_is_simple(rng):
+    assert geometry.is_simple(star_polygon(rng, 20000, spread=0.3))
