@@ -3,8 +3,8 @@
 Two schemes, both moving every input vertex along one path:
 
 ``explicit`` — the paper's: each step moves vertex i by a * k_i along its bisector normal,
-with k_i from the paper's discrete derivatives and a = 0.2 * (shortest edge)^2 (the stable
-step).
+with k_i from the paper's discrete derivatives and a = 0.02 * (shortest edge)^2 (well inside the stable
+step), smaller where a spike makes k_i large.
 
 ``implicit`` (default) — the same flow (the paper's second difference is exactly its
 curvature times the bisector normal) integrated semi-implicitly: each step solves
@@ -32,7 +32,7 @@ from ..errors import ConvergenceError
 from ..types import FloatArray, IntArray, MorphParams
 from . import geometry
 
-EXPLICIT_STEP = 0.2  # explicit scheme: step as a fraction of the squared shortest edge
+EXPLICIT_STEP = 0.02  # explicit scheme: step as a fraction of the squared shortest edge
 
 
 @dataclass(frozen=True)
@@ -100,7 +100,11 @@ def explicit_displacement(p: FloatArray) -> tuple[FloatArray, float]:
     )
     # Signed curvature times the left normal: inward at convex vertices, outward at concave.
     move = k[:, None] * geometry.inward_normals(p)
-    return move, EXPLICIT_STEP * float(lengths.min()) ** 2
+    # Stable step: ~ shortest edge squared, and no vertex moves more than a fraction of its
+    # shorter edge (the paper's k blows up at spikes, where |first derivative| -> 0).
+    short = np.minimum(prev, lengths)
+    reach = np.minimum(short, 1.0 / np.maximum(np.abs(k), 1e-300))
+    return move, EXPLICIT_STEP * float((short * reach).min())
 
 
 class _LevelBuffer:
@@ -146,7 +150,9 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
     scale = np.sqrt(abs(geometry.signed_area(p)))
     q = (p - centre) / scale
     levels, steps = _flow(q, params)
-    return Evolution(levels=levels * scale + centre, steps=steps)
+    levels = levels * scale + centre
+    levels[0] = p  # exactly, so the paths telescope back to the input
+    return Evolution(levels=levels, steps=steps)
 
 
 def _merge_short_edges(

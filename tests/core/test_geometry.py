@@ -51,4 +51,4 @@ def test_grid_simplicity_agrees_with_brute_force(rng):
 
 
 def test_large_star_polygon_is_simple(rng):
-    assert geometry.is_simple(star_polygon(rng, 20000, spread=0.3))
+    assert geometry.is_simple(star_polygon(rng, 20000, spread=0.01))

@@ -1,0 +1,114 @@
+import numpy as np
+import pytest
+
+from polymorph_cli import MorphParams
+from polymorph_cli.core import evolution, geometry
+from polymorph_cli.core.pipeline import represent
+from polymorph_cli.core.ring import make_ring
+from tests.conftest import load_sample, sample_names, similarity, star_polygon
+
+
+def _rings(name):
+    case = load_sample(name)
+    return make_ring(case["source"]).points, make_ring(case["target"]).points
+
+
+@pytest.mark.parametrize("name", sample_names())
+def test_samples_reach_convexity_with_simple_bounded_levels(name):
+    params = MorphParams()
+    for ring in _rings(name):
+        evo = evolution.evolve(ring, params)
+        assert evo.depth <= params.max_levels
+        assert geometry.is_strictly_convex(geometry.drop_repeats(evo.levels[-1]))
+        np.testing.assert_array_equal(evo.levels[0], ring)
+        for level in evo.levels:
+            assert geometry.is_simple(geometry.drop_repeats(level, 1e-12))
+
+
+def test_cyclic_tridiagonal_solver_matches_dense(rng):
+    n = 9
+    lower, upper = -rng.uniform(0.1, 1, n), -rng.uniform(0.1, 1, n)
+    diag = 1 + rng.uniform(2, 3, n)
+    a = np.diag(diag) + np.diag(lower[1:], -1) + np.diag(upper[:-1], 1)
+    a[0, -1], a[-1, 0] = lower[0], upper[-1]
+    rhs = rng.normal(size=(n, 2))
+    np.testing.assert_allclose(evolution._solve_cyclic_tridiagonal(lower, diag, upper, rhs),
+                               np.linalg.solve(a, rhs), rtol=1e-12)
+
+
+def test_explicit_scheme_is_available_and_converges_on_small_shapes():
+    params = MorphParams(scheme="explicit", max_steps=200000)
+    for ring in _rings("star-to-cross"):
+        evo = evolution.evolve(ring, params)
+        assert evo.steps > evo.depth == params.max_levels  # many fine steps, bounded levels
+        assert geometry.is_strictly_convex(geometry.drop_repeats(evo.levels[-1]))
+
+
+def test_implicit_needs_far_fewer_steps_than_explicit():
+    ring = _rings("star-to-cross")[0]
+    implicit = evolution.evolve(ring, MorphParams())
+    explicit = evolution.evolve(ring, MorphParams(scheme="explicit", max_steps=200000))
+    assert implicit.steps * 10 < explicit.steps
+
+
+def _spiral(n):
+    s = np.linspace(0, 1, n // 2)
+    a = 2 * np.pi * 3 * s
+    outer = np.stack([(1.2 + 3 * s) * np.cos(a), (1.2 + 3 * s) * np.sin(a)], 1)
+    inner = np.stack([(1 + 3 * s) * np.cos(a), (1 + 3 * s) * np.sin(a)], 1)
+    return np.vstack([outer, inner[::-1]])
+
+
+def _comb(teeth, per_edge):
+    pts = [[0, 0], [teeth, 0]]
+    for k in reversed(range(teeth)):
+        pts += [[k + 0.5, 5] if False else [k + 1.0, 5.0], [k + 0.5, 5.0], [k + 0.5, 0.2]] if k else [[1.0, 5.0], [0.0, 5.0]]
+    p = np.array(pts[:2] + pts[2:], float)
+    # Collinear runs: subdivide every edge.
+    nxt = np.roll(p, -1, axis=0)
+    s = np.arange(per_edge) / per_edge
+    return (p[:, None, :] + s[None, :, None] * (nxt - p)[:, None, :]).reshape(-1, 2)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda rng: _spiral(4000),
+        lambda rng: _comb(40, 25),
+        lambda rng: star_polygon(rng, 20000, 0.01),
+        lambda rng: np.vstack([star_polygon(rng, 300), [[40.0, 0.0]]])[np.r_[0, 300, 1:300]],
+    ],
+    ids=["spiral-4000", "comb-collinear", "star-20000", "sharp-spike"],
+)
+def test_hard_polygons_reach_convexity(rng, make):
+    p = make(rng)
+    ring = make_ring(p).points
+    evo = evolution.evolve(ring, MorphParams())
+    assert geometry.is_strictly_convex(geometry.drop_repeats(evo.levels[-1]))
+    assert evo.depth <= MorphParams().max_levels
+
+
+def test_very_short_edges_converge(rng):
+    p = star_polygon(rng, 200)
+    nxt = np.roll(p, -1, axis=0)
+    rows = []
+    for i in range(200):
+        rows.append(p[i])
+        if i % 3 == 0:  # a vertex 1e-9 of an edge further on
+            rows.append(p[i] + 1e-9 * (nxt[i] - p[i]))
+    p = np.array(rows)
+    evo = evolution.evolve(make_ring(p).points, MorphParams())
+    assert geometry.is_strictly_convex(geometry.drop_repeats(evo.levels[-1]))
+
+
+@pytest.mark.parametrize("name", ["S-to-2", "comb-to-hand", "spiral-to-comb"])
+def test_representation_is_similarity_equivariant(name):
+    ring = _rings(name)[1 if name == "comb-to-hand" else 0]
+    a = represent(ring, MorphParams())
+    moved = similarity(ring, 123.0, 3.7, (1e3, -50.0))
+    b = represent(moved, MorphParams())
+    assert a.depth == b.depth and a.steps == b.steps
+    np.testing.assert_array_equal(a.inward, b.inward)
+    turn = 3.7 * np.exp(1j * np.deg2rad(123.0))
+    scale = np.abs(a.vectors).max() * 3.7
+    assert np.abs(b.vectors - a.vectors * turn).max() <= 1e-9 * scale
