@@ -1,0 +1,148 @@
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from polymorph_cli import MorphParams, morph, prepare
+from polymorph_cli.core.geometry import diameter_bound, drop_repeats, signed_area
+from polymorph_cli.core.representation import correlate, correlated_depth
+from polymorph_cli.errors import InputError
+from tests.conftest import load_sample, sample_names, similarity, star_polygon
+
+
+def _is_cyclic_rotation(frame, vertices, tol):
+    got = drop_repeats(frame, 1e-12)
+    want = np.asarray(vertices, float)
+    if len(got) != len(want):
+        return False
+    return any(np.abs(np.roll(got, k, axis=0) - want).max() <= tol for k in range(len(want)))
+
+
+def _input_ring(vertices):
+    """The input list as the morph sees it: closing vertex and repeats dropped."""
+    p = np.asarray(vertices, float)
+    if len(p) > 1 and np.array_equal(p[0], p[-1]):
+        p = p[:-1]
+    keep = np.any(p != np.roll(p, 1, axis=0), axis=1)
+    return p[keep]
+
+
+@pytest.mark.parametrize("name", sample_names())
+def test_endpoints_are_the_inputs(name):
+    case = load_sample(name)
+    prepared = prepare(case["source"], case["target"], case.get("correspondence"))
+    f0, f1 = prepared.frames([0.0, 1.0])
+    src, tgt = _input_ring(case["source"]), _input_ring(case["target"])
+    assert _is_cyclic_rotation(f0, src, 1e-12 * diameter_bound(src))
+    same_orientation = (signed_area(src) > 0) == (signed_area(tgt) > 0)
+    want = tgt if same_orientation else tgt[::-1]
+    assert _is_cyclic_rotation(f1, want, 1e-12 * diameter_bound(tgt))
+
+
+def _similarity_residual(frame, p):
+    """Largest residual of the best similarity mapping p onto frame (relative)."""
+    a = p[:, 0] + 1j * p[:, 1]
+    b = frame[:, 0] + 1j * frame[:, 1]
+    a0, b0 = a - a.mean(), b - b.mean()
+    s = np.vdot(a0, b0) / np.vdot(a0, a0)
+    return np.abs(b0 - s * a0).max() / np.abs(b0).max()
+
+
+@pytest.mark.parametrize("degrees", [30, 90, 170, -135])
+@pytest.mark.parametrize("scale", [0.5, 1.0, 2.0])
+@pytest.mark.parametrize("with_pairs", [True, False])
+def test_frames_of_a_similar_pair_are_similar(degrees, scale, with_pairs):
+    p = np.asarray(_input_ring(load_sample("S-to-2")["source"]))
+    shift = 17
+    q = np.roll(similarity(p, degrees, scale, (30.0, -7.0)), -shift, axis=0)
+    n = len(p)
+    pairs = [[i, (i - shift) % n] for i in range(n)] if with_pairs else None
+    prepared = prepare(p, q, pairs)
+    frames = prepared.frames(np.linspace(0, 1, 11))
+    for frame in frames:
+        # Frames follow the completed correspondence, which for a similar pair is 1:1.
+        assert len(frame) == n
+        start = int(prepared.source_index[0])
+        assert _similarity_residual(frame, np.roll(p, -start, axis=0)) <= 1e-9
+    # Sizes follow (1 - t) + t s: linear vertex interpolation shrinks a turned copy instead
+    # (to |0.5 + 0.5 s e^(i 170 deg)| ~ 0.1 at t = 0.5 for 170 degrees).
+    size = np.array([np.hypot(*(f - f.mean(axis=0)).T).max() for f in frames])
+    t = np.linspace(0, 1, 11)
+    np.testing.assert_allclose(size / size[0], (1 - t) + t * scale, rtol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["E-to-F-pairs", "S-to-2", "comb-to-hand"])
+def test_given_pairs_hold_in_every_frame(name):
+    case = load_sample(name)
+    n_p = len(_input_ring(case["source"]))
+    n_q = len(_input_ring(case["target"]))
+    pairs = case.get("correspondence") or [[0, 0], [n_p // 3, n_q // 2], [2 * n_p // 3, 3 * n_q // 4]]
+    prepared = prepare(case["source"], case["target"], pairs)
+    frames = prepared.frames(np.linspace(0, 1, 5))
+    src = np.asarray(case["source"], float)
+    tgt = np.asarray(case["target"], float)
+    for i, j in pairs:
+        hit = np.flatnonzero((prepared.source_index == i) & (prepared.target_index == j))
+        assert len(hit) == 1
+        k = hit[0]
+        np.testing.assert_allclose(frames[0, k], src[i], atol=1e-12 * diameter_bound(src))
+        np.testing.assert_allclose(frames[-1, k], tgt[j], atol=1e-12 * diameter_bound(tgt))
+
+
+def test_convex_source_of_depth_zero_morphs():
+    square = [[0, 0], [1, 0], [1, 1], [0, 1]]
+    case = load_sample("notch-to-bulge")
+    prepared = prepare(square, case["source"])
+    assert prepared.depth_source == 0 and prepared.depth == prepared.depth_target > 0
+    assert np.all(np.isfinite(prepared.frames(np.linspace(0, 1, 5))))
+
+
+@pytest.mark.parametrize("d1, d2, want", [(50, 100, 100), (3, 2, 4), (4, 6, 8), (0, 7, 7), (5, 5, 5)])
+def test_correlated_depth_is_the_papers(d1, d2, want):
+    assert correlated_depth(d1, d2) == want
+
+
+def test_correlation_splits_vectors_collinearly(rng):
+    from polymorph_cli.core.pipeline import represent
+    a = represent(star_polygon(rng, 30), MorphParams(max_levels=3))
+    b = represent(star_polygon(rng, 30, 0.9), MorphParams(max_levels=5))
+    a2, b2 = correlate(a, b)
+    assert a2.depth == b2.depth == correlated_depth(a.depth, b.depth)
+    np.testing.assert_allclose(a2.vectors.sum(axis=1), a.vectors.sum(axis=1), atol=1e-12)
+    np.testing.assert_allclose(b2.vectors.sum(axis=1), b.vectors.sum(axis=1), atol=1e-12)
+
+
+def test_morph_rejects_fewer_than_two_frames():
+    with pytest.raises(InputError, match="at least 2"):
+        morph([[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 0], [0, 1]], frames=1)
+
+
+@st.composite
+def polygons(draw):
+    n = draw(st.integers(3, 500))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    p = star_polygon(rng, n, draw(st.floats(0.0, 0.8)))
+    p = p * draw(st.floats(1e-3, 1e3)) + draw(st.floats(-1e3, 1e3))
+    if draw(st.booleans()):  # near-duplicate vertex
+        k = int(rng.integers(n))
+        p = np.insert(p, k + 1, p[k] + 1e-9 * (p[(k + 1) % n] - p[k]), axis=0)
+    if draw(st.booleans()):  # collinear vertex: an edge midpoint
+        k = int(rng.integers(len(p)))
+        p = np.insert(p, k + 1, 0.5 * (p[k] + p[(k + 1) % len(p)]), axis=0)
+    if draw(st.booleans()):
+        p = p[::-1]
+    return p
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(polygons(), polygons(), st.booleans())
+def test_random_pairs_prepare_and_hit_the_endpoints(p, q, auto):
+    pairs = None if auto else [[0, 0]]
+    prepared = prepare(p, q, pairs)
+    frames = prepared.frames(np.linspace(0, 1, 5))
+    assert np.all(np.isfinite(frames))
+    assert _is_cyclic_rotation(frames[0], _input_ring(p), 1e-12 * diameter_bound(p))
+    same = (signed_area(p) > 0) == (signed_area(q) > 0)
+    want = _input_ring(q) if same else _input_ring(q)[::-1]
+    assert _is_cyclic_rotation(frames[-1], want, 1e-12 * diameter_bound(q))
