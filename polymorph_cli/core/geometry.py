@@ -122,8 +122,10 @@ def _candidate_pairs(p: FloatArray) -> IntArray:
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     origin = p.min(axis=0)
     extent = float(max(np.max(p.max(axis=0) - origin), 1e-300))
-    cells_per_side = int(min(max(np.sqrt(n), 1.0), 1024.0))
-    cell = extent / cells_per_side * (1 + 1e-9)
+    # Cells about two mean edges wide hold a few edges each on ordinary polygons.
+    mean_edge = float(np.mean(np.hypot(*(b - a).T)))
+    cell = max(2.0 * mean_edge, extent / 4096.0) * (1 + 1e-9)
+    cells_per_side = int(extent / cell) + 1
     i0 = np.floor((lo - origin) / cell).astype(np.int64)
     i1 = np.floor((hi - origin) / cell).astype(np.int64)
     nx = i1[:, 0] - i0[:, 0] + 1

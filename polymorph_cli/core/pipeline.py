@@ -58,8 +58,7 @@ class Prepared:
 
     def frame(self, t: float) -> FloatArray:
         """(M, 2) intermediate polygon at time t in [0, 1]."""
-        poly = reconstruct(self.interpolator.centroid(t), self.interpolator.vectors(t))
-        return poly[self._output_order]
+        return reconstruct(self.interpolator, t)[self._output_order]
 
     def frames(self, times: Sequence[float] | FloatArray) -> FloatArray:
         """(F, M, 2) intermediate polygons."""

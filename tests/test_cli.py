@@ -1,0 +1,112 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from polymorph_cli.cli import main
+from tests.conftest import SAMPLES
+
+CASE = str(SAMPLES / "star-to-cross.json")
+
+
+def run(*args):
+    return CliRunner().invoke(main, list(args), catch_exceptions=False)
+
+
+def test_json_output_has_frames_and_correspondence(tmp_path):
+    out = tmp_path / "f.json"
+    result = run("morph", CASE, "--frames", "5", "-o", str(out))
+    assert result.exit_code == 0, result.output
+    doc = json.loads(out.read_text())
+    assert doc["format"] == "polymorph-frames" and doc["version"] == 1
+    assert doc["t"] == [0.0, 0.25, 0.5, 0.75, 1.0]
+    assert len(doc["frames"]) == 5
+    assert {len(f) for f in doc["frames"]} == {doc["vertices"]} == {len(doc["correspondence"])}
+    assert doc["params"]["scheme"] == "implicit"
+
+
+def test_output_is_deterministic(tmp_path):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    run("morph", CASE, "-o", str(a))
+    run("morph", CASE, "-o", str(b))
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_svg_frames_share_a_viewbox(tmp_path):
+    result = run("morph", CASE, "--frames", "4", "--format", "svg", "-o", str(tmp_path / "svg"))
+    assert result.exit_code == 0, result.output
+    files = sorted((tmp_path / "svg").iterdir())
+    assert [f.name for f in files] == [f"frame-{k:03d}.svg" for k in range(4)]
+    boxes = {f.read_text().split('viewBox="')[1].split('"')[0] for f in files}
+    assert len(boxes) == 1
+
+
+def test_two_polygon_files_with_pairs(tmp_path):
+    case = json.loads(Path(CASE).read_text())
+    (tmp_path / "a.json").write_text(json.dumps({"polygon": case["source"]}))
+    (tmp_path / "b.json").write_text(json.dumps(case["target"]))
+    result = run("morph", str(tmp_path / "a.json"), str(tmp_path / "b.json"), "--pairs", "0:0,4:6")
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert [p["source"] for p in doc["pairs"]] == [0, 4]
+    for p in doc["pairs"]:
+        assert doc["correspondence"][p["frame_vertex"]] == [p["source"], p["target"]]
+        assert doc["frames"][-1][p["frame_vertex"]] == pytest.approx(case["target"][p["target"]])
+
+
+@pytest.mark.parametrize(
+    "content, args, code, message",
+    [
+        ("{", [], 1, "not valid JSON"),
+        ('{"source": [[0,0],[1,0]], "target": [[0,0],[1,0],[0,1]]}', [], 1, "at least 3 distinct"),
+        ('{"source": [[0,0],[2,2],[2,0],[0,1]], "target": [[0,0],[1,0],[0,1]]}', [], 1, "not simple"),
+        ('{"source": [[0,0],[1,0],[1e999,1]], "target": [[0,0],[1,0],[0,1]]}', [], 1, "non-finite"),
+        ('{"source": [[0,0],[1,0],[2,0]], "target": [[0,0],[1,0],[0,1]]}', [], 1, "zero area"),
+        ('{"target": []}', [], 1, "needs \"source\""),
+        ('{"source": [[0,0],[1,0],[0,1]], "target": [[0,0],[1,0],[0,1]]}', ["--pairs", "0:7"], 1, "out of range"),
+        ('{"source": [[0,0],[1,0],[0,1]], "target": [[0,0],[1,0],[0,1]]}', ["--pairs", "0:0,0:1"], 1, "more than one pair"),
+        ('{"source": [[0,0],[2,0],[2,2],[0,2]], "target": [[0,0],[2,0],[2,2],[0,2]]}', ["--pairs", "0:0,1:2,2:1"], 1, "cross"),
+        ('{"source": [[0,0],[1,0],[0,1]], "target": [[0,0],[1,0],[0,1]]}', ["--frames", "1"], 2, "at least 2"),
+        ('{"source": [[0,0],[1,0],[0,1]], "target": [[0,0],[1,0],[0,1]]}', ["--pairs", "zero"], 2, "SOURCE:TARGET"),
+    ],
+)
+def test_bad_input_is_one_line_and_leaves_nothing(tmp_path, content, args, code, message):
+    case = tmp_path / "case.json"
+    case.write_text(content)
+    out = tmp_path / "out.json"
+    result = CliRunner().invoke(main, ["morph", str(case), "-o", str(out), *args])
+    assert result.exit_code == code
+    assert message in result.output
+    assert "Traceback" not in result.output
+    if code == 1:
+        line = [ln for ln in result.output.splitlines() if ln.startswith("Error")]
+        assert len(line) == 1 and str(case) in line[0] or "pair" in line[0] or "frames" in line[0]
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["case.json"]
+
+
+def test_missing_file_and_unwritable_output(tmp_path):
+    result = CliRunner().invoke(main, ["morph", str(tmp_path / "nope.json")])
+    assert result.exit_code == 1 and "no such file" in result.output
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    result = CliRunner().invoke(main, ["morph", CASE, "--format", "svg", "-o", str(blocker / "d")])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+
+
+def test_help_lists_defaults():
+    result = run("morph", "--help")
+    assert "[default: 21]" in result.output and "[default: json]" in result.output
+
+
+def test_core_imports_no_cli_or_svg_modules():
+    code = (
+        "import sys, polymorph_cli.core.pipeline as p, polymorph_cli; "
+        "bad = [m for m in ('click', 'svgwrite', 'svgpathtools') if m in sys.modules]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    # The package root re-exports the API only, so importing it must stay light too.
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
