@@ -30,17 +30,22 @@ class StartChoice:
     rotation_aware: bool
 
 
+def check_range(pairs: IntArray, n_p: int, n_q: int) -> None:
+    """Raise CorrespondenceError for the first pair with an index outside its polygon."""
+    for i, j in pairs:
+        if not (0 <= i < n_p):
+            raise CorrespondenceError(f"pair {i}:{j}: source index {i} is out of range 0..{n_p - 1}")
+        if not (0 <= j < n_q):
+            raise CorrespondenceError(f"pair {i}:{j}: target index {j} is out of range 0..{n_q - 1}")
+
+
 def check_pairs(pairs: IntArray, n_p: int, n_q: int) -> IntArray:
     """Validate (k, 2) pairs and return them sorted by source index.
 
     Raises CorrespondenceError for out-of-range, repeated or crossing pairs.
     """
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    for i, j in pairs:
-        if not (0 <= i < n_p):
-            raise CorrespondenceError(f"pair {i}:{j}: source index {i} is out of range 0..{n_p - 1}")
-        if not (0 <= j < n_q):
-            raise CorrespondenceError(f"pair {i}:{j}: target index {j} is out of range 0..{n_q - 1}")
+    check_range(pairs, n_p, n_q)
     for col, what in ((0, "source"), (1, "target")):
         values, counts = np.unique(pairs[:, col], return_counts=True)
         if np.any(counts > 1):

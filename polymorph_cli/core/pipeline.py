@@ -75,11 +75,7 @@ def _ring_pairs(pairs: object, source: Ring, target: Ring) -> IntArray:
         arr = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     except (TypeError, ValueError):
         raise CorrespondenceError("pairs must be a list of [source, target] index pairs") from None
-    for i, j in arr:
-        if not 0 <= i < n_src:
-            raise CorrespondenceError(f"pair {i}:{j}: source index {i} is out of range 0..{n_src - 1}")
-        if not 0 <= j < n_tgt:
-            raise CorrespondenceError(f"pair {i}:{j}: target index {j} is out of range 0..{n_tgt - 1}")
+    correspondence.check_range(arr, n_src, n_tgt)
     mapped = np.stack([source.from_input[arr[:, 0]], target.from_input[arr[:, 1]]], axis=1)
     for col, ring, what in ((0, source, "source"), (1, target, "target")):
         _, first, counts = np.unique(mapped[:, col], return_index=True, return_counts=True)

@@ -9,7 +9,6 @@ from tests.conftest import load_sample, similarity, star_polygon
 
 
 def _monotone_cover(idx: np.ndarray, n: int) -> bool:
-    steps = np.diff(np.concatenate([idx, idx[:1] + n]) if idx[0] == idx[0] else idx)
     steps = (np.roll(idx, -1) - idx) % n
     return set(idx.tolist()) == set(range(n)) and np.all(steps <= 1) and steps.sum() == n
 

@@ -60,11 +60,11 @@ def _spiral(n):
 
 
 def _comb(teeth, per_edge):
-    pts = [[0, 0], [teeth, 0]]
+    """A comb whose every edge is subdivided into a collinear run."""
+    pts = [[0.0, 0.0], [float(teeth), 0.0]]
     for k in reversed(range(teeth)):
-        pts += [[k + 0.5, 5] if False else [k + 1.0, 5.0], [k + 0.5, 5.0], [k + 0.5, 0.2]] if k else [[1.0, 5.0], [0.0, 5.0]]
-    p = np.array(pts[:2] + pts[2:], float)
-    # Collinear runs: subdivide every edge.
+        pts += [[k + 1.0, 5.0], [k + 0.5, 5.0]] + ([[k + 0.5, 0.2]] if k else [[0.0, 5.0]])
+    p = np.array(pts)
     nxt = np.roll(p, -1, axis=0)
     s = np.arange(per_edge) / per_edge
     return (p[:, None, :] + s[None, :, None] * (nxt - p)[:, None, :]).reshape(-1, 2)
