@@ -110,7 +110,7 @@ def morph(
         frames = _frames_with_progress(prepared, times, quiet)
         done = time.perf_counter()
         if verbose:
-            _report(prepared, prepared_at - started, done - prepared_at, quiet=False)
+            _report(prepared, prepared_at - started, done - prepared_at)
         if fmt == "json":
             text = jsonio.frames_document(times, frames, precision, _metadata(prepared, use_pairs))
             if output is None or str(output) == "-":
@@ -175,19 +175,26 @@ def _frame_vertex(corr: np.ndarray, prepared: Prepared, i: int, j: int) -> int:
     return int(hit[0])
 
 
-def _report(prepared: Prepared, prep_s: float, frames_s: float, quiet: bool) -> None:
+def _report(prepared: Prepared, prep_s: float, frames_s: float) -> None:
+    lines = []
     if prepared.start is not None:
         s = prepared.start
         kind = "rotation-aware" if s.rotation_aware else "upright"
-        _say(quiet, f"start pair: source {prepared.source.input_index[s.source_vertex]} -> target "
-                    f"{prepared.target.input_index[s.target_vertex]} ({kind} fit {s.fit:.4f}, "
-                    f"rotation {np.degrees(s.rotation):.2f} deg)")
-    _say(quiet, f"vertices: source {prepared.source.n}, target {prepared.target.n}, "
-                f"morph {len(prepared.source_index)}")
-    _say(quiet, f"depth: source {prepared.depth_source} ({prepared.steps_source} steps), target "
-                f"{prepared.depth_target} ({prepared.steps_target} steps), correlated {prepared.depth}")
-    _say(quiet, f"global rotation: {np.degrees(prepared.global_rotation):.3f} deg")
-    _say(quiet, f"time: prepare {prep_s * 1e3:.1f} ms, frames {frames_s * 1e3:.1f} ms")
+        lines.append(
+            f"start pair: source {prepared.source.input_index[s.source_vertex]} -> target "
+            f"{prepared.target.input_index[s.target_vertex]} ({kind} fit {s.fit:.4f}, "
+            f"rotation {np.degrees(s.rotation):.2f} deg)"
+        )
+    lines += [
+        f"vertices: source {prepared.source.n}, target {prepared.target.n}, "
+        f"morph {len(prepared.source_index)}",
+        f"depth: source {prepared.depth_source} ({prepared.steps_source} steps), target "
+        f"{prepared.depth_target} ({prepared.steps_target} steps), correlated {prepared.depth}",
+        f"global rotation: {np.degrees(prepared.global_rotation):.3f} deg",
+        f"time: prepare {prep_s * 1e3:.1f} ms, frames {frames_s * 1e3:.1f} ms",
+    ]
+    for line in lines:
+        click.echo(line, err=True)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -206,11 +206,12 @@ def choose_start(
         miss = np.abs(w[near] - want)
         i0 = int(np.argmin(miss))
         j0 = int(near[i0]) % n
-    zq0 = _as_complex(np.roll(q, -j0, axis=0)[: min(m, n)]) if m == n else None
-    if rotation_aware and zq0 is not None:
-        rotation = float(np.angle(np.vdot(_as_complex(p), zq0)))
+    if not rotation_aware:
+        rotation = 0.0
+    elif m == n:  # exact, from the vertices themselves
+        rotation = float(np.angle(np.vdot(_as_complex(p), _as_complex(np.roll(q, -j0, axis=0)))))
     else:
-        rotation = float(angle[shift]) if rotation_aware else 0.0
+        rotation = float(angle[shift])
     return StartChoice(
         source_vertex=i0,
         target_vertex=j0,

@@ -49,12 +49,6 @@ class Interpolator:
     centroid1: complex
     global_rotation: float
 
-    def vectors(self, t: float) -> np.ndarray:
-        """(M, D+1) complex path vectors of the intermediate representation at time t."""
-        length = (1.0 - t) * self.a + t * self.b
-        turn = t * self.omega
-        return length * self.unit * (np.cos(turn) + 1j * np.sin(turn))
-
     def centroid(self, t: float) -> complex:
         return (1.0 - t) * self.centroid0 + t * self.centroid1
 
