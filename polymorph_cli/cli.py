@@ -136,9 +136,10 @@ def _frames_with_progress(prepared: Prepared, times: np.ndarray, quiet: bool) ->
     if quiet or not big or not sys.stderr.isatty():
         return prepared.frames(times)
     out = np.empty((len(times), len(prepared.source_index), 2))
-    with click.progressbar(range(len(times)), label="frames", file=sys.stderr) as bar:
-        for k in bar:
-            out[k] = prepared.frame(float(times[k]))
+    with click.progressbar(length=len(times), label="frames", file=sys.stderr) as bar:
+        for k, frame in enumerate(prepared.iter_frames(times)):
+            out[k] = frame
+            bar.update(1)
     return out
 
 

@@ -9,7 +9,8 @@ step), smaller where a spike makes k_i large.
 ``implicit`` (default) — the same flow (the paper's second difference is exactly its
 curvature times the bisector normal) integrated semi-implicitly: each step solves
 (I - tau L) p_new = p_old, with L the arc-length Laplacian of the current polygon, a cyclic
-tridiagonal system solved in O(n). The first step is the explicit stable size at the mean
+tridiagonal system solved in O(n) (symmetric positive definite once each row is
+multiplied by its lumped mass). The first step is the explicit stable size at the mean
 edge, and every later step is `step_growth` times the previous one, so the time axis is
 sampled evenly in log-scale: fine detail (which lives at times ~ h^2) is resolved by the
 early small steps and the coarse shape by the late large ones. Convexity arrives after
@@ -53,38 +54,40 @@ class Evolution:
         return len(self.levels) - 1
 
 
-def _solve_cyclic_tridiagonal(
-    lower: FloatArray, diag: FloatArray, upper: FloatArray, rhs: FloatArray
-) -> FloatArray:
-    """Solve row i: lower[i] x[i-1] + diag[i] x[i] + upper[i] x[i+1] = rhs[i] (cyclic).
+def _solve_cyclic_spd(diag: FloatArray, off: FloatArray, rhs: FloatArray) -> FloatArray:
+    """Solve the symmetric cyclic tridiagonal system with diagonal `diag` and off-diagonal
+    off[i] joining unknowns i and i + 1 (off[-1] joins n - 1 and 0); rhs is (n, k).
 
-    Sherman-Morrison around LAPACK's tridiagonal solver; rhs is (n, k).
+    Sherman-Morrison around LAPACK's symmetric positive definite tridiagonal solver: with
+    gamma = -diag[0] the rank-one correction keeps the reduced system positive definite.
     """
     n = len(diag)
     gamma = -diag[0]
+    corner = off[-1]
     d = diag.copy()
     d[0] -= gamma
-    d[-1] -= lower[0] * upper[-1] / gamma
-    u = np.zeros(n)
-    u[0], u[-1] = gamma, upper[-1]
-    both = np.column_stack([rhs, u])
-    _, _, _, x, info = lapack.dgtsv(lower[1:], d, upper[:-1], both)
+    d[-1] -= corner * corner / gamma
+    k = rhs.shape[1]
+    both = np.zeros((n, k + 1), order="F")
+    both[:, :k] = rhs
+    both[0, k], both[-1, k] = gamma, corner
+    _, _, x, info = lapack.dptsv(d, off[:-1], both, overwrite_d=1, overwrite_b=1)
     if info != 0:  # cannot happen for the diagonally dominant systems built here
         raise ConvergenceError(f"tridiagonal solve failed (LAPACK info {info})")
-    y, z = x[:, :-1], x[:, -1]
-    v_dot = lambda w: w[0] + w[-1] * lower[0] / gamma  # noqa: E731
-    factor = v_dot(y) / (1.0 + v_dot(z))
-    return y - np.outer(z, factor)
+    y, z = x[:, :k], x[:, k]
+    scale = corner / gamma
+    factor = (y[0] + y[-1] * scale) / (1.0 + z[0] + z[-1] * scale)
+    return y - z[:, None] * factor
 
 
-def implicit_step(p: FloatArray, tau: float) -> FloatArray:
-    """One backward-Euler step of curve shortening flow with lumped arc-length mass."""
-    lengths = geometry.edge_lengths(p)
-    prev = np.roll(lengths, 1)
-    mass = 0.5 * (prev + lengths)
-    forward = tau / (mass * lengths)
-    backward = tau / (mass * prev)
-    return _solve_cyclic_tridiagonal(-backward, 1.0 + forward + backward, -forward, p)
+def implicit_step(p: FloatArray, tau: float, lengths: FloatArray | None = None) -> FloatArray:
+    """One backward-Euler step of curve shortening flow with lumped arc-length mass m:
+    (M + tau K) p_new = M p_old, K the stiffness matrix with weights 1 / edge length."""
+    lengths = geometry.edge_lengths(p) if lengths is None else lengths
+    stiffness = tau / lengths
+    mass = 0.5 * (np.roll(lengths, 1) + lengths)
+    diag = mass + stiffness + np.roll(stiffness, 1)
+    return _solve_cyclic_spd(diag, -stiffness, p * mass[:, None])
 
 
 def explicit_displacement(p: FloatArray) -> tuple[FloatArray, float]:
@@ -156,16 +159,16 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
 
 
 def _merge_short_edges(
-    active: FloatArray, owner: IntArray, below: float
+    active: FloatArray, owner: IntArray, lengths: FloatArray, below: float
 ) -> tuple[FloatArray, IntArray]:
     """Merge every run of vertices joined by edges shorter than `below` into one vertex at
     the run's mean; `owner` maps input vertices to active ones."""
-    short = geometry.edge_lengths(active) < below
+    short = lengths < below
     if not short.any():
         return active, owner
     n = len(active)
     if short.all():
-        short[np.argmax(geometry.edge_lengths(active))] = False
+        short[np.argmax(lengths)] = False
     # Runs start after a long edge; rotate so index 0 starts a run.
     first = int(np.flatnonzero(~short)[0]) + 1
     order = (np.arange(n) + first) % n
@@ -190,19 +193,24 @@ def _flow(q: FloatArray, params: MorphParams) -> tuple[FloatArray, int]:
     active = q
     buffer = _LevelBuffer(params.max_levels)
     step = 0
-    while not (len(active) >= 3 and geometry.is_strictly_convex(active)):
+    edges = geometry.edge_vectors(active)
+    while not (len(active) >= 3 and geometry.is_strictly_convex(active, edges=edges)):
         if step >= params.max_steps or len(active) < 3:
             raise ConvergenceError(
                 f"polygon evolution ({params.scheme}) did not become convex within {step} steps"
             )
         buffer.offer(step, active[owner])
         if params.scheme == "implicit":
-            active = implicit_step(active, tau)
+            active = implicit_step(active, tau, edges[1])
             tau *= params.step_growth
         else:
             move, a = explicit_displacement(active)
             active = active + a * move
         step += 1
-        below = params.merge_distance * float(geometry.edge_lengths(active).mean())
-        active, owner = _merge_short_edges(active, owner, below)
+        edges = geometry.edge_vectors(active)
+        below = params.merge_distance * float(edges[1].mean())
+        merged, owner = _merge_short_edges(active, owner, edges[1], below)
+        if merged is not active:
+            active = merged
+            edges = geometry.edge_vectors(active)
     return buffer.levels(step, active[owner], params.max_levels), step

@@ -35,26 +35,37 @@ def diameter_bound(p: FloatArray) -> float:
     return float(np.hypot(*(p.max(axis=0) - p.min(axis=0))))
 
 
+def edge_vectors(p: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Edge i as a vector (vertex i to i + 1, cyclic) and its length."""
+    e = np.roll(p, -1, axis=0) - p
+    return e, np.hypot(e[:, 0], e[:, 1])
+
+
 def turning_cross(p: FloatArray) -> FloatArray:
     """Normalised cross product of the two edges at every vertex: sin of the turning angle."""
-    e_in = p - np.roll(p, 1, axis=0)
-    e_out = np.roll(p, -1, axis=0) - p
+    e_out, lengths = edge_vectors(p)
+    return _turning_cross(e_out, lengths)
+
+
+def _turning_cross(e_out: FloatArray, lengths: FloatArray) -> FloatArray:
+    e_in = np.roll(e_out, 1, axis=0)
     cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-    norm = np.hypot(*e_in.T) * np.hypot(*e_out.T)
-    return cross / np.maximum(norm, 1e-300)
+    return cross / np.maximum(np.roll(lengths, 1) * lengths, 1e-300)
 
 
-def is_strictly_convex(p: FloatArray, margin: float = 1e-9) -> bool:
+def is_strictly_convex(
+    p: FloatArray, margin: float = 1e-9, edges: tuple[FloatArray, FloatArray] | None = None
+) -> bool:
     """True if the counter-clockwise ring turns left by more than `margin` (sine) at every
-    vertex and turns once in all.
+    vertex and turns once in all. `edges` may pass in `edge_vectors(p)`.
 
     The margin makes the decision stable under round-off, so a rotated or scaled copy
     reaches convexity at the same evolution step.
     """
-    if np.any(turning_cross(p) <= margin):
+    e_out, lengths = edge_vectors(p) if edges is None else edges
+    if np.any(_turning_cross(e_out, lengths) <= margin):
         return False
-    e_in = p - np.roll(p, 1, axis=0)
-    e_out = np.roll(p, -1, axis=0) - p
+    e_in = np.roll(e_out, 1, axis=0)
     turn = np.arctan2(
         e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0],
         (e_in * e_out).sum(axis=1),
@@ -64,18 +75,22 @@ def is_strictly_convex(p: FloatArray, margin: float = 1e-9) -> bool:
 
 def inward_normals(p: FloatArray) -> FloatArray:
     """Unit bisector normals pointing to the left of a counter-clockwise ring (inside at
-    convex vertices); the edge normal where the bisector is undefined."""
-    e_in = p - np.roll(p, 1, axis=0)
-    e_out = np.roll(p, -1, axis=0) - p
-    t_in = e_in / np.maximum(np.hypot(*e_in.T), 1e-300)[:, None]
-    t_out = e_out / np.maximum(np.hypot(*e_out.T), 1e-300)[:, None]
+    convex vertices); the edge normal where the bisector is undefined.
+
+    p may be a stack of rings, (..., n, 2).
+    """
+    e_out = np.roll(p, -1, axis=-2) - p
+    e_in = np.roll(e_out, 1, axis=-2)
+    t_in = e_in / np.maximum(np.hypot(e_in[..., 0], e_in[..., 1]), 1e-300)[..., None]
+    t_out = e_out / np.maximum(np.hypot(e_out[..., 0], e_out[..., 1]), 1e-300)[..., None]
     t = t_in + t_out
-    n = np.stack([-t[:, 1], t[:, 0]], axis=1)
-    norm = np.hypot(*n.T)
+    n = np.stack([-t[..., 1], t[..., 0]], axis=-1)
+    norm = np.hypot(n[..., 0], n[..., 1])
     flat = norm < 1e-12  # a spike turning back on itself: use the incoming edge's normal
-    n[flat] = np.stack([-t_in[flat, 1], t_in[flat, 0]], axis=1)
-    norm[flat] = 1.0
-    return n / norm[:, None]
+    if flat.any():
+        n[flat] = np.stack([-t_in[flat][:, 1], t_in[flat][:, 0]], axis=-1)
+        norm[flat] = 1.0
+    return n / norm[..., None]
 
 
 def arc_length_params(p: FloatArray) -> tuple[FloatArray, float]:

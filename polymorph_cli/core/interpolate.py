@@ -58,22 +58,25 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
     v0, v1 = r0.vectors, r1.vectors
     assert v0.shape == v1.shape
     a, b = np.abs(v0), np.abs(v1)
-    phi0, phi1 = np.angle(v0), np.angle(v1)
     tiny0 = a <= ZERO_LENGTH * max(float(a[:, 0].max()), 1e-300)
     tiny1 = b <= ZERO_LENGTH * max(float(b[:, 0].max()), 1e-300)
-    flip = (r0.inward != r1.inward) & ~tiny0 & ~tiny1 if use_in_out else np.zeros_like(tiny0)
+    tiny = tiny0 | tiny1
+    flip = (r0.inward != r1.inward) & ~tiny if use_in_out else np.zeros_like(tiny)
     cross = (v1[:, 0] * np.conj(v0[:, 0])).sum()
     global_rotation = float(np.angle(cross)) if abs(cross) > 0 else 0.0
-    omega = np.empty_like(a)
+    # Turn from v0 to v1 modulo 2 pi (less pi where the flags differ); level by level
+    # (rows of the transposed, contiguous arrays) it is unwrapped next to the coarser turn.
+    # A vector without direction turns with the coarser level.
+    rel = (np.angle(v1 * np.conj(v0)) - np.where(flip, np.pi, 0.0)).T.copy()
+    tiny_t = tiny.T
+    omega_t = np.empty_like(rel)
     previous = np.full(v0.shape[0], global_rotation)
-    for k in range(v0.shape[1]):
-        # A vector without direction takes its partner's direction less the coarser turn.
-        p0 = np.where(tiny0[:, k], phi1[:, k] - previous, phi0[:, k])
-        p1 = np.where(tiny1[:, k] & ~tiny0[:, k], p0 + previous, phi1[:, k])
-        raw = p1 - p0 - np.where(flip[:, k], np.pi, 0.0)
-        omega[:, k] = previous + _wrap(raw - previous)
-        phi0[:, k] = p0
-        previous = omega[:, k]
+    for k in range(rel.shape[0]):
+        previous = np.where(tiny_t[k], previous, previous + _wrap(rel[k] - previous))
+        omega_t[k] = previous
+    omega = omega_t.T
+    unit = np.where(tiny0, 1.0, v0 / np.where(tiny0, 1.0, a))
+    if tiny0.any():  # direction from the partner, turned back by the level's turn
+        unit[tiny0] = np.exp(1j * (np.angle(v1[tiny0]) - omega[tiny0]))
     signed_b = np.where(flip, -b, b)
-    unit = np.exp(1j * phi0)
     return Interpolator(a, signed_b, unit, omega, r0.centroid, r1.centroid, global_rotation)

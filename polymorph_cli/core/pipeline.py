@@ -3,7 +3,7 @@ per batch of times (stages 4-5)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +12,7 @@ from ..errors import CorrespondenceError, InputError
 from ..types import FloatArray, IntArray, MorphParams
 from . import correspondence, evolution, representation
 from .interpolate import Interpolator, make_interpolator
-from .reconstruct import reconstruct
+from .reconstruct import reconstruct, reconstruct_even
 from .representation import Representation
 from .ring import Ring, make_ring
 
@@ -64,9 +64,21 @@ class Prepared:
         """(F, M, 2) intermediate polygons."""
         times = np.asarray(times, dtype=np.float64).reshape(-1)
         out = np.empty((len(times), len(self._output_order), 2))
-        for k, t in enumerate(times):
-            out[k] = self.frame(float(t))
+        for k, frame in enumerate(self.iter_frames(times)):
+            out[k] = frame
         return out
+
+    def iter_frames(self, times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
+        """The frames one by one (for progress reporting); evenly spaced times take the
+        cheaper incremental path."""
+        times = np.asarray(times, dtype=np.float64).reshape(-1)
+        steps = np.diff(times)
+        if len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
+            for poly in reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times)):
+                yield poly[self._output_order]
+        else:
+            for t in times:
+                yield self.frame(float(t))
 
 
 def _ring_pairs(pairs: object, source: Ring, target: Ring) -> IntArray:

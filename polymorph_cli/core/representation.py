@@ -49,6 +49,19 @@ def _to_complex(p: FloatArray) -> np.ndarray:
     return p[..., 0] + 1j * p[..., 1]
 
 
+def _points_inward(rings: np.ndarray, step: np.ndarray) -> BoolArray:
+    """For (levels, n) complex rings and the evolution's motion from each: does the motion
+    point to the inside (the left of the counter-clockwise tangent, along the bisector)?
+    Same normal as geometry.inward_normals, in complex form for a stack of levels."""
+    e_out = np.roll(rings, -1, axis=1) - rings
+    t_out = e_out / np.maximum(np.abs(e_out), 1e-300)
+    tangent = np.roll(t_out, 1, axis=1) + t_out
+    flat = np.abs(tangent) < 1e-12  # a spike turning back: the incoming edge's normal
+    tangent[flat] = np.roll(t_out, 1, axis=1)[flat]
+    along = (1j * tangent * np.conj(step)).real / np.maximum(np.abs(tangent), 1e-300)
+    return along >= -IN_OUT_DEAD_ZONE * np.abs(step)
+
+
 def build(evolution: Evolution) -> Representation:
     levels = evolution.levels
     d = evolution.depth
@@ -60,13 +73,10 @@ def build(evolution: Evolution) -> Representation:
     vectors = np.empty((n, d + 1), dtype=np.complex128)
     inward = np.ones((n, d + 1), dtype=bool)
     vectors[:, 0] = z[d] - c
-    for j in range(1, d + 1):
-        fine = d - j
-        step = levels[fine + 1] - levels[fine]  # the evolution's motion, finer to coarser
-        vectors[:, j] = z[fine] - z[fine + 1]
-        normal = geometry.inward_normals(levels[fine])
-        along = (step * normal).sum(axis=1)
-        inward[:, j] = along >= -IN_OUT_DEAD_ZONE * np.hypot(*step.T)
+    if d:
+        # Column j holds level d-j minus level d-j+1: the fine levels reversed.
+        vectors[:, 1:] = (z[:-1] - z[1:])[::-1].T
+        inward[:, 1:] = _points_inward(z[:-1], z[1:] - z[:-1])[::-1].T
     return Representation(c, vectors, inward, evolution.steps)
 
 

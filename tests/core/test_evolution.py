@@ -27,12 +27,12 @@ def test_samples_reach_convexity_with_simple_bounded_levels(name):
 
 def test_cyclic_tridiagonal_solver_matches_dense(rng):
     n = 9
-    lower, upper = -rng.uniform(0.1, 1, n), -rng.uniform(0.1, 1, n)
+    off = -rng.uniform(0.1, 1, n)
     diag = 1 + rng.uniform(2, 3, n)
-    a = np.diag(diag) + np.diag(lower[1:], -1) + np.diag(upper[:-1], 1)
-    a[0, -1], a[-1, 0] = lower[0], upper[-1]
+    a = np.diag(diag) + np.diag(off[:-1], 1) + np.diag(off[:-1], -1)
+    a[0, -1] = a[-1, 0] = off[-1]
     rhs = rng.normal(size=(n, 2))
-    np.testing.assert_allclose(evolution._solve_cyclic_tridiagonal(lower, diag, upper, rhs),
+    np.testing.assert_allclose(evolution._solve_cyclic_spd(diag, off, rhs),
                                np.linalg.solve(a, rhs), rtol=1e-12)
 
 
