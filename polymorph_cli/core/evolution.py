@@ -120,8 +120,11 @@ class _LevelBuffer:
         self.steps: list[int] = []
         self.states: list[FloatArray] = []
 
+    def wants(self, step: int) -> bool:
+        return step % self.stride == 0
+
     def offer(self, step: int, state: FloatArray) -> None:
-        if step % self.stride:
+        if not self.wants(step):
             return
         self.steps.append(step)
         self.states.append(state)
@@ -199,7 +202,8 @@ def _flow(q: FloatArray, params: MorphParams) -> tuple[FloatArray, int]:
             raise ConvergenceError(
                 f"polygon evolution ({params.scheme}) did not become convex within {step} steps"
             )
-        buffer.offer(step, active[owner])
+        if buffer.wants(step):
+            buffer.offer(step, active[owner])
         if params.scheme == "implicit":
             active = implicit_step(active, tau, edges[1])
             tau *= params.step_growth

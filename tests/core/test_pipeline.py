@@ -146,3 +146,12 @@ def test_random_pairs_prepare_and_hit_the_endpoints(p, q, auto):
     same = (signed_area(p) > 0) == (signed_area(q) > 0)
     want = _input_ring(q) if same else _input_ring(q)[::-1]
     assert _is_cyclic_rotation(frames[-1], want, 1e-12 * diameter_bound(q))
+
+
+def test_evenly_spaced_frames_match_frames_computed_one_by_one():
+    case = load_sample("S-to-2")
+    prepared = prepare(case["source"], case["target"])
+    times = np.linspace(0, 1, 40)
+    together = prepared.frames(times)
+    one_by_one = np.stack([prepared.frame(float(t)) for t in times])
+    assert np.abs(together - one_by_one).max() <= 1e-12 * diameter_bound(one_by_one[0])
