@@ -10,13 +10,18 @@ import click
 import numpy as np
 
 from . import __version__
-from .core.pipeline import Prepared, prepare
+from . import cache
+from .core.pipeline import Prepared, prepare, represent
 from .errors import PolymorphError
 from .io import atomic, jsonio
+from .io import inputs as inputs_io
+from .io import render
 from .io.svgframes import frame_svgs
 from .types import SCHEMES, MorphParams
 
-FORMATS = ("json", "svg")
+FORMATS = ("json", "svg", "smil", "gif", "apng", "webp", "sheet")
+ANIMATED = ("smil", "gif", "apng", "webp")
+EASES = ("linear", "in-out")
 DEFAULTS = MorphParams()
 
 
@@ -50,84 +55,207 @@ def main() -> None:
     representation by polygon evolution)."""
 
 
+def _size(text: str) -> tuple[int, int | None]:
+    try:
+        if "x" in text:
+            w, h = text.lower().split("x", 1)
+            size = (int(w), int(h))
+        else:
+            size = (int(text), None)
+    except ValueError:
+        raise click.BadParameter(f"{text!r} is not WIDTH or WIDTHxHEIGHT", param_hint="--size") from None
+    if size[0] < 1 or (size[1] is not None and size[1] < 1):
+        raise click.BadParameter("must be positive", param_hint="--size")
+    return size
+
+
+def _ease(times: np.ndarray, ease: str) -> np.ndarray:
+    return times * times * (3.0 - 2.0 * times) if ease == "in-out" else times
+
+
 @main.command()
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--pairs", help='Correspondence as SOURCE:TARGET vertex indices, e.g. "0:0,12:40". '
-              "Overrides the case file's. Default: automatic.")
+              "Overrides the case file's and the SVG labels. Default: automatic.")
 @click.option("--frames", "frame_count", type=int, default=21, show_default=True,
               help="Number of frames, t evenly spaced from 0 to 1 inclusive (>= 2).")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="json", show_default=True,
-              help="json: one frames file; svg: one file per frame.")
+              help="json: frames file; svg: one file per frame; smil: one animated SVG; "
+                   "gif/apng/webp: raster animation; sheet: contact sheet (SVG and PNG).")
 @click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
-              help="json: a file, or - for stdout [default: -]. svg: a directory "
-                   "[default: <first input's name>-frames].")
+              help="json: a file or - for stdout [default: -]; svg: a directory "
+                   "[default: <first input>-frames]; others: a file [default: <first input>.<ext>].")
 @click.option("--precision", type=click.IntRange(0, 15), default=6, show_default=True,
               help="Decimals written for coordinates.")
+@click.option("--ease", type=click.Choice(EASES), default="linear", show_default=True,
+              help="Easing of t over the frames.")
+@click.option("--duration", type=click.FloatRange(min=0.01), default=2.0, show_default=True,
+              help="smil: seconds for one pass.")
+@click.option("--fps", type=click.FloatRange(min=0.1, max=100), default=20.0, show_default=True,
+              help="gif/apng/webp: frames per second.")
+@click.option("--loop/--no-loop", default=True, show_default=True, help="Animations repeat forever.")
+@click.option("--pingpong", is_flag=True, help="Animations run forward then back.")
+@click.option("--size", default="400", show_default=True, help="Raster size: WIDTH or WIDTHxHEIGHT pixels.")
+@click.option("--fill", default="#4a7bd0", show_default=True, help="Fill colour.")
+@click.option("--stroke", default="#1b2f59", show_default=True, help="Outline colour.")
+@click.option("--background", default="white", show_default=True, help="Background colour.")
 @click.option("--scheme", type=click.Choice(SCHEMES), default=DEFAULTS.scheme, show_default=True,
               help="Evolution scheme: implicit (log-time semi-implicit) or explicit (the paper's).")
 @click.option("--max-levels", type=click.IntRange(1, 100000), default=DEFAULTS.max_levels,
               show_default=True, help="Most stored levels per representation.")
 @click.option("--in-out/--no-in-out", default=DEFAULTS.use_in_out, show_default=True,
               help="The paper's in/out heuristic for vector pairs.")
+@click.option("--source-id", help="SVG source: id of the element to morph (default: the only closed shape).")
+@click.option("--target-id", help="SVG target: id of the element to morph (default: the only closed shape).")
+@click.option("--tolerance", type=float, default=0.1, show_default=True,
+              help="SVG curves: largest distance (user units) between a curve and its polygon.")
+@click.option("--cache-dir", type=click.Path(path_type=Path), default=None,
+              help="Representation cache [default: $POLYMORPH_CACHE_DIR or the platform cache dir].")
+@click.option("--no-cache", is_flag=True, help="Neither read nor write the representation cache.")
 @click.option("-v", "--verbose", is_flag=True, help="Report the correspondence, depths and timings on stderr.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress or messages on stderr.")
-def morph(
-    inputs: tuple[Path, ...],
-    pairs: str | None,
-    frame_count: int,
-    fmt: str,
-    output: Path | None,
-    precision: int,
-    scheme: str,
-    max_levels: int,
-    in_out: bool,
-    verbose: bool,
-    quiet: bool,
-) -> None:
+def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: str,
+          output: Path | None, precision: int, ease: str, duration: float, fps: float,
+          loop: bool, pingpong: bool, size: str, fill: str, stroke: str, background: str,
+          scheme: str, max_levels: int, in_out: bool, source_id: str | None,
+          target_id: str | None, tolerance: float, cache_dir: Path | None, no_cache: bool,
+          verbose: bool, quiet: bool) -> None:
     """Morph a source polygon into a target polygon.
 
-    INPUTS is a case file (source, target, optional correspondence) or a source and a
-    target polygon file, JSON.
+    INPUTS is a JSON case file (source, target, optional correspondence), or a source
+    and a target shape file: JSON polygon or SVG, mixed freely. In SVG, elements with a
+    data-polymorph-label="NAME" attribute mark the nearest vertex; labels present in both
+    files become correspondence pairs.
     """
     if frame_count < 2:
         raise click.BadParameter(f"must be at least 2, got {frame_count}", param_hint="--frames")
     user_pairs = parse_pairs(pairs)
+    pixels = _size(size)
     if len(inputs) not in (1, 2):
-        raise click.UsageError("give one case file or a source and a target polygon file")
+        raise click.UsageError("give one case file or a source and a target shape file")
     params = MorphParams(scheme=scheme, max_levels=max_levels, use_in_out=in_out)  # type: ignore[arg-type]
+    warn = (lambda m: None) if quiet else (lambda m: click.echo(f"warning: {m}", err=True))
     try:
-        if len(inputs) == 1:
-            source, target, case_pairs = jsonio.read_case(inputs[0])
-            names = (f"{inputs[0]}: source", f"{inputs[0]}: target")
-        else:
-            source, target, case_pairs = jsonio.read_polygon(inputs[0]), jsonio.read_polygon(inputs[1]), None
-            names = (str(inputs[0]), str(inputs[1]))
-        use_pairs = user_pairs if user_pairs is not None else case_pairs
+        loaded = inputs_io.load(inputs, source_id, target_id, tolerance)
+        for warning in loaded.warnings:
+            warn(warning)
+        use_pairs = user_pairs if user_pairs is not None else loaded.pairs
+        represent_fn = represent
+        store = None
+        if not no_cache:
+            store = cache.RepresentationCache(cache_dir or cache.default_dir(), warn)
+            represent_fn = store.represent
         started = time.perf_counter()
-        prepared = prepare(source, target, use_pairs, params, names=names)
+        prepared = prepare(loaded.source, loaded.target, use_pairs, params, names=loaded.names,
+                           represent_fn=represent_fn)
         prepared_at = time.perf_counter()
-        times = np.linspace(0.0, 1.0, frame_count)
+        times = _ease(np.linspace(0.0, 1.0, frame_count), ease)
         frames = _frames_with_progress(prepared, times, quiet)
         done = time.perf_counter()
         if verbose:
             _report(prepared, prepared_at - started, done - prepared_at)
+            if store is not None:
+                click.echo(f"cache: {store.hits} hits, {store.misses} misses in {store.directory}", err=True)
+        style = render.Style(fill=fill, stroke=stroke, background=background, y_down=loaded.y_down)
+        stem = inputs[0].stem
+        if fmt in ANIMATED and pingpong:
+            frames = np.concatenate([frames, frames[-2:0:-1]])
         if fmt == "json":
             text = jsonio.frames_document(times, frames, precision, _metadata(prepared, use_pairs))
             if output is None or str(output) == "-":
                 click.echo(text, nl=False)
-            else:
-                atomic.write_text(output, text)
-                _say(quiet, f"wrote {output}")
-        else:
-            directory = output or Path(f"{inputs[0].stem}-frames")
+                return
+            atomic.write_text(output, text)
+        elif fmt == "svg":
+            output = output or Path(f"{stem}-frames")
             digits = max(3, len(str(frame_count - 1)))
-            svgs = frame_svgs(frames, precision=precision)
-            atomic.write_files(
-                directory, ((f"frame-{k:0{digits}d}.svg", svg) for k, svg in enumerate(svgs))
-            )
-            _say(quiet, f"wrote {frame_count} SVG frames to {directory}/")
+            svgs = frame_svgs(frames, precision=precision, fill=fill, stroke=stroke, y_down=loaded.y_down)
+            atomic.write_files(output, ((f"frame-{k:0{digits}d}.svg", svg) for k, svg in enumerate(svgs)))
+        elif fmt == "smil":
+            output = output or Path(f"{stem}.svg")
+            atomic.write_text(output, render.smil_svg(frames, duration, loop, min(precision, 4), style))
+        elif fmt == "sheet":
+            output = output or Path(f"{stem}-sheet.svg")
+            src = np.asarray(loaded.source, float)
+            tgt = np.asarray(loaded.target, float)
+            picks = frames[np.linspace(1, len(frames) - 2, min(5, len(frames) - 2)).round().astype(int)] \
+                if len(frames) > 2 else frames
+            png = render.sheet_png(src, tgt, picks, style)
+            svg_text = render.sheet_svg(src, tgt, picks, min(precision, 4), style)
+            atomic.write_bytes(output.with_suffix(".png"), png)
+            atomic.write_text(output, svg_text)
+        else:
+            output = output or Path(f"{stem}.{'png' if fmt == 'apng' else fmt}")
+            images = _raster_with_progress(frames, pixels, style, quiet)
+            atomic.write_bytes(output, render.encode_animation(images, fmt, fps, loop))
+        _say(quiet, f"wrote {output}")
     except PolymorphError as exc:
         raise click.ClickException(str(exc)) from None
+
+
+def _raster_with_progress(frames: np.ndarray, pixels: tuple[int, int | None],
+                          style: render.Style, quiet: bool) -> list:
+    if quiet or not sys.stderr.isatty():
+        return render.raster_frames(frames, pixels, style)
+    with click.progressbar(length=len(frames), label="drawing", file=sys.stderr) as bar:
+        return render.raster_frames(frames, pixels, style, progress=lambda: bar.update(1))
+
+
+@main.group("cache")
+def cache_group() -> None:
+    """Inspect or empty the representation cache."""
+
+
+@cache_group.command("info")
+@click.option("--cache-dir", type=click.Path(path_type=Path), default=None, help="Cache directory.")
+def cache_info(cache_dir: Path | None) -> None:
+    """Where the cache is, and how many entries and bytes it holds."""
+    directory = cache_dir or cache.default_dir()
+    count, size = cache.info(directory)
+    click.echo(f"{directory}: {count} entries, {size} bytes")
+
+
+@cache_group.command("clear")
+@click.option("--cache-dir", type=click.Path(path_type=Path), default=None, help="Cache directory.")
+def cache_clear(cache_dir: Path | None) -> None:
+    """Remove every cache entry."""
+    directory = cache_dir or cache.default_dir()
+    click.echo(f"removed {cache.clear(directory)} entries from {directory}")
+
+
+@main.command()
+@click.argument("frames_file", type=click.Path(path_type=Path))
+@click.argument("reference", type=click.Path(path_type=Path))
+@click.option("--tolerance", type=click.FloatRange(min=0), default=1e-6, show_default=True,
+              help="Largest allowed coordinate difference, relative to the reference's size.")
+def check(frames_file: Path, reference: Path, tolerance: float) -> None:
+    """Compare a frames JSON file with a reference; exit 1 with a summary if they differ."""
+    try:
+        t_a, f_a, _ = jsonio.read_frames(frames_file)
+        t_b, f_b, _ = jsonio.read_frames(reference)
+    except PolymorphError as exc:
+        raise click.ClickException(str(exc)) from None
+    if f_a.shape != f_b.shape:
+        raise click.ClickException(
+            f"{frames_file}: shape {f_a.shape[0]} frames x {f_a.shape[1]} vertices differs from "
+            f"{reference}: {f_b.shape[0]} x {f_b.shape[1]}")
+    scale = float(np.ptp(f_b.reshape(-1, 2), axis=0).max()) or 1.0
+    diff = np.hypot(*(f_a - f_b).reshape(-1, 2).T).reshape(f_a.shape[:2]) / scale
+    t_diff = float(np.abs(t_a - t_b).max()) if len(t_a) else 0.0
+    bad = np.argwhere(diff > tolerance)
+    if len(bad) == 0 and t_diff <= 1e-12:
+        click.echo(f"ok: {len(f_a)} frames within {tolerance:g} (largest {diff.max():.3g})")
+        return
+    per_frame = (diff > tolerance).sum(axis=1)
+    worst = np.unravel_index(np.argmax(diff), diff.shape)
+    lines = [f"{len(bad)} vertices in {int((per_frame > 0).sum())} of {len(f_a)} frames differ by more "
+             f"than {tolerance:g} (relative); largest {diff.max():.3g} at frame {worst[0]}, vertex {worst[1]}"]
+    if t_diff > 1e-12:
+        lines.append(f"t values differ by up to {t_diff:.3g}")
+    for k in np.flatnonzero(per_frame)[:5]:
+        lines.append(f"  frame {k}: {per_frame[k]} vertices, largest {diff[k].max():.3g}")
+    click.echo("\n".join(lines), err=True)
+    sys.exit(1)
 
 
 def _frames_with_progress(prepared: Prepared, times: np.ndarray, quiet: bool) -> np.ndarray:

@@ -31,3 +31,9 @@ def similarity(p: np.ndarray, degrees: float, scale: float, shift=(0.0, 0.0)) ->
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(autouse=True)
+def isolated_cache(tmp_path_factory, monkeypatch):
+    """No test reads or writes the user's representation cache."""
+    monkeypatch.setenv("POLYMORPH_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))

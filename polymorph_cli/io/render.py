@@ -1,0 +1,183 @@
+"""Animated and pictorial outputs: SMIL SVG, GIF/APNG/WebP (Pillow) and contact sheets."""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..types import FloatArray
+
+SUPERSAMPLE = 4
+
+
+@dataclass(frozen=True)
+class Style:
+    fill: str = "#4a7bd0"
+    stroke: str = "#1b2f59"
+    background: str = "white"
+    y_down: bool = False
+
+
+def _fmt(v: float, precision: int) -> str:
+    s = f"{round(float(v), precision) + 0.0:.{precision}f}"
+    return s.rstrip("0").rstrip(".") if "." in s else s
+
+
+def _box(frames: FloatArray) -> tuple[float, float, float, float]:
+    pts = frames.reshape(-1, 2)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.03 * float(max((hi - lo).max(), 1e-12))
+    return float(lo[0] - pad), float(lo[1] - pad), float(hi[0] - lo[0] + 2 * pad), float(hi[1] - lo[1] + 2 * pad)
+
+
+def _path_d(frame: FloatArray, precision: int) -> str:
+    pts = [f"{_fmt(x, precision)} {_fmt(y, precision)}" for x, y in frame]
+    return "M " + " L ".join(pts) + " Z"
+
+
+def _svg_open(frames: FloatArray, precision: int, style: Style, width_px: float = 400.0) -> tuple[str, str]:
+    x0, y0, w, h = _box(frames)
+    if style.y_down:
+        view, transform = (x0, y0, w, h), ""
+    else:
+        view, transform = (x0, -(y0 + h), w, h), ' transform="scale(1,-1)"'
+    vb = " ".join(_fmt(v, precision) for v in view)
+    head = (
+        f'<svg xmlns="http://www.w3.org/2000/svg" version="1.1" width="{_fmt(width_px, 1)}" '
+        f'height="{_fmt(width_px * h / w, 1)}" viewBox="{vb}">\n'
+        f'<rect x="{_fmt(view[0], precision)}" y="{_fmt(view[1], precision)}" width="{_fmt(w, precision)}" '
+        f'height="{_fmt(h, precision)}" fill="{style.background}"/>\n'
+    )
+    return head, transform
+
+
+def smil_svg(
+    frames: FloatArray,
+    duration: float,
+    loop: bool,
+    precision: int = 3,
+    style: Style = Style(),
+) -> str:
+    """One SVG whose path's `d` is animated through all frames (same commands in each)."""
+    head, transform = _svg_open(frames, precision, style)
+    x0, y0, w, h = _box(frames)
+    stroke_w = _fmt(0.004 * max(w, h), precision)
+    values = ";".join(_path_d(f, precision) for f in frames)
+    repeat = "indefinite" if loop else "1"
+    return (
+        head
+        + f'<path d="{_path_d(frames[0], precision)}" fill="{style.fill}" stroke="{style.stroke}" '
+        f'stroke-width="{stroke_w}" stroke-linejoin="round"{transform}>\n'
+        f'<animate attributeName="d" dur="{_fmt(duration, 3)}s" repeatCount="{repeat}" '
+        f'calcMode="linear" fill="freeze" values="{values}"/>\n'
+        "</path>\n</svg>\n"
+    )
+
+
+def sheet_svg(source: FloatArray, target: FloatArray, frames: FloatArray, precision: int = 3,
+              style: Style = Style()) -> str:
+    """Source, target and a row of frames side by side, each in its own cell."""
+    cells = [source, target, *frames]
+    x0, y0, w, h = _box(np.concatenate([c.reshape(-1, 2) for c in cells])[None])
+    gap = 0.1 * w
+    total_w = len(cells) * (w + gap)
+    body = []
+    for k, cell in enumerate(cells):
+        dx = k * (w + gap) - x0
+        moved = cell + [dx, 0.0]
+        fill = "#999999" if k < 2 else style.fill
+        pts = " ".join(f"{_fmt(x, precision)},{_fmt(y, precision)}" for x, y in moved)
+        body.append(f'<polygon points="{pts}" fill="{fill}" stroke="{style.stroke}" '
+                    f'stroke-width="{_fmt(0.006 * w, precision)}" stroke-linejoin="round"/>')
+    if style.y_down:
+        vb, tr = (0.0, y0, total_w, h), ""
+    else:
+        vb, tr = (0.0, -(y0 + h), total_w, h), ' transform="scale(1,-1)"'
+    return (
+        f'<svg xmlns="http://www.w3.org/2000/svg" version="1.1" width="{_fmt(100 * len(cells), 1)}" '
+        f'height="{_fmt(100 * len(cells) * h / total_w, 1)}" viewBox="{" ".join(_fmt(v, precision) for v in vb)}">\n'
+        f'<rect x="{_fmt(vb[0], precision)}" y="{_fmt(vb[1], precision)}" width="{_fmt(vb[2], precision)}" '
+        f'height="{_fmt(vb[3], precision)}" fill="{style.background}"/>\n'
+        f"<g{tr}>\n" + "\n".join(body) + "\n</g>\n</svg>\n"
+    )
+
+
+def _pil():
+    try:
+        from PIL import Image, ImageDraw
+    except ImportError:  # pragma: no cover - Pillow is a dependency
+        raise InputError("raster output needs Pillow (pip install pillow)") from None
+    return Image, ImageDraw
+
+
+def raster_frames(frames, size: tuple[int, int | None], style: Style, progress=None) -> list:
+    """Antialiased (supersampled) Pillow images, one per frame ((F, M, 2) or a list of
+    rings), all in one box."""
+    image_mod, draw_mod = _pil()
+    x0, y0, w, h = _box(np.concatenate([np.asarray(f).reshape(-1, 2) for f in frames])[None])
+    width = int(size[0])
+    height = int(size[1]) if size[1] else max(1, int(round(width * h / w)))
+    scale = min(width / w, height / h) * SUPERSAMPLE
+    ox = (width * SUPERSAMPLE - w * scale) / 2
+    oy = (height * SUPERSAMPLE - h * scale) / 2
+    big = (width * SUPERSAMPLE, height * SUPERSAMPLE)
+    line = max(1, int(round(0.004 * max(big))))
+    images = []
+    try:
+        for frame in frames:
+            px = (frame[:, 0] - x0) * scale + ox
+            py = (frame[:, 1] - y0) * scale + oy
+            if not style.y_down:
+                py = big[1] - py
+            img = image_mod.new("RGB", big, style.background)
+            draw_mod.Draw(img).polygon(list(zip(px.tolist(), py.tolist())), fill=style.fill,
+                                       outline=style.stroke, width=line)
+            images.append(img.resize((width, height), image_mod.Resampling.LANCZOS))
+            if progress:
+                progress()
+    except ValueError as exc:
+        raise InputError(f"bad colour: {exc}") from None
+    return images
+
+
+def encode_animation(images: list, fmt: str, fps: float, loop: bool) -> bytes:
+    """GIF, APNG or WebP bytes (deterministic: no timestamps, fixed encoder settings)."""
+    buf = io.BytesIO()
+    duration = int(round(1000.0 / fps))
+    first, rest = images[0], images[1:]
+    if fmt == "gif":
+        kwargs = {"loop": 0} if loop else {}
+        first.save(buf, format="GIF", save_all=True, append_images=rest, duration=duration,
+                   disposal=2, optimize=False, **kwargs)
+    elif fmt == "apng":
+        first.save(buf, format="PNG", save_all=True, append_images=rest, duration=duration,
+                   loop=0 if loop else 1)
+    elif fmt == "webp":
+        first.save(buf, format="WEBP", save_all=True, append_images=rest, duration=duration,
+                   loop=0 if loop else 1, lossless=True, method=4)
+    else:  # pragma: no cover - the CLI restricts the choice
+        raise InputError(f"unknown animation format {fmt!r}")
+    return buf.getvalue()
+
+
+def png_bytes(image) -> bytes:
+    buf = io.BytesIO()
+    image.save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def sheet_png(source: FloatArray, target: FloatArray, frames: FloatArray, style: Style,
+              cell: int = 160) -> bytes:
+    """The contact sheet as a PNG: source and target (grey), then the frames."""
+    image_mod, _ = _pil()
+    grey = Style(fill="#999999", stroke=style.stroke, background=style.background, y_down=style.y_down)
+    cells = [source, target, *frames]
+    ends = raster_frames(cells, (cell, cell), grey)[:2]
+    middle = raster_frames(cells, (cell, cell), style)[2:]
+    sheet = image_mod.new("RGB", (cell * len(cells), cell), style.background)
+    for k, img in enumerate(ends + middle):
+        sheet.paste(img, (k * cell, 0))
+    return png_bytes(sheet)
