@@ -5,6 +5,41 @@ import numpy as np
 import pytest
 
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"
+GOLDEN = Path(__file__).resolve().parent / "golden"
+
+
+def pytest_addoption(parser):
+    parser.addoption("--update-golden", action="store_true",
+                     help="rewrite the golden files in tests/golden from the current output")
+
+
+class GoldenMismatch(AssertionError):
+    pass
+
+
+def compare_golden(name: str, data: bytes, update: bool) -> None:
+    """Byte-for-byte comparison with tests/golden/NAME (rewritten with --update-golden)."""
+    path = GOLDEN / name
+    if update:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+        return
+    if not path.exists():
+        raise GoldenMismatch(f"{path} is missing; run pytest --update-golden (or make golden)")
+    want = path.read_bytes()
+    if want != data:
+        at = next((k for k, (a, b) in enumerate(zip(want, data)) if a != b), min(len(want), len(data)))
+        raise GoldenMismatch(
+            f"{name} differs from the golden file at byte {at} "
+            f"(golden {len(want)} bytes, got {len(data)}); refresh with pytest --update-golden "
+            "if the change is intended"
+        )
+
+
+@pytest.fixture
+def golden(request):
+    update = request.config.getoption("--update-golden")
+    return lambda name, data: compare_golden(name, data, update)
 
 
 def load_sample(name: str) -> dict:

@@ -42,6 +42,7 @@ SHAPES = {
 }
 SKIP = {"defs", "clipPath", "mask", "symbol", "marker", "pattern", "metadata", "title", "desc"}
 MAX_PIECES = 1000  # per curve segment
+_PATH_JUNK = re.compile(r"[^\sMmZzLlHhVvCcSsQqTtAa0-9eE.,+\-]")
 
 
 @dataclass
@@ -96,6 +97,9 @@ def _is_closed(tag: str, d: str) -> bool:
 def _flatten(d: str, tolerance: float, where: str) -> list[np.ndarray]:
     """Closed sub-paths as (k, 2) vertex arrays: every on-curve point, curves subdivided
     so the chord stays within `tolerance`, straight segments left whole."""
+    bad = _PATH_JUNK.search(d)
+    if bad:
+        raise InputError(f"{where}: unparsable path data (unexpected {bad.group()!r} at {bad.start()})")
     try:
         parsed = parse_path(d)
     except Exception as exc:

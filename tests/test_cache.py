@@ -1,0 +1,68 @@
+import numpy as np
+from click.testing import CliRunner
+
+from polymorph_cli import MorphParams
+from polymorph_cli.cache import RepresentationCache, entry_key, info
+from polymorph_cli.cli import main
+from polymorph_cli.core.pipeline import represent
+from tests.conftest import SAMPLES, star_polygon
+
+CASE = str(SAMPLES / "S-to-2.json")
+
+
+def test_second_run_hits_and_gives_the_same_representation(tmp_path, rng):
+    p = star_polygon(rng, 200)
+    store = RepresentationCache(tmp_path)
+    first = store.represent(p, MorphParams())
+    again = RepresentationCache(tmp_path).represent(p, MorphParams())
+    direct = represent(p, MorphParams())
+    assert store.misses == 1
+    np.testing.assert_array_equal(again.vectors, direct.vectors)
+    np.testing.assert_array_equal(again.inward, first.inward)
+    assert again.steps == direct.steps and again.centroid == direct.centroid
+
+
+def test_key_covers_vertices_and_parameters(rng):
+    p = star_polygon(rng, 50)
+    base = entry_key(p, MorphParams())
+    assert entry_key(p, MorphParams(max_levels=7)) != base
+    assert entry_key(p, MorphParams(scheme="explicit")) != base
+    q = p.copy()
+    q[3, 0] = np.nextafter(q[3, 0], 9.0)
+    assert entry_key(q, MorphParams()) != base
+
+
+def test_corrupt_or_truncated_entries_are_reported_and_recomputed(tmp_path, rng):
+    p = star_polygon(rng, 100)
+    RepresentationCache(tmp_path).represent(p, MorphParams())
+    (entry,) = tmp_path.glob("*.rep.npz")
+    data = entry.read_bytes()
+    for damaged in (data[: len(data) // 2], data[:200] + bytes([data[200] ^ 0xFF]) + data[201:]):
+        entry.write_bytes(damaged)
+        warnings = []
+        store = RepresentationCache(tmp_path, warnings.append)
+        rep = store.represent(p, MorphParams())
+        assert store.misses == 1 and len(warnings) == 1 and "corrupt" in warnings[0]
+        np.testing.assert_array_equal(rep.vectors, represent(p, MorphParams()).vectors)
+        assert entry.read_bytes() == data  # rewritten whole
+
+
+def test_cli_uses_the_cache_and_reports_it(tmp_path):
+    runner = CliRunner()
+    args = ["morph", CASE, "-v", "--cache-dir", str(tmp_path), "-o", str(tmp_path / "a.json")]
+    first = runner.invoke(main, args)
+    second = runner.invoke(main, args)
+    assert "0 hits, 2 misses" in first.output and "2 hits, 0 misses" in second.output
+    assert info(tmp_path)[0] == 2
+    res = runner.invoke(main, ["cache", "info", "--cache-dir", str(tmp_path)])
+    assert "2 entries" in res.output
+    res = runner.invoke(main, ["cache", "clear", "--cache-dir", str(tmp_path)])
+    assert "removed 2 entries" in res.output and info(tmp_path)[0] == 0
+    runner.invoke(main, [*args, "--no-cache"])
+    assert info(tmp_path)[0] == 0
+
+
+def test_cache_dir_from_environment(tmp_path, monkeypatch):
+    monkeypatch.setenv("POLYMORPH_CACHE_DIR", str(tmp_path / "env-cache"))
+    CliRunner().invoke(main, ["morph", CASE, "-o", str(tmp_path / "a.json")])
+    assert info(tmp_path / "env-cache")[0] == 2

@@ -1,0 +1,129 @@
+import io
+import json
+import re
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from PIL import Image
+
+from polymorph_cli.cli import main
+from tests.conftest import SAMPLES, GoldenMismatch, compare_golden
+
+CASE = str(SAMPLES / "star-to-cross.json")
+
+
+def run(*args):
+    return CliRunner().invoke(main, list(args), catch_exceptions=False)
+
+
+GOLDEN_RUNS = [
+    ("star-to-cross.json", ["--frames", "5", "--precision", "4"], "json"),
+    ("star-to-cross.smil.svg", ["--frames", "5", "--precision", "3", "--format", "smil"], "smil"),
+    ("S-to-2.frame-002.svg", ["--frames", "5", "--precision", "3", "--format", "svg"], "svg"),
+    ("comb-hand-svg.json", ["--frames", "3", "--precision", "4"], "svgin"),
+]
+
+
+@pytest.mark.parametrize("name, args, kind", GOLDEN_RUNS, ids=[g[0] for g in GOLDEN_RUNS])
+def test_golden_outputs(tmp_path, golden, name, args, kind):
+    if kind == "svg":
+        out = tmp_path / "frames"
+        assert run("morph", str(SAMPLES / "S-to-2.json"), *args, "-o", str(out)).exit_code == 0
+        data = (out / "frame-002.svg").read_bytes()
+    elif kind == "svgin":
+        out = tmp_path / "o.json"
+        res = run("morph", str(SAMPLES / "svg" / "comb.svg"), str(SAMPLES / "svg" / "hand.svg"),
+                  "--source-id", "comb", *args, "-o", str(out))
+        assert res.exit_code == 0, res.output
+        data = out.read_bytes()
+    else:
+        out = tmp_path / "o"
+        assert run("morph", CASE, *args, "-o", str(out)).exit_code == 0
+        data = out.read_bytes()
+    golden(name, data)
+
+
+def test_a_golden_mismatch_fails(tmp_path):
+    good = (SAMPLES.parent / "tests" / "golden" / "star-to-cross.json").read_bytes()
+    with pytest.raises(GoldenMismatch, match="differs from the golden file at byte"):
+        compare_golden("star-to-cross.json", good.replace(b"0.0", b"0.1", 1), update=False)
+
+
+def test_smil_has_the_same_commands_in_every_value(tmp_path):
+    out = tmp_path / "a.svg"
+    run("morph", CASE, "--format", "smil", "--frames", "7", "--duration", "3", "--no-loop", "-o", str(out))
+    text = out.read_text()
+    values = re.search(r'values="([^"]*)"', text).group(1).split(";")
+    assert len(values) == 7
+    shapes = {re.sub(r"[-0-9.]+", "#", v) for v in values}
+    assert len(shapes) == 1
+    assert 'dur="3s"' in text and 'repeatCount="1"' in text
+
+
+def test_pingpong_runs_back(tmp_path):
+    out = tmp_path / "a.svg"
+    run("morph", CASE, "--format", "smil", "--frames", "5", "--pingpong", "-o", str(out))
+    values = re.search(r'values="([^"]*)"', out.read_text()).group(1).split(";")
+    assert len(values) == 8 and values[1] == values[-1]
+
+
+def test_in_out_easing_spaces_t_with_smoothstep(tmp_path):
+    res = run("morph", CASE, "--frames", "5", "--ease", "in-out")
+    t = json.loads(res.stdout)["t"]
+    assert t == pytest.approx([0, 0.15625, 0.5, 0.84375, 1])
+
+
+@pytest.mark.parametrize("fmt, pil_format", [("gif", "GIF"), ("apng", "PNG"), ("webp", "WEBP")])
+def test_raster_animations_are_decodable_and_deterministic(tmp_path, fmt, pil_format):
+    a, b = tmp_path / f"a.{fmt}", tmp_path / f"b.{fmt}"
+    for out in (a, b):
+        res = run("morph", CASE, "--format", fmt, "--frames", "6", "--size", "120x80", "--fps", "10",
+                  "--fill", "orange", "-o", str(out))
+        assert res.exit_code == 0, res.output
+    assert a.read_bytes() == b.read_bytes()
+    img = Image.open(io.BytesIO(a.read_bytes()))
+    assert img.format == pil_format and img.size == (120, 80)
+    assert getattr(img, "n_frames", 1) == 6
+
+
+def test_raster_is_antialiased(tmp_path):
+    out = tmp_path / "a.png"
+    run("morph", CASE, "--format", "apng", "--frames", "2", "--size", "100", "--stroke", "#4a7bd0", "-o", str(out))
+    img = np.asarray(Image.open(out).convert("RGB"))
+    colours = {tuple(c) for c in img.reshape(-1, 3)}
+    assert len(colours) > 10  # edge pixels blend fill and background
+
+
+def test_sheet_writes_svg_and_png(tmp_path):
+    out = tmp_path / "sheet.svg"
+    res = run("morph", CASE, "--format", "sheet", "-o", str(out))
+    assert res.exit_code == 0
+    assert out.read_text().count("<polygon") == 7  # source, target, five frames
+    assert Image.open(tmp_path / "sheet.png").size[0] == 7 * 160
+
+
+def test_bad_colour_is_one_line(tmp_path):
+    res = CliRunner().invoke(main, ["morph", CASE, "--format", "gif", "--fill", "notacolour",
+                                    "-o", str(tmp_path / "a.gif")])
+    assert res.exit_code == 1 and "colour" in res.output
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unknown_format_is_a_usage_error():
+    res = CliRunner().invoke(main, ["morph", CASE, "--format", "mp4"])
+    assert res.exit_code == 2 and "mp4" in res.output
+
+
+def test_check_passes_and_fails_with_a_summary(tmp_path):
+    ref = tmp_path / "ref.json"
+    run("morph", CASE, "--frames", "4", "-o", str(ref))
+    assert run("check", str(ref), str(ref)).exit_code == 0
+    doc = json.loads(ref.read_text())
+    doc["frames"][2][3][0] += 1.0
+    moved = tmp_path / "moved.json"
+    moved.write_text(json.dumps(doc))
+    res = CliRunner().invoke(main, ["check", str(moved), str(ref)])
+    assert res.exit_code == 1
+    assert "1 vertices in 1 of 4 frames" in res.output and "frame 2, vertex 3" in res.output
+    assert CliRunner().invoke(main, ["check", str(moved), str(ref), "--tolerance", "0.1"]).exit_code == 0
