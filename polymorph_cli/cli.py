@@ -9,14 +9,12 @@ from pathlib import Path
 import click
 import numpy as np
 
-from . import __version__
-from . import cache
+from . import __version__, cache
 from .core.pipeline import Prepared, prepare, represent
 from .errors import PolymorphError
 from .io import atomic, jsonio
 from .io import inputs as inputs_io
 from .io import render
-from .io.svgframes import frame_svgs
 from .types import SCHEMES, MorphParams
 
 FORMATS = ("json", "svg", "smil", "gif", "apng", "webp", "sheet")
@@ -167,6 +165,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
                 return
             atomic.write_text(output, text)
         elif fmt == "svg":
+            from .io.svgframes import frame_svgs  # svgwrite only when it is needed
+
             output = output or Path(f"{stem}-frames")
             digits = max(3, len(str(frame_count - 1)))
             svgs = frame_svgs(frames, precision=precision, fill=fill, stroke=stroke, y_down=loaded.y_down)

@@ -7,7 +7,6 @@ from pathlib import Path
 
 from ..errors import InputError
 from . import jsonio
-from .svgin import read_svg
 
 
 @dataclass
@@ -41,6 +40,8 @@ def load(
     warnings: list[str] = []
     for path, element_id in zip(paths, (source_id, target_id)):
         if _is_svg(path):
+            from .svgin import read_svg  # svgpathtools is slow to import; only for SVG
+
             shape = read_svg(path, element_id, tolerance)
             shapes.append(shape.vertices.tolist())
             labels.append(shape.labels)

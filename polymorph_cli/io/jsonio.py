@@ -79,17 +79,28 @@ def rounded(a: FloatArray, precision: int) -> list:
     return (np.round(np.asarray(a, dtype=np.float64), precision) + 0.0).tolist()
 
 
+def format_frames(frames: FloatArray, precision: int) -> str:
+    """(F, M, 2) frames as a JSON array with exactly `precision` decimals per number.
+
+    One %-format per frame keeps this fast for large frames; rounding first (and adding
+    0.0, which turns -0.0 into 0.0) makes the text the same on every machine."""
+    frames = np.round(np.asarray(frames, dtype=np.float64), precision) + 0.0
+    num = f"%.{precision}f"
+    row = "[" + ",".join([f"[{num},{num}]"] * frames.shape[1]) + "]"
+    return "[" + ",".join(row % tuple(f.ravel()) for f in frames) + "]"
+
+
 def frames_document(
     times: FloatArray, frames: FloatArray, precision: int, extra: dict[str, Any]
 ) -> str:
-    doc = {
+    head = {
         "format": FRAMES_FORMAT,
         "version": FRAMES_VERSION,
         **extra,
         "t": rounded(times, 12),
-        "frames": rounded(frames, precision),
     }
-    return json.dumps(doc, separators=(",", ":")) + "\n"
+    text = json.dumps(head, separators=(",", ":"))
+    return text[:-1] + ',"frames":' + format_frames(frames, precision) + "}\n"
 
 
 def read_frames(path: Path) -> tuple[FloatArray, FloatArray, dict[str, Any]]:

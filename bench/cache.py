@@ -1,0 +1,63 @@
+"""A rerun on a large pair with a warm representation cache against a cold one.
+
+    python bench/cache.py [--n 20000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from speed import blob, flower  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=20000)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        case = Path(tmp) / "case.json"
+        case.write_text(json.dumps({"source": flower(args.n).tolist(), "target": blob(args.n).tolist(),
+                                    "correspondence": [[0, 0]]}))
+        cache = Path(tmp) / "cache"
+        cmd = [sys.executable, "-m", "polymorph_cli", "morph", str(case), "-q", "--cache-dir", str(cache),
+               "-o", str(Path(tmp) / "out.json")]
+        cold, warm = [], []
+        for _ in range(args.repeat):
+            subprocess.run([sys.executable, "-m", "polymorph_cli", "cache", "clear", "--cache-dir", str(cache)],
+                           check=True, capture_output=True)
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True)
+            cold.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True)
+            warm.append(time.perf_counter() - t0)
+        # In process: stages 1-3 alone.
+        from polymorph_cli import MorphParams, prepare
+        from polymorph_cli.cache import RepresentationCache, clear
+
+        p, q = flower(args.n), blob(args.n)
+        cold_p, warm_p = [], []
+        for _ in range(args.repeat):
+            clear(cache)
+            t0 = time.perf_counter()
+            prepare(p, q, [[0, 0]], MorphParams(), represent_fn=RepresentationCache(cache).represent)
+            cold_p.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            prepare(p, q, [[0, 0]], MorphParams(), represent_fn=RepresentationCache(cache).represent)
+            warm_p.append(time.perf_counter() - t0)
+        print(f"n = {args.n}: prepare, cold cache {min(cold_p) * 1e3:.0f} ms, "
+              f"warm cache {min(warm_p) * 1e3:.0f} ms, ratio {min(cold_p) / min(warm_p):.2f}")
+        print(f"n = {args.n}: whole command, cold cache {min(cold) * 1e3:.0f} ms, "
+              f"warm cache {min(warm) * 1e3:.0f} ms, ratio {min(cold) / min(warm):.2f}")
+
+
+if __name__ == "__main__":
+    main()
