@@ -110,3 +110,30 @@ def test_core_imports_no_cli_or_svg_modules():
     )
     # The package root re-exports the API only, so importing it must stay light too.
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+@pytest.mark.parametrize(
+    "svg_body, extra, message",
+    [
+        ('<rect id="a" width="5" height="5"/>', ["--source-id", "nope"], "no shape with id 'nope'"),
+        ('<path d="M0 0 L5 0"/>', [], "no closed shape"),
+        ('<path d="M0 0 L5 0 L 5 5 # Z"/>', [], "unparsable path"),
+    ],
+)
+def test_bad_svg_input_is_one_line(tmp_path, svg_body, extra, message):
+    bad = tmp_path / "bad.svg"
+    bad.write_text(f'<svg xmlns="http://www.w3.org/2000/svg">{svg_body}</svg>')
+    out = tmp_path / "out.json"
+    result = CliRunner().invoke(main, ["morph", str(bad), str(SAMPLES / "svg" / "blob.svg"), *extra,
+                                       "-o", str(out)])
+    assert result.exit_code == 1
+    assert message in result.output and str(bad) in result.output
+    assert len(result.output.strip().splitlines()) == 1 and "Traceback" not in result.output
+    assert not out.exists()
+
+
+def test_unwritable_output_file(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    result = CliRunner().invoke(main, ["morph", CASE, "-o", str(blocker / "out.json")])
+    assert result.exit_code == 1 and "cannot write" in result.output
