@@ -18,6 +18,8 @@ BoolArray = npt.NDArray[np.bool_]
 
 SCHEMES = ("implicit", "explicit")
 Scheme = Literal["implicit", "explicit"]
+METHODS = ("gg", "linear", "intrinsic")
+Method = Literal["gg", "linear", "intrinsic"]
 
 #: Bumped whenever a change alters representations, so caches keyed on it go stale.
 ALGORITHM_VERSION = 1
@@ -27,6 +29,9 @@ ALGORITHM_VERSION = 1
 class MorphParams:
     """Every parameter that changes a morph.
 
+    method:
+        ``"gg"``: the paper's multiresolution morph; ``"linear"``: vertex interpolation and
+        ``"intrinsic"``: Sederberg et al. 1993, both on the same full correspondence.
     scheme:
         ``"implicit"`` (default): semi-implicit curvature flow with time steps growing
         geometrically from the finest scale. ``"explicit"``: the paper's explicit scheme,
@@ -46,6 +51,7 @@ class MorphParams:
         The paper's in/out heuristic; off interpolates every vector pair by rotation.
     """
 
+    method: Method = "gg"
     scheme: Scheme = "implicit"
     max_levels: int = 32
     first_step: float = 0.25
@@ -55,6 +61,8 @@ class MorphParams:
     use_in_out: bool = True
 
     def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise InputError(f"unknown method {self.method!r}; choose one of {', '.join(METHODS)}")
         if self.scheme not in SCHEMES:
             raise InputError(f"unknown scheme {self.scheme!r}; choose one of {', '.join(SCHEMES)}")
         if not (isinstance(self.max_levels, int) and self.max_levels >= 1):

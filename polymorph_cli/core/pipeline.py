@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import CorrespondenceError, InputError
 from ..types import FloatArray, IntArray, MorphParams
-from . import correspondence, evolution, representation
+from . import baselines, correspondence, evolution, representation
 from .interpolate import Interpolator, make_interpolator
 from .reconstruct import reconstruct, reconstruct_even
 from .representation import Representation
@@ -45,7 +45,9 @@ class Prepared:
     steps_target: int
     start: correspondence.StartChoice | None
     interpolator: Interpolator
+    ends: tuple[FloatArray, FloatArray]  # source and target vertices in output order
     _output_order: IntArray
+    _intrinsic: baselines.Intrinsic | None = None
 
     @property
     def depth(self) -> int:
@@ -58,6 +60,10 @@ class Prepared:
 
     def frame(self, t: float) -> FloatArray:
         """(M, 2) intermediate polygon at time t in [0, 1]."""
+        if self.params.method == "linear":
+            return baselines.linear(*self.ends, t)
+        if self._intrinsic is not None:
+            return self._intrinsic(t)
         return reconstruct(self.interpolator, t)[self._output_order]
 
     def frames(self, times: Sequence[float] | FloatArray) -> FloatArray:
@@ -73,7 +79,7 @@ class Prepared:
         cheaper incremental path."""
         times = np.asarray(times, dtype=np.float64).reshape(-1)
         steps = np.diff(times)
-        if len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
+        if self.params.method == "gg" and len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
             for poly in reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times)):
                 yield poly[self._output_order]
         else:
@@ -144,6 +150,8 @@ def prepare(
     interp = make_interpolator(r0, r1, use_in_out=params.use_in_out)
     m = len(src)
     order = (-np.arange(m)) % m if p.reversed else np.arange(m)
+    source_pts = np.asarray(source, dtype=np.float64)[p.input_index[src][order]]
+    target_pts = np.asarray(target, dtype=np.float64)[q.input_index[tgt][order]]
     return Prepared(
         params=params,
         source=p,
@@ -156,7 +164,9 @@ def prepare(
         steps_target=rep_q.steps,
         start=start,
         interpolator=interp,
+        ends=(source_pts, target_pts),
         _output_order=order,
+        _intrinsic=baselines.Intrinsic(source_pts, target_pts) if params.method == "intrinsic" else None,
     )
 
 

@@ -1,0 +1,131 @@
+"""Quality figures of a frame sequence. Every figure is relative, so scale does not matter.
+
+frames : (F, M, 2) with times t : (F,), vertex k of every frame joining source vertex
+source_index[k] to target vertex target_index[k].
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ..types import FloatArray, IntArray
+from . import geometry
+
+
+@dataclass
+class Score:
+    """See `score` for the definition of each figure."""
+
+    frames: int
+    self_intersecting_frames: int
+    crossings: list[dict] = field(default_factory=list)
+    area_deviation: float = 0.0
+    min_area_ratio: float = 1.0
+    endpoint_error: float | None = None
+    pair_error: float | None = None
+    similarity_residual: float | None = None
+    smoothness: float = 0.0
+    distortion: float = 0.0
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def frame_crossings(frame: FloatArray) -> IntArray:
+    """Edge pairs that meet in a frame, as frame edge indices (edge k joins vertex k and k+1),
+    after dropping repeated vertices (duplicates coincide at the ends of a morph)."""
+    gap = np.hypot(*(frame - np.roll(frame, 1, axis=0)).T)
+    keep = np.flatnonzero(gap > 1e-12 * geometry.diameter_bound(frame))
+    if len(keep) < 3:
+        return np.array([[0, 0]])
+    hits = geometry.crossing_edges(frame[keep])
+    # Edge j of the reduced ring runs from keep[j] to the vertex before keep[j + 1]: name it
+    # by its first frame vertex.
+    return keep[hits] if len(hits) else hits
+
+
+def _similarity_fit(a: FloatArray, b: FloatArray) -> float:
+    """Residual of the best similarity a -> b, relative to b's size."""
+    za = a[:, 0] + 1j * a[:, 1]
+    zb = b[:, 0] + 1j * b[:, 1]
+    za, zb = za - za.mean(), zb - zb.mean()
+    denom = np.vdot(za, za)
+    if abs(denom) == 0:
+        return float("inf")
+    s = np.vdot(za, zb) / denom
+    return float(np.abs(zb - s * za).max() / max(np.abs(zb).max(), 1e-300))
+
+
+def score(
+    times: FloatArray,
+    frames: FloatArray,
+    source: FloatArray | None = None,
+    target: FloatArray | None = None,
+    source_index: IntArray | None = None,
+    target_index: IntArray | None = None,
+    pairs: list[tuple[int, int, int]] | None = None,
+    max_crossings: int = 20,
+) -> Score:
+    """Figures for a morph.
+
+    - self-intersecting frames: frames in which two non-adjacent edges meet (grid-accelerated
+      segment tests), with the first `max_crossings` (frame, edge, edge) listed;
+    - area deviation: max over t of |A(t) - ((1-t) A0 + t A1)| / max(A0, A1), A the enclosed
+      (signed, source orientation) area; min area ratio: min A(t) / min(A0, A1);
+    - endpoint error: largest distance of a vertex of the first (last) frame from its source
+      (target) vertex, relative to the bounding-box diagonal;
+    - pair error: the same at t = 1 for the given pairs (source, target, frame vertex);
+    - similarity residual: when the target is a similarity of the source under the
+      correspondence, the largest residual of the best similarity fit of any frame;
+    - smoothness: largest second difference of a vertex trajectory over consecutive frames,
+      relative to the diagonal;
+    - distortion: largest |L(t) - ((1-t) L0 + t L1)| over edges and frames, relative to the
+      mean edge length of the two ends.
+    """
+    times = np.asarray(times, dtype=np.float64)
+    frames = np.asarray(frames, dtype=np.float64)
+    f_count = len(frames)
+    crossings: list[dict] = []
+    bad = 0
+    for k, frame in enumerate(frames):
+        hits = frame_crossings(frame)
+        if len(hits):
+            bad += 1
+            for i, j in hits[: max(0, max_crossings - len(crossings))]:
+                crossings.append({"frame": k, "edges": [int(i), int(j)]})
+    sign = 1.0 if geometry.signed_area(frames[0]) >= 0 else -1.0
+    areas = np.array([sign * geometry.signed_area(f) for f in frames])
+    a0, a1 = areas[0], areas[-1]
+    linear = (1 - times) * a0 + times * a1
+    diag = max(geometry.diameter_bound(frames.reshape(-1, 2)), 1e-300)
+    result = Score(
+        frames=f_count,
+        self_intersecting_frames=bad,
+        crossings=crossings,
+        area_deviation=float(np.abs(areas - linear).max() / max(abs(a0), abs(a1), 1e-300)),
+        min_area_ratio=float(areas.min() / max(min(abs(a0), abs(a1)), 1e-300)),
+    )
+    if f_count >= 3:
+        second = frames[2:] - 2 * frames[1:-1] + frames[:-2]
+        result.smoothness = float(np.hypot(second[..., 0], second[..., 1]).max() / diag)
+    lengths = np.hypot(*(np.roll(frames, -1, axis=1) - frames).transpose(2, 0, 1))
+    lin_len = (1 - times)[:, None] * lengths[0] + times[:, None] * lengths[-1]
+    mean_edge = max(float(0.5 * (lengths[0].mean() + lengths[-1].mean())), 1e-300)
+    result.distortion = float(np.abs(lengths - lin_len).max() / mean_edge)
+    if source is not None and target is not None and source_index is not None and target_index is not None:
+        src, tgt = np.asarray(source, float), np.asarray(target, float)
+        d_src = max(geometry.diameter_bound(src), 1e-300)
+        d_tgt = max(geometry.diameter_bound(tgt), 1e-300)
+        e0 = np.hypot(*(frames[0] - src[source_index]).T).max() / d_src
+        e1 = np.hypot(*(frames[-1] - tgt[target_index]).T).max() / d_tgt
+        result.endpoint_error = float(max(e0, e1))
+        if pairs:
+            result.pair_error = float(max(
+                np.hypot(*(frames[-1][k] - tgt[j])) / d_tgt for _, j, k in pairs
+            ))
+        if _similarity_fit(src[source_index], tgt[target_index]) < 1e-9:
+            ref = src[source_index]
+            result.similarity_residual = float(max(_similarity_fit(ref, f) for f in frames))
+    return result
