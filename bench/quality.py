@@ -26,7 +26,14 @@ from polymorph_cli.io import render
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = ROOT / "samples"
 NODE_DIR = Path(__file__).resolve().parent / ".node"
-METHODS = ("gg", "linear", "intrinsic")
+#: name -> parameters; gg is the default, gg-plain the paper's method as printed.
+VARIANTS = {
+    "gg": {},
+    "gg-plain": {"untangle": False, "area": "free"},
+    "gg-area": {"area": "linear"},
+    "linear": {"method": "linear", "untangle": False, "area": "free"},
+    "intrinsic": {"method": "intrinsic", "untangle": False, "area": "free"},
+}
 TIMES = np.linspace(0.0, 1.0, 21)
 SHOWN = (5, 10, 15)  # t = 0.25, 0.5, 0.75
 
@@ -59,8 +66,8 @@ process.stdout.write(JSON.stringify(data.t.map(t => f(t))));
     return np.array(frames, dtype=float)
 
 
-def run_sample(case: dict, method: str, base: MorphParams) -> tuple[np.ndarray, dict]:
-    params = MorphParams(**{**base.as_dict(), "method": method})
+def run_sample(case: dict, variant: str, base: MorphParams) -> tuple[np.ndarray, dict]:
+    params = MorphParams(**{**base.as_dict(), **VARIANTS[variant]})
     pr = prepare(case["source"], case["target"], case.get("correspondence"), params)
     frames = pr.frames(TIMES)
     m = len(frames[0])
@@ -108,7 +115,7 @@ def main() -> None:
     for path in sorted(SAMPLES.glob("*.json")):
         case = json.loads(path.read_text())
         rows = {}
-        for method in METHODS:
+        for method in VARIANTS:
             frames, figures = run_sample(case, method, base)
             rows[method] = frames
             totals[method] = totals.get(method, 0) + figures["self_intersecting_frames"]

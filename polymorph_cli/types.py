@@ -20,6 +20,8 @@ SCHEMES = ("implicit", "explicit")
 Scheme = Literal["implicit", "explicit"]
 METHODS = ("gg", "linear", "intrinsic")
 Method = Literal["gg", "linear", "intrinsic"]
+AREAS = ("free", "linear")
+Area = Literal["free", "linear"]
 
 #: Bumped whenever a change alters representations, so caches keyed on it go stale.
 ALGORITHM_VERSION = 1
@@ -49,6 +51,12 @@ class MorphParams:
         Vertices closer than this many mean edge lengths are merged during evolution.
     use_in_out:
         The paper's in/out heuristic; off interpolates every vector pair by rotation.
+    area:
+        ``"free"``: areas as the method gives them; ``"linear"``: every frame scaled about
+        its centroid so its area is the linear interpolation of the end areas.
+    untangle:
+        Smooth a self-intersecting frame by the fewest curvature-flow steps that make it
+        simple (see core.schedule).
     """
 
     method: Method = "gg"
@@ -59,10 +67,14 @@ class MorphParams:
     max_steps: int = 20000
     merge_distance: float = 1e-3
     use_in_out: bool = True
+    area: Area = "linear"
+    untangle: bool = True
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise InputError(f"unknown method {self.method!r}; choose one of {', '.join(METHODS)}")
+        if self.area not in AREAS:
+            raise InputError(f"unknown area schedule {self.area!r}; choose one of {', '.join(AREAS)}")
         if self.scheme not in SCHEMES:
             raise InputError(f"unknown scheme {self.scheme!r}; choose one of {', '.join(SCHEMES)}")
         if not (isinstance(self.max_levels, int) and self.max_levels >= 1):

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import CorrespondenceError, InputError
 from ..types import FloatArray, IntArray, MorphParams
-from . import baselines, correspondence, evolution, representation
+from . import baselines, correspondence, evolution, geometry, representation, schedule
 from .interpolate import Interpolator, make_interpolator
 from .reconstruct import reconstruct, reconstruct_even
 from .representation import Representation
@@ -61,10 +61,24 @@ class Prepared:
     def frame(self, t: float) -> FloatArray:
         """(M, 2) intermediate polygon at time t in [0, 1]."""
         if self.params.method == "linear":
-            return baselines.linear(*self.ends, t)
-        if self._intrinsic is not None:
-            return self._intrinsic(t)
-        return reconstruct(self.interpolator, t)[self._output_order]
+            raw = baselines.linear(*self.ends, t)
+        elif self._intrinsic is not None:
+            raw = self._intrinsic(t)
+        else:
+            raw = reconstruct(self.interpolator, t)[self._output_order]
+        return self._finish(raw, t)
+
+    def _finish(self, frame: FloatArray, t: float) -> FloatArray:
+        """The optional per-frame corrections of core.schedule (never at the ends)."""
+        if not 0.0 < t < 1.0:
+            return frame
+        if self.params.untangle:
+            frame, _ = schedule.untangle(frame)
+        if self.params.area == "linear":  # after untangling, which shrinks a little
+            a0, a1 = (geometry.signed_area(e) for e in self.ends)
+            sign = 1.0 if a0 > 0 else -1.0
+            frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
+        return frame
 
     def frames(self, times: Sequence[float] | FloatArray) -> FloatArray:
         """(F, M, 2) intermediate polygons."""
@@ -80,8 +94,9 @@ class Prepared:
         times = np.asarray(times, dtype=np.float64).reshape(-1)
         steps = np.diff(times)
         if self.params.method == "gg" and len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
-            for poly in reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times)):
-                yield poly[self._output_order]
+            polys = reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times))
+            for t, poly in zip(times, polys):
+                yield self._finish(poly[self._output_order], float(t))
         else:
             for t in times:
                 yield self.frame(float(t))

@@ -64,10 +64,14 @@ def test_frames_of_a_similar_pair_are_similar(degrees, scale, with_pairs):
         assert len(frame) == n
         start = int(prepared.source_index[0])
         assert _similarity_residual(frame, np.roll(p, -start, axis=0)) <= 1e-9
-    # Sizes follow (1 - t) + t s: linear vertex interpolation shrinks a turned copy instead
-    # (to |0.5 + 0.5 s e^(i 170 deg)| ~ 0.1 at t = 0.5 for 170 degrees).
-    size = np.array([np.hypot(*(f - f.mean(axis=0)).T).max() for f in frames])
+    # Areas follow (1 - t) + t s^2 (the default area schedule), and without the schedule the
+    # paper's sizes follow (1 - t) + t s: linear vertex interpolation shrinks a turned copy
+    # instead (to |0.5 + 0.5 s e^(i 170 deg)| ~ 0.1 at t = 0.5 for 170 degrees).
     t = np.linspace(0, 1, 11)
+    size = np.array([np.hypot(*(f - f.mean(axis=0)).T).max() for f in frames])
+    np.testing.assert_allclose((size / size[0]) ** 2, (1 - t) + t * scale**2, rtol=1e-9)
+    plain = prepare(p, q, pairs, MorphParams(area="free", untangle=False)).frames(t)
+    size = np.array([np.hypot(*(f - f.mean(axis=0)).T).max() for f in plain])
     np.testing.assert_allclose(size / size[0], (1 - t) + t * scale, rtol=1e-9)
 
 
@@ -149,8 +153,9 @@ def test_random_pairs_prepare_and_hit_the_endpoints(p, q, auto):
 
 
 def test_evenly_spaced_frames_match_frames_computed_one_by_one():
+    # The reconstruction paths only (the untangling guard amplifies round-off a little).
     case = load_sample("S-to-2")
-    prepared = prepare(case["source"], case["target"])
+    prepared = prepare(case["source"], case["target"], None, MorphParams(untangle=False))
     times = np.linspace(0, 1, 40)
     together = prepared.frames(times)
     one_by_one = np.stack([prepared.frame(float(t)) for t in times])
