@@ -15,7 +15,7 @@ from .errors import PolymorphError
 from .io import atomic, jsonio
 from .io import inputs as inputs_io
 from .io import render
-from .types import SCHEMES, MorphParams
+from .types import AREAS, METHODS, SCHEMES, MorphParams
 
 FORMATS = ("json", "svg", "smil", "gif", "apng", "webp", "sheet")
 ANIMATED = ("smil", "gif", "apng", "webp")
@@ -97,6 +97,13 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 @click.option("--fill", default="#4a7bd0", show_default=True, help="Fill colour.")
 @click.option("--stroke", default="#1b2f59", show_default=True, help="Outline colour.")
 @click.option("--background", default="white", show_default=True, help="Background colour.")
+@click.option("--method", type=click.Choice(METHODS), default=DEFAULTS.method, show_default=True,
+              help="gg: the multiresolution morph; linear: vertex interpolation; intrinsic: "
+                   "Sederberg et al. 1993 (both baselines on the same correspondence).")
+@click.option("--area", "area", type=click.Choice(AREAS), default=DEFAULTS.area, show_default=True,
+              help="linear: scale each frame so its area interpolates the end areas linearly.")
+@click.option("--untangle/--no-untangle", default=DEFAULTS.untangle, show_default=True,
+              help="Smooth a self-intersecting frame by the fewest curvature-flow steps that make it simple.")
 @click.option("--scheme", type=click.Choice(SCHEMES), default=DEFAULTS.scheme, show_default=True,
               help="Evolution scheme: implicit (log-time semi-implicit) or explicit (the paper's).")
 @click.option("--max-levels", type=click.IntRange(1, 100000), default=DEFAULTS.max_levels,
@@ -115,6 +122,7 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: str,
           output: Path | None, precision: int, ease: str, duration: float, fps: float,
           loop: bool, pingpong: bool, size: str, fill: str, stroke: str, background: str,
+          method: str, area: str, untangle: bool,
           scheme: str, max_levels: int, in_out: bool, source_id: str | None,
           target_id: str | None, tolerance: float, cache_dir: Path | None, no_cache: bool,
           verbose: bool, quiet: bool) -> None:
@@ -131,7 +139,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
     pixels = _size(size)
     if len(inputs) not in (1, 2):
         raise click.UsageError("give one case file or a source and a target shape file")
-    params = MorphParams(scheme=scheme, max_levels=max_levels, use_in_out=in_out)  # type: ignore[arg-type]
+    params = MorphParams(method=method, area=area, untangle=untangle, scheme=scheme,  # type: ignore[arg-type]
+                         max_levels=max_levels, use_in_out=in_out)
     warn = (lambda m: None) if quiet else (lambda m: click.echo(f"warning: {m}", err=True))
     try:
         loaded = inputs_io.load(inputs, source_id, target_id, tolerance)
@@ -221,6 +230,43 @@ def cache_clear(cache_dir: Path | None) -> None:
     """Remove every cache entry."""
     directory = cache_dir or cache.default_dir()
     click.echo(f"removed {cache.clear(directory)} entries from {directory}")
+
+
+@main.command()
+@click.argument("frames_file", type=click.Path(path_type=Path))
+@click.option("--case", "case_file", type=click.Path(path_type=Path), default=None,
+              help="The case file the frames came from: adds endpoint, pair and similarity figures.")
+@click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
+def score(frames_file: Path, case_file: Path | None, as_json: bool) -> None:
+    """Quality figures of a frames JSON file (see the README for their definitions)."""
+    import json
+
+    from .core.metrics import score as score_frames
+
+    try:
+        times, frames, doc = jsonio.read_frames(frames_file)
+        kwargs: dict = {}
+        if case_file is not None:
+            source, target, _ = jsonio.read_case(case_file)
+            corr = np.asarray(doc.get("correspondence", []), dtype=np.int64).reshape(-1, 2)
+            if len(corr) != frames.shape[1]:
+                raise PolymorphError(f"{frames_file}: no correspondence matching the frames")
+            pairs = [(p["source"], p["target"], p["frame_vertex"]) for p in doc.get("pairs", [])]
+            kwargs = dict(source=np.asarray(source, float), target=np.asarray(target, float),
+                          source_index=corr[:, 0], target_index=corr[:, 1], pairs=pairs or None)
+        result = score_frames(times, frames, **kwargs).as_dict()
+    except (PolymorphError, IndexError) as exc:
+        raise click.ClickException(str(exc)) from None
+    if as_json:
+        click.echo(json.dumps(result, indent=1))
+        return
+    for key, value in result.items():
+        if key == "crossings":
+            shown = ", ".join(f"frame {c['frame']} edges {c['edges'][0]}/{c['edges'][1]}" for c in value[:5])
+            click.echo(f"{'crossings':28s} {shown or '-'}")
+        else:
+            text = "-" if value is None else (f"{value:.4g}" if isinstance(value, float) else str(value))
+            click.echo(f"{key.replace('_', ' '):28s} {text}")
 
 
 @main.command()
