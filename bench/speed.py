@@ -42,9 +42,14 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
-    params = MorphParams()
     ts = np.linspace(0, 1, 21)
-    print(f"params: {params.as_dict()}")
+    for label, params in (("default (untangle guard, area schedule)", MorphParams()),
+                          ("plain (the paper's method)", MorphParams(untangle=False, area="free"))):
+        print(f"{label}: {params.as_dict()}")
+        table(params, ts, args.repeat)
+
+
+def table(params: MorphParams, ts: np.ndarray, repeat: int) -> None:
     print(f"{'n':>6s} {'prepare ms':>11s} {'21 frames ms':>13s} {'total ms':>9s} "
           f"{'linear ms':>10s} {'ratio':>7s} {'depth':>6s} {'steps':>11s}")
     for n in (150, 1000, 5000, 20000):
@@ -54,11 +59,11 @@ def main() -> None:
         def run_prepare():
             holder["pr"] = prepare(p, q, [[0, 0]], params)
 
-        t_prep = best(run_prepare, args.repeat)
+        t_prep = best(run_prepare, repeat)
         pr = holder["pr"]
-        t_frames = best(lambda: pr.frames(ts), args.repeat)
+        t_frames = best(lambda: pr.frames(ts), repeat)
         f0, f1 = pr.frames([0.0, 1.0])
-        t_linear = best(lambda: [(1 - t) * f0 + t * f1 for t in ts], args.repeat)
+        t_linear = best(lambda: [(1 - t) * f0 + t * f1 for t in ts], repeat)
         total = t_prep + t_frames
         print(f"{n:6d} {t_prep * 1e3:11.1f} {t_frames * 1e3:13.1f} {total * 1e3:9.1f} "
               f"{t_linear * 1e3:10.2f} {total / t_linear:7.0f} {pr.depth:6d} "

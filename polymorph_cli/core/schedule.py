@@ -5,7 +5,7 @@
   and keeps a similar copy similar.
 * Untangling guard: a frame that self-intersects is moved along the paper's own scale
   axis, by the fewest implicit curvature-flow steps (starting far below the finest
-  detail, each twice the last) that make it simple; curvature flow removes small loops
+  detail, each four times the last) that make it simple; curvature flow removes small loops
   and folds first and never creates a crossing in the continuous case. Simple frames,
   hence both ends and every frame of a similar pair, are untouched.
 """
@@ -18,8 +18,9 @@ from ..types import FloatArray
 from . import geometry
 from .evolution import implicit_step
 
-UNTANGLE_FIRST_STEP = 1e-3  # squared mean edge lengths
-UNTANGLE_MAX_STEPS = 40
+UNTANGLE_FIRST_STEP = 1e-2  # squared mean edge lengths
+UNTANGLE_GROWTH = 4.0  # each step this many times the last: few steps, few simplicity tests
+UNTANGLE_MAX_STEPS = 25
 
 
 def scale_to_area(frame: FloatArray, area: float, orientation: float) -> FloatArray:
@@ -46,7 +47,7 @@ def untangle(frame: FloatArray) -> tuple[FloatArray, int]:
     for step in range(1, UNTANGLE_MAX_STEPS + 1):
         lengths = np.maximum(geometry.edge_lengths(ring), 1e-9 * mean)
         ring = implicit_step(ring, tau, lengths)
-        tau *= 2.0
+        tau *= UNTANGLE_GROWTH
         if geometry.frame_is_simple(ring):
             break
     else:
