@@ -177,6 +177,11 @@ def main() -> None:
     e = glyph("E", font)
     write("E-to-F-pairs", e, f, pairs=[[0, 0], [3, 3]],
           note="E into F with two user correspondence pairs")
+    serif = font.replace("DejaVuSans-Bold", "DejaVuSerif")
+    write("G-to-turned-serif-G", glyph("G", font), rotate(glyph("G", serif), 120.0, 0.8, (30.0, 10.0)),
+          note="bold sans G into a serif G turned by 120 degrees: a large rotation")
+    write("hand-to-turned-comb", hand(), rotate(np.array(comb_outline(4, 100.0, 60.0, 20.0)), -150.0),
+          note="hand into a comb turned upside down")
     write("star-to-star-turned", np.round(star(6, 50, 25), 4), np.round(star(6, 50, 10, 0.4), 4),
           note="six-pointed star into a thinner, turned one")
 

@@ -15,8 +15,12 @@ from . import geometry
 
 #: A best rotation-aware fit at least this good means "the same shape, turned": the start
 #: pair follows the rotation. Below it the shapes differ and the start pair is chosen
-#: without rotation, so different upright shapes do not gain a spin.
+#: without rotation, so different upright shapes do not gain a spin...
 SIMILAR_FIT = 0.97
+#: ... unless turning explains the shapes far better: the turned fit leaves at most this
+#: fraction of the upright fit's residual (a glyph of another font, turned: 0.046 against
+#: 0.56; L against T turned by 168 degrees only 0.071 against 0.23, so L -> T stays upright).
+ROTATION_EVIDENCE = 8.0
 
 
 @dataclass(frozen=True)
@@ -165,8 +169,9 @@ def choose_start(
     """Choose the target vertex to pair with source vertex 0, by FFT cross-correlation over
     every cyclic shift of arc-length resamplings (O(N log N)).
 
-    If the shapes are near-similar (rotation-aware fit |correlation| >= SIMILAR_FIT), the
-    best rotation-aware shift is taken, so a turned copy is recognised. Otherwise the shift
+    If the shapes are near-similar (rotation-aware fit |correlation| >= SIMILAR_FIT) or the
+    turned fit is far better than the upright one (ROTATION_EVIDENCE), the best
+    rotation-aware shift is taken, so a turned copy is recognised. Otherwise the shift
     whose low-resolution polygons (`p_coarse`, `q_coarse`: the convex evolution level, per
     vertex) agree best without rotation (real part), so that the global rotation the
     interpolation derives from those same vectors stays small and upright pairs of
@@ -177,7 +182,11 @@ def choose_start(
     corr = _correlation(_as_complex(resample(p, count)), _as_complex(resample(q, count)))
     angle = np.angle(corr)
     aware = _pick(np.abs(corr), angle)
-    rotation_aware = float(np.abs(corr[aware])) >= SIMILAR_FIT
+    residual_turned = 1.0 - float(np.abs(corr[aware]))
+    residual_upright = 1.0 - float(corr.real.max())
+    rotation_aware = residual_turned <= 1.0 - SIMILAR_FIT or (
+        residual_upright >= ROTATION_EVIDENCE * residual_turned
+    )
     if rotation_aware:
         score, shift = np.abs(corr), aware
     else:
