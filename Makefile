@@ -30,7 +30,7 @@ test: $(STAMP) ## install, then run the test suite
 
 bench: $(STAMP) ## run the benchmarks (numbers, not assertions)
 	$(BIN)/python bench/speed.py
-	$(BIN)/python bench/intersections.py
+	$(BIN)/python bench/quality.py --flubber
 	$(BIN)/python bench/cache.py
 
 # Every sample in every format; each file depends on its input, so reruns redo only what

@@ -48,7 +48,9 @@ class MorphParams:
     max_steps:
         Evolution step budget before giving up with ConvergenceError.
     merge_distance:
-        Vertices closer than this many mean edge lengths are merged during evolution.
+        Vertices closer than this many mean edge lengths are merged during evolution;
+        None: 1e-3 for the implicit scheme, 0.2 for the explicit one (whose stable step
+        shrinks with the shortest edge, so it stalls unless collapsing vertices merge early).
     use_in_out:
         The paper's in/out heuristic; off interpolates every vector pair by rotation.
     area:
@@ -65,7 +67,7 @@ class MorphParams:
     first_step: float = 0.25
     step_growth: float = 1.25
     max_steps: int = 20000
-    merge_distance: float = 1e-3
+    merge_distance: float | None = None
     use_in_out: bool = True
     area: Area = "linear"
     untangle: bool = True
@@ -83,10 +85,16 @@ class MorphParams:
             raise InputError(f"first_step must be positive, got {self.first_step!r}")
         if not (self.step_growth >= 1 and np.isfinite(self.step_growth)):
             raise InputError(f"step_growth must be >= 1, got {self.step_growth!r}")
-        if not (0 <= self.merge_distance < 1):
+        if self.merge_distance is not None and not (0 <= self.merge_distance < 1):
             raise InputError(f"merge_distance must be in [0, 1), got {self.merge_distance!r}")
         if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
             raise InputError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
+
+    @property
+    def merge_below(self) -> float:
+        if self.merge_distance is not None:
+            return self.merge_distance
+        return 1e-3 if self.scheme == "implicit" else 0.2
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)

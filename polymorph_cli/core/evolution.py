@@ -3,7 +3,7 @@
 Two schemes, both moving every input vertex along one path:
 
 ``explicit`` — the paper's: each step moves vertex i by a * k_i along its bisector normal,
-with k_i from the paper's discrete derivatives and a = 0.02 * (shortest edge)^2 (well inside the stable
+with k_i from the paper's discrete derivatives and a = 0.2 * (shortest edge)^2 (inside the stable
 step), smaller where a spike makes k_i large.
 
 ``implicit`` (default) — the same flow (the paper's second difference is exactly its
@@ -16,8 +16,8 @@ sampled evenly in log-scale: fine detail (which lives at times ~ h^2) is resolve
 early small steps and the coarse shape by the late large ones. Convexity arrives after
 O(log n) steps instead of O(n^2).
 
-In both, vertices that collapse together (closer than `merge_distance` mean edges, as the
-two vertices at the bottom of a notch do) are merged and move as one from then on:
+In both, vertices that collapse together (closer than `merge_distance` mean edges: 1e-3
+implicit, 0.2 explicit; as the two vertices at the bottom of a notch do) are merged and move as one from then on:
 otherwise the explicit stable step shrinks to nothing (the flow stalls) and the implicit
 system's weights overflow. Every input vertex keeps its own path.
 """
@@ -33,7 +33,7 @@ from ..errors import ConvergenceError
 from ..types import FloatArray, IntArray, MorphParams
 from . import geometry
 
-EXPLICIT_STEP = 0.02  # explicit scheme: step as a fraction of the squared shortest edge
+EXPLICIT_STEP = 0.2  # explicit scheme: step as a fraction of the squared shortest edge
 
 
 @dataclass(frozen=True)
@@ -212,7 +212,7 @@ def _flow(q: FloatArray, params: MorphParams) -> tuple[FloatArray, int]:
             active = active + a * move
         step += 1
         edges = geometry.edge_vectors(active)
-        below = params.merge_distance * float(edges[1].mean())
+        below = params.merge_below * float(edges[1].mean())
         merged, owner = _merge_short_edges(active, owner, edges[1], below)
         if merged is not active:
             active = merged

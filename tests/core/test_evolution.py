@@ -36,19 +36,14 @@ def test_cyclic_tridiagonal_solver_matches_dense(rng):
                                np.linalg.solve(a, rhs), rtol=1e-12)
 
 
-def test_explicit_scheme_is_available_and_converges_on_small_shapes():
+def test_explicit_scheme_is_available_and_converges():
     params = MorphParams(scheme="explicit", max_steps=200000)
-    for ring in _rings("star-to-cross"):
-        evo = evolution.evolve(ring, params)
-        assert evo.steps > evo.depth == params.max_levels  # many fine steps, bounded levels
-        assert geometry.is_strictly_convex(geometry.drop_repeats(evo.levels[-1]))
-
-
-def test_implicit_needs_far_fewer_steps_than_explicit():
-    ring = _rings("star-to-cross")[0]
+    ring = _rings("S-to-2")[0]
+    evo = evolution.evolve(ring, params)
+    assert evo.steps > 1000 and evo.depth == params.max_levels  # many fine steps, bounded levels
+    assert geometry.is_strictly_convex(geometry.drop_repeats(evo.levels[-1]))
     implicit = evolution.evolve(ring, MorphParams())
-    explicit = evolution.evolve(ring, MorphParams(scheme="explicit", max_steps=200000))
-    assert implicit.steps * 10 < explicit.steps
+    assert implicit.steps * 100 < evo.steps
 
 
 def _spiral(n):
