@@ -67,17 +67,42 @@ def _solve_cyclic_spd(diag: FloatArray, off: FloatArray, rhs: FloatArray) -> Flo
     d = diag.copy()
     d[0] -= gamma
     d[-1] -= corner * corner / gamma
-    k = rhs.shape[1]
-    both = np.zeros((n, k + 1), order="F")
-    both[:, :k] = rhs
-    both[0, k], both[-1, k] = gamma, corner
-    _, _, x, info = lapack.dptsv(d, off[:-1], both, overwrite_d=1, overwrite_b=1)
+    e = off[:-1]
+    _, _, y, info = lapack.dptsv(d, e, np.asfortranarray(rhs))
     if info != 0:  # cannot happen for the diagonally dominant systems built here
         raise ConvergenceError(f"tridiagonal solve failed (LAPACK info {info})")
-    y, z = x[:, :k], x[:, k]
+    z = _corner_response(d, e, gamma, corner)
     scale = corner / gamma
     factor = (y[0] + y[-1] * scale) / (1.0 + z[0] + z[-1] * scale)
     return y - z[:, None] * factor
+
+
+def _corner_response(d: FloatArray, e: FloatArray, top: float, bottom: float) -> FloatArray:
+    """T^-1 (top e_0 + bottom e_{n-1}) for the tridiagonal SPD matrix T = (d, e).
+
+    The answer decays geometrically away from both ends; solving it in full would run
+    through thousands of subnormal numbers (several times slower), so each end is solved
+    over a growing number of rows until the truncated answer has decayed below 1e-18 of
+    its end value half-way in (the rows beyond are then negligible).
+    """
+    n = len(d)
+    z = np.zeros(n)
+    rows = 64
+    while 2 * rows < n:
+        head = np.zeros((rows, 1))
+        head[0, 0] = top
+        near = lapack.dptsv(d[:rows], e[: rows - 1], head)[2][:, 0]
+        tail = np.zeros((rows, 1))
+        tail[-1, 0] = bottom
+        far = lapack.dptsv(d[-rows:], e[-(rows - 1):], tail)[2][:, 0]
+        mid = rows // 2
+        if abs(near[mid]) <= 1e-18 * abs(near[0]) and abs(far[-mid - 1]) <= 1e-18 * abs(far[-1]):
+            z[:rows] = near
+            z[-rows:] += far
+            return z
+        rows *= 4
+    z[0], z[-1] = top, bottom
+    return lapack.dptsv(d, e, z[:, None])[2][:, 0]
 
 
 def implicit_step(p: FloatArray, tau: float, lengths: FloatArray | None = None) -> FloatArray:

@@ -36,6 +36,19 @@ def test_cyclic_tridiagonal_solver_matches_dense(rng):
                                np.linalg.solve(a, rhs), rtol=1e-12)
 
 
+@pytest.mark.parametrize("coupling", [0.3, 30.0, 3000.0])
+def test_cyclic_solver_with_truncated_corner_solves_matches_dense(rng, coupling):
+    n = 600
+    off = -coupling * rng.uniform(0.5, 1.5, n)
+    diag = rng.uniform(0.5, 1.0, n) - off - np.roll(off, 1)
+    a = np.diag(diag) + np.diag(off[:-1], 1) + np.diag(off[:-1], -1)
+    a[0, -1] = a[-1, 0] = off[-1]
+    rhs = rng.normal(size=(n, 2))
+    want = np.linalg.solve(a, rhs)
+    got = evolution._solve_cyclic_spd(diag, off, rhs)
+    assert np.abs(got - want).max() <= 1e-10 * np.abs(want).max()
+
+
 def test_explicit_scheme_is_available_and_converges():
     params = MorphParams(scheme="explicit", max_steps=200000)
     ring = _rings("S-to-2")[0]
