@@ -29,7 +29,7 @@ NODE_DIR = Path(__file__).resolve().parent / ".node"
 #: name -> parameters; gg is the default, gg-plain the paper's method as printed.
 VARIANTS = {
     "gg": {},
-    "gg-plain": {"untangle": False, "area": "free"},
+    "gg-plain": {"method": "gg-plain"},
     "gg-area": {"area": "linear"},
     "linear": {"method": "linear", "untangle": False, "area": "free"},
     "intrinsic": {"method": "intrinsic", "untangle": False, "area": "free"},

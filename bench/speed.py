@@ -44,7 +44,7 @@ def main() -> None:
     args = ap.parse_args()
     ts = np.linspace(0, 1, 21)
     for label, params in (("default (untangle guard, area schedule)", MorphParams()),
-                          ("plain (the paper's method)", MorphParams(untangle=False, area="free"))):
+                          ("plain (gg-plain, the paper's method)", MorphParams(method="gg-plain"))):
         print(f"{label}: {params.as_dict()}")
         table(params, ts, args.repeat)
 

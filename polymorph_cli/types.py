@@ -18,8 +18,8 @@ BoolArray = npt.NDArray[np.bool_]
 
 SCHEMES = ("implicit", "explicit")
 Scheme = Literal["implicit", "explicit"]
-METHODS = ("gg", "linear", "intrinsic")
-Method = Literal["gg", "linear", "intrinsic"]
+METHODS = ("gg", "gg-plain", "linear", "intrinsic")
+Method = Literal["gg", "gg-plain", "linear", "intrinsic"]
 AREAS = ("free", "linear")
 Area = Literal["free", "linear"]
 
@@ -32,8 +32,10 @@ class MorphParams:
     """Every parameter that changes a morph.
 
     method:
-        ``"gg"``: the paper's multiresolution morph; ``"linear"``: vertex interpolation and
-        ``"intrinsic"``: Sederberg et al. 1993, both on the same full correspondence.
+        ``"gg"``: the paper's multiresolution morph with the `area` and `untangle`
+        corrections; ``"gg-plain"``: the paper's morph as printed (both corrections off
+        whatever they say); ``"linear"``: vertex interpolation and ``"intrinsic"``:
+        Sederberg et al. 1993, both on the same full correspondence.
     scheme:
         ``"implicit"`` (default): semi-implicit curvature flow with time steps growing
         geometrically from the finest scale. ``"explicit"``: the paper's explicit scheme,
@@ -95,6 +97,13 @@ class MorphParams:
         if self.merge_distance is not None:
             return self.merge_distance
         return 1e-3 if self.scheme == "implicit" else 0.2
+
+    @property
+    def corrections(self) -> tuple[str, bool]:
+        """(area schedule, untangle) actually applied: none for the plain method."""
+        if self.method == "gg-plain":
+            return "free", False
+        return self.area, self.untangle
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)

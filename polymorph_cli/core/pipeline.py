@@ -70,11 +70,12 @@ class Prepared:
 
     def _finish(self, frame: FloatArray, t: float) -> FloatArray:
         """The optional per-frame corrections of core.schedule (never at the ends)."""
+        area, untangle = self.params.corrections
         if not 0.0 < t < 1.0:
             return frame
-        if self.params.untangle:
+        if untangle:
             frame, _ = schedule.untangle(frame)
-        if self.params.area == "linear":  # after untangling, which shrinks a little
+        if area == "linear":  # after untangling, which shrinks a little
             a0, a1 = (geometry.signed_area(e) for e in self.ends)
             sign = 1.0 if a0 > 0 else -1.0
             frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
@@ -93,7 +94,7 @@ class Prepared:
         cheaper incremental path."""
         times = np.asarray(times, dtype=np.float64).reshape(-1)
         steps = np.diff(times)
-        if self.params.method == "gg" and len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
+        if self.params.method.startswith("gg") and len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
             polys = reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times))
             for t, poly in zip(times, polys):
                 yield self._finish(poly[self._output_order], float(t))
