@@ -41,7 +41,7 @@ def default_dir() -> Path:
 
 def entry_key(points: FloatArray, params: MorphParams) -> str:
     h = hashlib.sha256()
-    h.update(f"polymorph-representation/{ALGORITHM_VERSION}/{params.cache_key()}/".encode())
+    h.update(f"polymorph-representation/{ALGORITHM_VERSION}/{params.representation_key()}/".encode())
     h.update(np.ascontiguousarray(points, dtype="<f8").tobytes())
     return h.hexdigest()[:32]
 
@@ -54,7 +54,14 @@ def _digest(arrays: dict[str, np.ndarray]) -> str:
     return h.hexdigest()
 
 
-def encode(rep: Representation, points: FloatArray, key: str) -> bytes:
+def _digest_one(name: str, a: np.ndarray) -> str:
+    a = np.ascontiguousarray(a)
+    return hashlib.sha256(name.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes()).hexdigest()
+
+
+def encode(rep: Representation, points: FloatArray, key: str, extra: dict | None = None) -> bytes:
+    """Entry bytes; `extra` arrays (e.g. the input vertices of a .rep file) ride along,
+    covered by the checksum too."""
     arrays = {
         "vectors": rep.vectors,
         "inward": rep.inward,
@@ -63,8 +70,10 @@ def encode(rep: Representation, points: FloatArray, key: str) -> bytes:
         "points": np.asarray(points, dtype=np.float64),
         "key": np.frombuffer(key.encode(), dtype=np.uint8),
     }
+    extras = {f"extra_{k}": np.asarray(v) for k, v in (extra or {}).items()}
     buf = io.BytesIO()
-    np.savez(buf, checksum=np.frombuffer(_digest(arrays).encode(), dtype=np.uint8), **arrays)
+    digest = _digest(arrays) + "".join(_digest_one(k, v) for k, v in sorted(extras.items()))
+    np.savez(buf, checksum=np.frombuffer(digest.encode(), dtype=np.uint8), **arrays, **extras)
     return buf.getvalue()
 
 
@@ -72,15 +81,18 @@ class CorruptEntry(Exception):
     pass
 
 
-def decode(data: bytes) -> tuple[Representation, FloatArray, str]:
-    """Representation, ring points and key from an entry's bytes; CorruptEntry if damaged."""
+def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
+    """Representation, ring points and key from an entry's bytes, then the `extra` arrays
+    asked for; CorruptEntry if damaged."""
     try:
         with np.load(io.BytesIO(data), allow_pickle=False) as npz:
             arrays = {name: npz[name] for name in _FIELDS}
+            extras = {f"extra_{k}": npz[f"extra_{k}"] for k in extra}
             checksum = npz["checksum"].tobytes().decode()
     except (zipfile.BadZipFile, KeyError, ValueError, OSError, EOFError, UnicodeDecodeError) as exc:
         raise CorruptEntry(str(exc) or type(exc).__name__) from None
-    if checksum != _digest(arrays):
+    want = _digest(arrays) + "".join(_digest_one(k, v) for k, v in sorted(extras.items()))
+    if checksum != want:
         raise CorruptEntry("checksum mismatch")
     rep = Representation(
         centroid=complex(arrays["centroid"]),
@@ -88,23 +100,36 @@ def decode(data: bytes) -> tuple[Representation, FloatArray, str]:
         inward=arrays["inward"],
         steps=int(arrays["steps"]),
     )
-    return rep, arrays["points"], arrays["key"].tobytes().decode()
+    return (rep, arrays["points"], arrays["key"].tobytes().decode(),
+            *(extras[f"extra_{k}"] for k in extra))
 
 
 class RepresentationCache:
-    """`represent` with a disk cache in `directory`; `warn` receives one-line warnings."""
+    """`represent` with a disk cache in `directory` (None: no disk) and representations
+    preloaded from .rep files; `warn` receives one-line warnings."""
 
-    def __init__(self, directory: Path, warn: Callable[[str], None] = lambda m: None) -> None:
-        self.directory = Path(directory)
+    def __init__(self, directory: Path | None, warn: Callable[[str], None] = lambda m: None) -> None:
+        self.directory = Path(directory) if directory is not None else None
         self.warn = warn
         self.hits = 0
         self.misses = 0
+        self.preloaded: dict[str, Representation] = {}
+
+    def preload(self, rep: Representation, points: FloatArray, key: str) -> None:
+        self.preloaded[key] = rep
 
     def path_for(self, key: str) -> Path:
+        assert self.directory is not None
         return self.directory / f"{key}{SUFFIX}"
 
     def represent(self, points: FloatArray, params: MorphParams) -> Representation:
         key = entry_key(points, params)
+        if key in self.preloaded:
+            self.hits += 1
+            return self.preloaded[key]
+        if self.directory is None:
+            self.misses += 1
+            return represent(points, params)
         path = self.path_for(key)
         try:
             data = path.read_bytes()
@@ -149,3 +174,31 @@ def clear(directory: Path) -> int:
     for p in Path(directory).glob(".*.tmp"):
         p.unlink(missing_ok=True)
     return removed
+
+
+def write_rep(path: Path, vertices: FloatArray, params: MorphParams) -> Representation:
+    """A .rep file for Makefiles: the input vertices and their representation."""
+    from .core.ring import make_ring
+
+    ring = make_ring(vertices, str(path))
+    rep = represent(ring.points, params)
+    atomic.write_bytes(path, encode(rep, ring.points, entry_key(ring.points, params),
+                                    {"input": np.asarray(vertices, dtype=np.float64)}))
+    return rep
+
+
+def read_rep(path: Path) -> tuple[FloatArray, Representation, FloatArray, str]:
+    """(input vertices, representation, ring points, key) of a .rep file."""
+    try:
+        data = Path(path).read_bytes()
+    except FileNotFoundError:
+        from .errors import InputError
+
+        raise InputError(f"{path}: no such file") from None
+    try:
+        rep, points, key, vertices = decode(data, ("input",))
+    except CorruptEntry as exc:
+        from .errors import InputError
+
+        raise InputError(f"{path}: not a valid representation file ({exc})") from None
+    return vertices, rep, points, key

@@ -10,7 +10,7 @@ import click
 import numpy as np
 
 from . import __version__, cache
-from .core.pipeline import Prepared, prepare, represent
+from .core.pipeline import Prepared, prepare
 from .errors import PolymorphError
 from .io import atomic, jsonio
 from .io import inputs as inputs_io
@@ -147,11 +147,10 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
         for warning in loaded.warnings:
             warn(warning)
         use_pairs = user_pairs if user_pairs is not None else loaded.pairs
-        represent_fn = represent
-        store = None
-        if not no_cache:
-            store = cache.RepresentationCache(cache_dir or cache.default_dir(), warn)
-            represent_fn = store.represent
+        store = cache.RepresentationCache(None if no_cache else (cache_dir or cache.default_dir()), warn)
+        for rep, points, key in loaded.representations:
+            store.preload(rep, points, key)
+        represent_fn = store.represent
         started = time.perf_counter()
         prepared = prepare(loaded.source, loaded.target, use_pairs, params, names=loaded.names,
                            represent_fn=represent_fn)
@@ -161,8 +160,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
         done = time.perf_counter()
         if verbose:
             _report(prepared, prepared_at - started, done - prepared_at)
-            if store is not None:
-                click.echo(f"cache: {store.hits} hits, {store.misses} misses in {store.directory}", err=True)
+            where = store.directory or "memory (--no-cache)"
+            click.echo(f"cache: {store.hits} hits, {store.misses} misses in {where}", err=True)
         style = render.Style(fill=fill, stroke=stroke, background=background, y_down=loaded.y_down)
         stem = inputs[0].stem
         if fmt in ANIMATED and pingpong:
@@ -208,6 +207,37 @@ def _raster_with_progress(frames: np.ndarray, pixels: tuple[int, int | None],
         return render.raster_frames(frames, pixels, style)
     with click.progressbar(length=len(frames), label="drawing", file=sys.stderr) as bar:
         return render.raster_frames(frames, pixels, style, progress=lambda: bar.update(1))
+
+
+@main.command("prepare")
+@click.argument("shape", type=click.Path(path_type=Path))
+@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
+              help="The .rep file [default: SHAPE with suffix .rep].")
+@click.option("--id", "element_id", help="SVG: id of the element (default: the only closed shape).")
+@click.option("--tolerance", type=float, default=0.1, show_default=True, help="SVG curve flattening tolerance.")
+@click.option("--scheme", type=click.Choice(SCHEMES), default=DEFAULTS.scheme, show_default=True,
+              help="Evolution scheme.")
+@click.option("--max-levels", type=click.IntRange(1, 100000), default=DEFAULTS.max_levels,
+              show_default=True, help="Most stored levels.")
+@click.option("-q", "--quiet", is_flag=True, help="No messages on stderr.")
+def prepare_command(shape: Path, output: Path | None, element_id: str | None, tolerance: float,
+                    scheme: str, max_levels: int, quiet: bool) -> None:
+    """Compute a shape's representation once, for `morph` to take in place of the shape
+    (a Makefile step: SHAPE.rep depends on SHAPE). Morphs with other evolution
+    parameters recompute it."""
+    params = MorphParams(scheme=scheme, max_levels=max_levels)  # type: ignore[arg-type]
+    output = output or shape.with_suffix(".rep")
+    try:
+        if shape.suffix.lower() in (".svg", ".svgz"):
+            from .io.svgin import read_svg
+
+            vertices = read_svg(shape, element_id, tolerance).vertices
+        else:
+            vertices = np.asarray(jsonio.read_polygon(shape), dtype=np.float64)
+        rep = cache.write_rep(output, vertices, params)
+    except PolymorphError as exc:
+        raise click.ClickException(str(exc)) from None
+    _say(quiet, f"wrote {output} (depth {rep.depth}, {rep.steps} steps)")
 
 
 @main.group("cache")

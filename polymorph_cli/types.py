@@ -112,3 +112,11 @@ class MorphParams:
         """Hash of every field and the algorithm version."""
         blob = json.dumps({"v": ALGORITHM_VERSION, **self.as_dict()}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def representation_key(self) -> str:
+        """Hash of the fields that change a polygon's representation (stage 2) and the
+        algorithm version: what a cached representation is keyed on."""
+        fields = ("scheme", "max_levels", "first_step", "step_growth", "max_steps")
+        blob = json.dumps({"v": ALGORITHM_VERSION, "merge": self.merge_below,
+                           **{k: getattr(self, k) for k in fields}}, sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]

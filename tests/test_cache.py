@@ -1,3 +1,4 @@
+import json
 import numpy as np
 from click.testing import CliRunner
 
@@ -66,3 +67,30 @@ def test_cache_dir_from_environment(tmp_path, monkeypatch):
     monkeypatch.setenv("POLYMORPH_CACHE_DIR", str(tmp_path / "env-cache"))
     CliRunner().invoke(main, ["morph", CASE, "-o", str(tmp_path / "a.json")])
     assert info(tmp_path / "env-cache")[0] == 2
+
+
+def test_prepare_writes_a_rep_that_morph_takes_in_place_of_the_shape(tmp_path):
+    runner = CliRunner()
+    svg = SAMPLES / "svg" / "blob.svg"
+    rep = tmp_path / "blob.rep"
+    assert runner.invoke(main, ["prepare", str(svg), "-o", str(rep)]).exit_code == 0
+    hand = SAMPLES / "svg" / "hand.svg"
+    with_rep = runner.invoke(main, ["morph", str(rep), str(hand), "-v", "--no-cache",
+                                    "-o", str(tmp_path / "a.json")])
+    assert "1 hits, 1 misses" in with_rep.output
+    plain = runner.invoke(main, ["morph", str(svg), str(hand), "--no-cache", "-o", str(tmp_path / "b.json")])
+    assert plain.exit_code == 0
+    a = json.loads((tmp_path / "a.json").read_text())
+    b = json.loads((tmp_path / "b.json").read_text())
+    assert a["frames"] == b["frames"]
+    # Other evolution parameters: recomputed, not trusted.
+    other = runner.invoke(main, ["morph", str(rep), str(hand), "-v", "--no-cache", "--max-levels", "5",
+                                 "-o", str(tmp_path / "c.json")])
+    assert "0 hits, 2 misses" in other.output
+
+
+def test_corrupt_rep_file_is_one_line(tmp_path):
+    bad = tmp_path / "bad.rep"
+    bad.write_bytes(b"not a zip")
+    res = CliRunner().invoke(main, ["morph", str(bad), str(SAMPLES / "svg" / "hand.svg")])
+    assert res.exit_code == 1 and "not a valid representation file" in res.output

@@ -17,6 +17,7 @@ class Inputs:
     names: tuple[str, str]
     y_down: bool = False  # SVG input: keep the file's y-down system in SVG output
     warnings: list[str] = field(default_factory=list)
+    representations: list = field(default_factory=list)  # (rep, ring points, key) from .rep files
 
 
 def _is_svg(path: Path) -> bool:
@@ -29,7 +30,8 @@ def load(
     target_id: str | None = None,
     tolerance: float = 0.1,
 ) -> Inputs:
-    """One JSON case file, or two shape files (JSON polygon or SVG, mixed freely)."""
+    """One JSON case file, or two shape files (JSON polygon, SVG or a .rep file written by
+    `polymorph prepare`, mixed freely)."""
     if len(paths) == 1:
         if _is_svg(paths[0]):
             raise InputError(f"{paths[0]}: an SVG holds one shape; give a source and a target file")
@@ -38,8 +40,16 @@ def load(
     shapes = []
     labels = []
     warnings: list[str] = []
+    representations = []
     for path, element_id in zip(paths, (source_id, target_id)):
-        if _is_svg(path):
+        if path.suffix.lower() == ".rep":
+            from ..cache import read_rep
+
+            vertices, rep, points, key = read_rep(path)
+            shapes.append(vertices.tolist())
+            labels.append({})
+            representations.append((rep, points, key))
+        elif _is_svg(path):
             from .svgin import read_svg  # svgpathtools is slow to import; only for SVG
 
             shape = read_svg(path, element_id, tolerance)
@@ -60,4 +70,5 @@ def load(
         (str(paths[0]), str(paths[1])),
         y_down=any(_is_svg(p) for p in paths),
         warnings=warnings,
+        representations=representations,
     )
