@@ -8,7 +8,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: help demo test bench samples golden clean
+.PHONY: help demo test lint bench samples golden clean
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-8s %s\n", $$1, $$2}'
@@ -27,6 +27,11 @@ demo: $(STAMP) ## install, then morph a bundled sample into out/demo/
 
 test: $(STAMP) ## install, then run the test suite
 	$(BIN)/python -m pytest
+
+lint: $(STAMP) ## ruff (style, and the core's banned imports) and mypy on the core
+	$(BIN)/pip install --quiet '.[dev]'
+	$(BIN)/ruff check polymorph_cli tests bench samples
+	$(BIN)/mypy polymorph_cli/core --ignore-missing-imports
 
 bench: $(STAMP) ## run the benchmarks (numbers, not assertions)
 	$(BIN)/python bench/speed.py

@@ -131,7 +131,7 @@ def main() -> None:
                 rows["flubber"] = frames
                 totals["flubber"] = totals.get("flubber", 0) + figures["self_intersecting_frames"]
                 cells = [f"{figures[c]:.3g}" if isinstance(figures[c], float) else str(figures[c]) for c in columns]
-                lines.append(f"| {path.stem} | flubber | " + " | ".join(cells) + f" |")
+                lines.append(f"| {path.stem} | flubber | " + " | ".join(cells) + " |")
                 del m
         sheet(path.stem, rows, case["source"], case["target"], args.out)
     lines.append("")

@@ -29,13 +29,19 @@ def blob(n: int) -> np.ndarray:
     return np.stack([1.5 * r * np.cos(a), r * np.sin(a)], axis=1) + [0.3, -0.2]
 
 
-def best(fn, repeat: int) -> float:
+def best_result(fn, repeat: int):
+    """(best time, the last result) of `repeat` calls."""
     times = []
+    result = None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        fn()
+        result = fn()
         times.append(time.perf_counter() - t0)
-    return min(times)
+    return min(times), result
+
+
+def best(fn, repeat: int) -> float:
+    return best_result(fn, repeat)[0]
 
 
 def main() -> None:
@@ -54,16 +60,10 @@ def table(params: MorphParams, ts: np.ndarray, repeat: int) -> None:
           f"{'linear ms':>10s} {'ratio':>7s} {'depth':>6s} {'steps':>11s}")
     for n in (150, 1000, 5000, 20000):
         p, q = flower(n), blob(n)
-        holder = {}
-
-        def run_prepare():
-            holder["pr"] = prepare(p, q, [[0, 0]], params)
-
-        t_prep = best(run_prepare, repeat)
-        pr = holder["pr"]
-        t_frames = best(lambda: pr.frames(ts), repeat)
+        t_prep, pr = best_result(lambda p=p, q=q: prepare(p, q, [[0, 0]], params), repeat)
+        t_frames = best(lambda pr=pr: pr.frames(ts), repeat)
         f0, f1 = pr.frames([0.0, 1.0])
-        t_linear = best(lambda: [(1 - t) * f0 + t * f1 for t in ts], repeat)
+        t_linear = best(lambda f0=f0, f1=f1: [(1 - t) * f0 + t * f1 for t in ts], repeat)
         total = t_prep + t_frames
         print(f"{n:6d} {t_prep * 1e3:11.1f} {t_frames * 1e3:13.1f} {total * 1e3:9.1f} "
               f"{t_linear * 1e3:10.2f} {total / t_linear:7.0f} {pr.depth:6d} "

@@ -12,9 +12,8 @@ import numpy as np
 from . import __version__, cache
 from .core.pipeline import Prepared, prepare
 from .errors import PolymorphError
-from .io import atomic, jsonio
+from .io import atomic, jsonio, render
 from .io import inputs as inputs_io
-from .io import render
 from .types import AREAS, METHODS, SCHEMES, MorphParams
 
 FORMATS = ("json", "svg", "smil", "gif", "apng", "webp", "sheet")

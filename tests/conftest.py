@@ -28,7 +28,7 @@ def compare_golden(name: str, data: bytes, update: bool) -> None:
         raise GoldenMismatch(f"{path} is missing; run pytest --update-golden (or make golden)")
     want = path.read_bytes()
     if want != data:
-        at = next((k for k, (a, b) in enumerate(zip(want, data)) if a != b), min(len(want), len(data)))
+        at = next((k for k, (a, b) in enumerate(zip(want, data, strict=False)) if a != b), min(len(want), len(data)))
         raise GoldenMismatch(
             f"{name} differs from the golden file at byte {at} "
             f"(golden {len(want)} bytes, got {len(data)}); refresh with pytest --update-golden "

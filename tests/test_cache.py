@@ -1,4 +1,5 @@
 import json
+
 import numpy as np
 from click.testing import CliRunner
 

@@ -61,7 +61,6 @@ def _solve_cyclic_spd(diag: FloatArray, off: FloatArray, rhs: FloatArray) -> Flo
     Sherman-Morrison around LAPACK's symmetric positive definite tridiagonal solver: with
     gamma = -diag[0] the rank-one correction keeps the reduced system positive definite.
     """
-    n = len(diag)
     gamma = -diag[0]
     corner = off[-1]
     d = diag.copy()
@@ -155,7 +154,7 @@ class _LevelBuffer:
         self.states.append(state)
         if len(self.states) > self.capacity:
             self.stride *= 2
-            kept = [(s, x) for s, x in zip(self.steps, self.states) if s % self.stride == 0]
+            kept = [(s, x) for s, x in zip(self.steps, self.states, strict=True) if s % self.stride == 0]
             self.steps = [s for s, _ in kept]
             self.states = [x for _, x in kept]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..types import FloatArray, IntArray
+from ..types import BoolArray, FloatArray, IntArray
 
 
 def signed_area(p: FloatArray) -> float:
@@ -106,7 +106,7 @@ def _orient(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
     )
 
 
-def _on_segment(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+def _on_segment(a: FloatArray, b: FloatArray, c: FloatArray) -> BoolArray:
     """For c collinear with segment ab: is c within its bounding box?"""
     return (
         (np.minimum(a[..., 0], b[..., 0]) <= c[..., 0])
@@ -116,7 +116,7 @@ def _on_segment(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
     )
 
 
-def segments_intersect(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> FloatArray:
+def segments_intersect(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> BoolArray:
     """Vectorised closed-segment test: does ab meet cd (touching counts)?"""
     o1, o2 = _orient(a, b, c), _orient(a, b, d)
     o3, o4 = _orient(c, d, a), _orient(c, d, b)

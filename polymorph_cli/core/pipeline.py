@@ -96,7 +96,7 @@ class Prepared:
         steps = np.diff(times)
         if self.params.method.startswith("gg") and len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
             polys = reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times))
-            for t, poly in zip(times, polys):
+            for t, poly in zip(times, polys, strict=True):
                 yield self._finish(poly[self._output_order], float(t))
         else:
             for t in times:
@@ -111,7 +111,7 @@ def _ring_pairs(pairs: object, source: Ring, target: Ring) -> IntArray:
         raise CorrespondenceError("pairs must be a list of [source, target] index pairs") from None
     correspondence.check_range(arr, n_src, n_tgt)
     mapped = np.stack([source.from_input[arr[:, 0]], target.from_input[arr[:, 1]]], axis=1)
-    for col, ring, what in ((0, source, "source"), (1, target, "target")):
+    for col, what in ((0, "source"), (1, "target")):
         _, first, counts = np.unique(mapped[:, col], return_index=True, return_counts=True)
         if np.any(counts > 1):
             k = first[counts > 1][0]

@@ -44,12 +44,12 @@ def untangle(frame: FloatArray) -> tuple[FloatArray, int]:
     lengths = geometry.edge_lengths(ring)
     mean = float(lengths.mean())
     tau = UNTANGLE_FIRST_STEP * mean * mean
-    for step in range(1, UNTANGLE_MAX_STEPS + 1):
+    steps = UNTANGLE_MAX_STEPS + 1
+    for taken in range(1, UNTANGLE_MAX_STEPS + 1):
         lengths = np.maximum(geometry.edge_lengths(ring), 1e-9 * mean)
         ring = implicit_step(ring, tau, lengths)
         tau *= UNTANGLE_GROWTH
         if geometry.frame_is_simple(ring):
+            steps = taken
             break
-    else:
-        step = UNTANGLE_MAX_STEPS + 1
-    return (ring if orientation > 0 else ring[::-1]), step
+    return (ring if orientation > 0 else ring[::-1]), steps

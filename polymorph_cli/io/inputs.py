@@ -41,7 +41,7 @@ def load(
     labels = []
     warnings: list[str] = []
     representations = []
-    for path, element_id in zip(paths, (source_id, target_id)):
+    for path, element_id in zip(paths, (source_id, target_id), strict=True):
         if path.suffix.lower() == ".rep":
             from ..cache import read_rep
 

@@ -133,7 +133,7 @@ def raster_frames(frames, size: tuple[int, int | None], style: Style, progress=N
             if not style.y_down:
                 py = big[1] - py
             img = image_mod.new("RGB", big, style.background)
-            draw_mod.Draw(img).polygon(list(zip(px.tolist(), py.tolist())), fill=style.fill,
+            draw_mod.Draw(img).polygon(list(zip(px.tolist(), py.tolist(), strict=True)), fill=style.fill,
                                        outline=style.stroke, width=line)
             images.append(img.resize((width, height), image_mod.Resampling.LANCZOS))
             if progress:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from xml.etree.ElementTree import Element, ParseError
 
 import defusedxml.ElementTree as SafeET
 import numpy as np
@@ -24,10 +25,8 @@ from svgpathtools.svg_to_paths import (
     ellipse2pathd,
     path2pathd,
     polygon2pathd,
-    polyline2pathd,
     rect2pathd,
 )
-from xml.etree.ElementTree import Element, ParseError
 
 from ..errors import InputError
 

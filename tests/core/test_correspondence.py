@@ -35,7 +35,7 @@ def test_paper_figure_6_duplicates_a_vertex():
     p = np.array([[0, 0], [1, 0], [2, 0], [3, 0], [3, 3], [0, 3]], float)
     q = np.array([[0, 0], [1.5, 0], [3, 0], [3, 3], [0, 3]], float)
     src, tgt = correspondence.complete(p, q, np.array([[0, 0], [3, 2]]))
-    first = [(int(a), int(b)) for a, b in zip(src, tgt)][:3]
+    first = [(int(a), int(b)) for a, b in zip(src, tgt, strict=True)][:3]
     assert first == [(0, 0), (1, 1), (2, 1)]
 
 
