@@ -335,7 +335,7 @@ def check(frames_file: Path, reference: Path, tolerance: float) -> None:
 
 def _frames_with_progress(prepared: Prepared, times: np.ndarray, quiet: bool) -> np.ndarray:
     """Frames, with a progress bar on stderr when it is a terminal and the job is long."""
-    big = len(times) * len(prepared.source_index) * (prepared.depth + 1) > 5e7
+    big = len(times) * len(prepared.source_index) * (prepared.depth + 1) > 5e6
     if quiet or not big or not sys.stderr.isatty():
         return prepared.frames(times)
     out = np.empty((len(times), len(prepared.source_index), 2))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import svgwrite
 
 from ..types import FloatArray
@@ -47,7 +48,9 @@ def frame_svgs(
             profile="tiny",
             debug=False,
         )
-        points = [(round(float(x), precision) + 0.0, round(float(y), precision) + 0.0) for x, y in frame]
+        # Exactly `precision` decimals, -0 folded into 0, like the JSON frames.
+        fixed = np.round(frame, precision) + 0.0
+        points = [(f"{x:.{precision}f}", f"{y:.{precision}f}") for x, y in fixed.tolist()]
         attrs = dict(
             fill=fill,
             stroke=stroke,
