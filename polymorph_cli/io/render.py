@@ -21,12 +21,17 @@ class Style:
     y_down: bool = False
 
 
-def _fmt(v: float, precision: int) -> str:
+def fmt_number(v: float, precision: int) -> str:
+    """A number for SVG attributes: rounded to `precision`, trailing zeros dropped."""
     s = f"{round(float(v), precision) + 0.0:.{precision}f}"
     return s.rstrip("0").rstrip(".") if "." in s else s
 
 
-def _box(frames: FloatArray) -> tuple[float, float, float, float]:
+_fmt = fmt_number
+
+
+def frame_box(frames: FloatArray) -> tuple[float, float, float, float]:
+    """(x, y, width, height) of the union of the frames, padded by 3 %."""
     pts = frames.reshape(-1, 2)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     pad = 0.03 * float(max((hi - lo).max(), 1e-12))
@@ -34,12 +39,15 @@ def _box(frames: FloatArray) -> tuple[float, float, float, float]:
 
 
 def _path_d(frame: FloatArray, precision: int) -> str:
-    pts = [f"{_fmt(x, precision)} {_fmt(y, precision)}" for x, y in frame]
+    """Path data with exactly `precision` decimals, so every frame has the same commands
+    and the text is the same on every machine."""
+    fixed = np.round(frame, precision) + 0.0
+    pts = [f"{x:.{precision}f} {y:.{precision}f}" for x, y in fixed.tolist()]
     return "M " + " L ".join(pts) + " Z"
 
 
 def _svg_open(frames: FloatArray, precision: int, style: Style, width_px: float = 400.0) -> tuple[str, str]:
-    x0, y0, w, h = _box(frames)
+    x0, y0, w, h = frame_box(frames)
     if style.y_down:
         view, transform = (x0, y0, w, h), ""
     else:
@@ -63,7 +71,7 @@ def smil_svg(
 ) -> str:
     """One SVG whose path's `d` is animated through all frames (same commands in each)."""
     head, transform = _svg_open(frames, precision, style)
-    x0, y0, w, h = _box(frames)
+    x0, y0, w, h = frame_box(frames)
     stroke_w = _fmt(0.004 * max(w, h), precision)
     values = ";".join(_path_d(f, precision) for f in frames)
     repeat = "indefinite" if loop else "1"
@@ -81,7 +89,7 @@ def sheet_svg(source: FloatArray, target: FloatArray, frames: FloatArray, precis
               style: Style = Style()) -> str:
     """Source, target and a row of frames side by side, each in its own cell."""
     cells = [source, target, *frames]
-    x0, y0, w, h = _box(np.concatenate([c.reshape(-1, 2) for c in cells])[None])
+    x0, y0, w, h = frame_box(np.concatenate([c.reshape(-1, 2) for c in cells])[None])
     gap = 0.1 * w
     total_w = len(cells) * (w + gap)
     body = []
@@ -117,7 +125,7 @@ def raster_frames(frames, size: tuple[int, int | None], style: Style, progress=N
     """Antialiased (supersampled) Pillow images, one per frame ((F, M, 2) or a list of
     rings), all in one box."""
     image_mod, draw_mod = _pil()
-    x0, y0, w, h = _box(np.concatenate([np.asarray(f).reshape(-1, 2) for f in frames])[None])
+    x0, y0, w, h = frame_box(np.concatenate([np.asarray(f).reshape(-1, 2) for f in frames])[None])
     width = int(size[0])
     height = int(size[1]) if size[1] else max(1, int(round(width * h / w)))
     scale = min(width / w, height / h) * SUPERSAMPLE

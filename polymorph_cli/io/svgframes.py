@@ -6,11 +6,8 @@ import numpy as np
 import svgwrite
 
 from ..types import FloatArray
-
-
-def _fmt(v: float, precision: int) -> str:
-    s = f"{round(float(v), precision) + 0.0:.{precision}f}"
-    return s.rstrip("0").rstrip(".") if "." in s else s
+from .render import fmt_number as _fmt
+from .render import frame_box
 
 
 def frame_svgs(
@@ -25,12 +22,7 @@ def frame_svgs(
     Coordinates keep the input's system; with y_down False (JSON input is taken as y-up)
     a transform flips the picture so it does not show upside down.
     """
-    lo = frames.reshape(-1, 2).min(axis=0)
-    hi = frames.reshape(-1, 2).max(axis=0)
-    size = hi - lo
-    pad = 0.02 * float(max(size.max(), 1e-12))
-    x0, y0 = lo - pad
-    w, h = size + 2 * pad
+    x0, y0, w, h = frame_box(frames)
     if y_down:
         view = (x0, y0, w, h)
         transform = None
