@@ -47,6 +47,7 @@ class Prepared:
     interpolator: Interpolator
     ends: tuple[FloatArray, FloatArray]  # source and target vertices in output order
     _output_order: IntArray
+    _end_areas: tuple[float, float]  # signed areas of the ends, in output order
     _intrinsic: baselines.Intrinsic | None = None
 
     @property
@@ -76,7 +77,7 @@ class Prepared:
         if untangle:
             frame, _ = schedule.untangle(frame)
         if area == "linear":  # after untangling, which shrinks a little
-            a0, a1 = (geometry.signed_area(e) for e in self.ends)
+            a0, a1 = self._end_areas
             sign = 1.0 if a0 > 0 else -1.0
             frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
         return frame
@@ -182,6 +183,7 @@ def prepare(
         interpolator=interp,
         ends=(source_pts, target_pts),
         _output_order=order,
+        _end_areas=(geometry.signed_area(source_pts), geometry.signed_area(target_pts)),
         _intrinsic=baselines.Intrinsic(source_pts, target_pts) if params.method == "intrinsic" else None,
     )
 
