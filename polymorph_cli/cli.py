@@ -81,7 +81,8 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
                    "gif/apng/webp: raster animation; sheet: contact sheet (SVG and PNG).")
 @click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
               help="json: a file or - for stdout [default: -]; svg: a directory "
-                   "[default: <first input>-frames]; others: a file [default: <first input>.<ext>].")
+                   "[default: <first input>-frames]; smil: [default: <first input>-morph.svg]; others: a "
+                   "file [default: <first input>.<ext>, sheet: -sheet.svg and .png].")
 @click.option("--precision", type=click.IntRange(0, 15), default=6, show_default=True,
               help="Decimals written for coordinates.")
 @click.option("--ease", type=click.Choice(EASES), default="linear", show_default=True,
@@ -170,6 +171,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
             if output is None or str(output) == "-":
                 click.echo(text, nl=False)
                 return
+            _not_an_input(output, inputs)
             atomic.write_text(output, text)
         elif fmt == "svg":
             from .io.svgframes import frame_svgs  # svgwrite only when it is needed
@@ -179,25 +181,35 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
             svgs = frame_svgs(frames, precision=precision, fill=fill, stroke=stroke, y_down=loaded.y_down)
             atomic.write_files(output, ((f"frame-{k:0{digits}d}.svg", svg) for k, svg in enumerate(svgs)))
         elif fmt == "smil":
-            output = output or Path(f"{stem}.svg")
-            atomic.write_text(output, render.smil_svg(frames, duration, loop, min(precision, 4), style))
+            output = output or Path(f"{stem}-morph.svg")
+            _not_an_input(output, inputs)
+            atomic.write_text(output, render.smil_svg(frames, duration, loop, precision, style))
         elif fmt == "sheet":
             output = output or Path(f"{stem}-sheet.svg")
+            _not_an_input(output, inputs)
+            _not_an_input(output.with_suffix(".png"), inputs)
             src = np.asarray(loaded.source, float)
             tgt = np.asarray(loaded.target, float)
             picks = frames[np.linspace(1, len(frames) - 2, min(5, len(frames) - 2)).round().astype(int)] \
                 if len(frames) > 2 else frames
             png = render.sheet_png(src, tgt, picks, style)
-            svg_text = render.sheet_svg(src, tgt, picks, min(precision, 4), style)
+            svg_text = render.sheet_svg(src, tgt, picks, precision, style)
             atomic.write_bytes(output.with_suffix(".png"), png)
             atomic.write_text(output, svg_text)
         else:
             output = output or Path(f"{stem}.{'png' if fmt == 'apng' else fmt}")
+            _not_an_input(output, inputs)
             images = _raster_with_progress(frames, pixels, style, quiet)
             atomic.write_bytes(output, render.encode_animation(images, fmt, fps, loop))
         _say(quiet, f"wrote {output}")
     except PolymorphError as exc:
         raise click.ClickException(str(exc)) from None
+
+
+def _not_an_input(output: Path, inputs: tuple[Path, ...]) -> None:
+    for path in inputs:
+        if path.exists() and output.exists() and output.resolve() == path.resolve():
+            raise click.UsageError(f"output {output} is an input file; choose another -o")
 
 
 def _raster_with_progress(frames: np.ndarray, pixels: tuple[int, int | None],

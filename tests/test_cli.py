@@ -137,3 +137,11 @@ def test_unwritable_output_file(tmp_path):
     blocker.write_text("x")
     result = CliRunner().invoke(main, ["morph", CASE, "-o", str(blocker / "out.json")])
     assert result.exit_code == 1 and "cannot write" in result.output
+
+
+def test_output_may_not_overwrite_an_input(tmp_path):
+    case = tmp_path / "case.json"
+    case.write_text(Path(CASE).read_text())
+    result = CliRunner().invoke(main, ["morph", str(case), "-o", str(case)])
+    assert result.exit_code == 2 and "is an input file" in result.output
+    assert case.read_text() == Path(CASE).read_text()
