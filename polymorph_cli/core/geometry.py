@@ -153,7 +153,7 @@ def _candidate_pairs(p: FloatArray) -> IntArray:
     cx = i0[edge, 0] + k % nx[edge]
     cy = i0[edge, 1] + k // nx[edge]
     cell_id = cx * (cells_per_side + 2) + cy
-    order = np.lexsort((edge, cell_id))
+    order = np.argsort(cell_id, kind="stable")  # edges stay ascending within a cell
     edge, cell_id = edge[order], cell_id[order]
     # Pair every entry with the later entries of the same cell.
     group_start_flag = np.concatenate([[True], cell_id[1:] != cell_id[:-1]])
