@@ -25,7 +25,7 @@ from .io import atomic
 from .types import ALGORITHM_VERSION, FloatArray, MorphParams
 
 SUFFIX = ".rep.npz"
-_FIELDS = ("vectors", "inward", "centroid", "steps", "points", "key")
+_FIELDS = ("vectors", "along", "noise", "centroid", "steps", "points", "key")
 
 
 def default_dir() -> Path:
@@ -64,7 +64,8 @@ def encode(rep: Representation, points: FloatArray, key: str, extra: dict | None
     covered by the checksum too."""
     arrays = {
         "vectors": rep.vectors,
-        "inward": rep.inward,
+        "along": rep.along,
+        "noise": np.array(rep.noise, dtype=np.float64),
         "centroid": np.array(rep.centroid, dtype=np.complex128),
         "steps": np.array(rep.steps, dtype=np.int64),
         "points": np.asarray(points, dtype=np.float64),
@@ -97,7 +98,8 @@ def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
     rep = Representation(
         centroid=complex(arrays["centroid"]),
         vectors=arrays["vectors"],
-        inward=arrays["inward"],
+        along=arrays["along"],
+        noise=float(arrays["noise"]),
         steps=int(arrays["steps"]),
     )
     return (rep, arrays["points"], arrays["key"].tobytes().decode(),

@@ -22,9 +22,11 @@ METHODS = ("gg", "gg-plain", "linear", "intrinsic")
 Method = Literal["gg", "gg-plain", "linear", "intrinsic"]
 AREAS = ("free", "linear")
 Area = Literal["free", "linear"]
+COMPLETIONS = ("insert", "closest")
+Completion = Literal["insert", "closest"]
 
 #: Bumped whenever a change alters representations, so caches keyed on it go stale.
-ALGORITHM_VERSION = 1
+ALGORITHM_VERSION = 2
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -53,6 +55,10 @@ class MorphParams:
         Vertices closer than this many mean edge lengths are merged during evolution;
         None: 1e-3 for the implicit scheme, 0.2 for the explicit one (whose stable step
         shrinks with the shortest edge, so it stalls unless collapsing vertices merge early).
+    completion:
+        ``"insert"`` (default): no vertex is duplicated; a vertex without a partner is matched
+        to a point inserted on the other polygon's edge. ``"closest"``: the paper's
+        closest-vertex rule, duplicating vertices (always used by ``gg-plain``).
     use_in_out:
         The paper's in/out heuristic; off interpolates every vector pair by rotation.
     area:
@@ -70,6 +76,7 @@ class MorphParams:
     step_growth: float = 1.25
     max_steps: int = 20000
     merge_distance: float | None = None
+    completion: Completion = "insert"
     use_in_out: bool = True
     area: Area = "linear"
     untangle: bool = True
@@ -79,6 +86,8 @@ class MorphParams:
             raise InputError(f"unknown method {self.method!r}; choose one of {', '.join(METHODS)}")
         if self.area not in AREAS:
             raise InputError(f"unknown area schedule {self.area!r}; choose one of {', '.join(AREAS)}")
+        if self.completion not in COMPLETIONS:
+            raise InputError(f"unknown completion {self.completion!r}; choose one of {', '.join(COMPLETIONS)}")
         if self.scheme not in SCHEMES:
             raise InputError(f"unknown scheme {self.scheme!r}; choose one of {', '.join(SCHEMES)}")
         if not (isinstance(self.max_levels, int) and self.max_levels >= 1):
@@ -97,6 +106,10 @@ class MorphParams:
         if self.merge_distance is not None:
             return self.merge_distance
         return 1e-3 if self.scheme == "implicit" else 0.2
+
+    @property
+    def completion_used(self) -> str:
+        return "closest" if self.method == "gg-plain" else self.completion
 
     @property
     def corrections(self) -> tuple[str, bool]:

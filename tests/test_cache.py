@@ -20,7 +20,8 @@ def test_second_run_hits_and_gives_the_same_representation(tmp_path, rng):
     direct = represent(p, MorphParams())
     assert store.misses == 1
     np.testing.assert_array_equal(again.vectors, direct.vectors)
-    np.testing.assert_array_equal(again.inward, first.inward)
+    np.testing.assert_array_equal(again.along, first.along)
+    assert again.noise == first.noise
     assert again.steps == direct.steps and again.centroid == direct.centroid
 
 

@@ -36,7 +36,7 @@ def test_default_method_is_clean_on_every_sample(name):
 def test_plain_method_stays_clean_where_it_was(name):
     case = load_sample(name)
     prepared = prepare(case["source"], case["target"], case.get("correspondence"),
-                       MorphParams(untangle=False, area="free"))
+                       MorphParams(method="gg-plain"))
     frames = prepared.frames(np.linspace(0, 1, 21))
     bad = [k for k, f in enumerate(frames) if not frame_is_simple(f)]
     assert bad == []

@@ -87,8 +87,24 @@ def _segment_params(s: FloatArray, perimeter: float, start: int, count: int) -> 
     return raw / raw[-1]
 
 
-def complete(p: FloatArray, q: FloatArray, pairs: IntArray) -> tuple[IntArray, IntArray]:
-    """Full correspondence by the paper's closest-vertex rule.
+COMPLETIONS = ("insert", "closest")
+
+
+@dataclass(frozen=True)
+class Completion:
+    """A full correspondence: output point k is the point `source_fraction[k]` of the way
+    along the source ring's edge from vertex `source[k]` to the next (0: the vertex itself),
+    likewise on the target. Both run once around their ring in cyclic order, starting at
+    the first pair."""
+
+    source: IntArray
+    target: IntArray
+    source_fraction: FloatArray
+    target_fraction: FloatArray
+
+
+def complete(p: FloatArray, q: FloatArray, pairs: IntArray, mode: str = "insert") -> Completion:
+    """Full correspondence, segment by segment between consecutive pairs.
 
     Parameters
     ----------
@@ -96,17 +112,21 @@ def complete(p: FloatArray, q: FloatArray, pairs: IntArray) -> tuple[IntArray, I
         Counter-clockwise rings.
     pairs : (k, 2) int array, k >= 1
         Validated pairs sorted by source index (`check_pairs`).
-
-    Returns
-    -------
-    src, tgt : (M,) int arrays
-        Matched vertex indices; both run once around their ring in cyclic order, starting at
-        the first pair. A vertex matched to several vertices of the other ring repeats.
+    mode : "insert" or "closest"
+        ``"closest"``: the paper's closest-vertex rule on normalised arc length; a vertex
+        matched to several vertices of the other ring is duplicated. ``"insert"`` (no
+        duplicates): vertices that are each other's closest stay matched, and every other
+        vertex is matched to a point inserted on the other ring's edge, at the normalised arc
+        length that the matched vertices map it to (piecewise linearly). A segment with the
+        same number of vertices on both sides whose arc lengths agree within one vertex
+        spacing is matched vertex by vertex.
     """
+    if mode not in COMPLETIONS:
+        raise ValueError(f"unknown completion {mode!r}")
     m, n = len(p), len(q)
     s_p, len_p = geometry.arc_length_params(p)
     s_q, len_q = geometry.arc_length_params(q)
-    src_parts, tgt_parts = [], []
+    parts = []
     k = len(pairs)
     for idx in range(k):
         i0, j0 = (int(v) for v in pairs[idx])
@@ -115,17 +135,74 @@ def complete(p: FloatArray, q: FloatArray, pairs: IntArray) -> tuple[IntArray, I
         b = (j1 - j0) % n or n
         u = _segment_params(s_p, len_p, i0, a)
         w = _segment_params(s_q, len_q, j0, b)
-        # Each interior vertex to the closest vertex of the other segment, and vice versa.
-        ia = np.arange(1, a)
-        jb = np.arange(1, b)
-        pa = np.concatenate([[0], ia, _nearest(u, w[1:-1])])
-        pb = np.concatenate([[0], _nearest(w, u[1:-1]), jb])
-        key = np.unique(pa * (b + 1) + pb)  # sorted lexicographically by (pa, pb)
-        pa, pb = key // (b + 1), key % (b + 1)
+        pa, pb, fa, fb = (_closest if mode == "closest" else _inserted)(u, w)
         keep = ~((pa == a) & (pb == b))  # the closing pair starts the next segment
-        src_parts.append((i0 + pa[keep]) % m)
-        tgt_parts.append((j0 + pb[keep]) % n)
-    return np.concatenate(src_parts), np.concatenate(tgt_parts)
+        parts.append(((i0 + pa[keep]) % m, (j0 + pb[keep]) % n, fa[keep], fb[keep]))
+    src, tgt, fs, ft = (np.concatenate(col) for col in zip(*parts, strict=True))
+    return Completion(src, tgt, fs, ft)
+
+
+def _closest(u: FloatArray, w: FloatArray) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+    """The paper's rule on one segment: each interior vertex to the closest vertex of the
+    other side, and vice versa, as (P vertex, Q vertex) pairs sorted along the segment."""
+    a, b = len(u) - 1, len(w) - 1
+    pa = np.concatenate([[0], np.arange(1, a), _nearest(u, w[1:-1])])
+    pb = np.concatenate([[0], _nearest(w, u[1:-1]), np.arange(1, b)])
+    key = np.unique(pa * (b + 1) + pb)  # sorted lexicographically by (pa, pb)
+    pa, pb = key // (b + 1), key % (b + 1)
+    zero = np.zeros(len(pa))
+    return pa, pb, zero, zero
+
+
+def _inserted(u: FloatArray, w: FloatArray) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+    """One segment without duplicates (see `complete`): (P edge, Q edge, P fraction, Q
+    fraction) per output point, sorted along the segment, ending with the closing pair."""
+    a, b = len(u) - 1, len(w) - 1
+    if a == b and _same_spacing(u, w):
+        idx = np.arange(a + 1)
+        zero = np.zeros(a + 1)
+        return idx, idx, zero, zero
+    # Anchors: the segment ends and interior vertices that are each other's closest.
+    near_w = _nearest(w, u[1:-1])  # for P vertex 1..a-1
+    near_u = _nearest(u, w[1:-1])  # for Q vertex 1..b-1
+    i = np.arange(1, a)
+    mutual = (near_w >= 1) & (near_w <= b - 1)
+    mutual[mutual] = near_u[near_w[mutual] - 1] == i[mutual]
+    anchor_p = np.concatenate([[0], i[mutual], [a]])
+    anchor_q = np.concatenate([[0], near_w[mutual], [b]])
+    free_p = np.setdiff1d(np.arange(1, a), anchor_p)
+    free_q = np.setdiff1d(np.arange(1, b), anchor_q)
+    # Every output point as (arc length on P, arc length on Q); the anchors map between them.
+    sp = np.concatenate([u[anchor_p], u[free_p], np.interp(w[free_q], w[anchor_q], u[anchor_p])])
+    sq = np.concatenate([w[anchor_q], np.interp(u[free_p], u[anchor_p], w[anchor_q]), w[free_q]])
+    real_p = np.concatenate([anchor_p, free_p, np.full(len(free_q), -1)])
+    real_q = np.concatenate([anchor_q, np.full(len(free_p), -1), free_q])
+    order = np.lexsort((sq, sp))
+    sp, sq, real_p, real_q = sp[order], sq[order], real_p[order], real_q[order]
+    ep, fp = _on_edges(u, sp, real_p)
+    eq, fq = _on_edges(w, sq, real_q)
+    return ep, eq, fp, fq
+
+
+def _same_spacing(u: FloatArray, w: FloatArray) -> bool:
+    """Equally many vertices spaced alike: every edge within a factor 2 of its partner's
+    share of the segment, and arc lengths within one mean spacing. Rounding a turned copy
+    moves arc lengths by a fraction of a spacing, enough for the closest-vertex rule to
+    duplicate, while vertex by vertex is the exact match."""
+    du, dw = np.diff(u), np.diff(w)
+    alike = np.all((dw <= 2.0 * du) & (du <= 2.0 * dw))
+    return bool(alike and np.abs(u - w).max() * len(du) <= 1.0)
+
+
+def _on_edges(knots: FloatArray, at: FloatArray, vertex: IntArray) -> tuple[IntArray, FloatArray]:
+    """Edge index and fraction along it of arc-length parameters `at` (vertex >= 0: that
+    vertex exactly)."""
+    edge = np.clip(np.searchsorted(knots, at, side="right") - 1, 0, len(knots) - 2)
+    frac = (at - knots[edge]) / (knots[edge + 1] - knots[edge])
+    real = vertex >= 0
+    edge[real] = vertex[real]
+    frac[real] = 0.0
+    return edge, np.clip(frac, 0.0, np.nextafter(1.0, 0.0))
 
 
 def resample(p: FloatArray, count: int, values: FloatArray | None = None) -> FloatArray:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..types import BoolArray, FloatArray, IntArray
+from ..types import FloatArray, IntArray
 
 
 def signed_area(p: FloatArray) -> float:
@@ -93,6 +93,21 @@ def inward_normals(p: FloatArray) -> FloatArray:
     return n / norm[..., None]
 
 
+def at_positions(p: FloatArray, positions: FloatArray) -> FloatArray:
+    """Points of the ring p ((n, 2)) at positions: vertex i at i, and i + f the point f of
+    the way along the edge from vertex i to vertex i + 1 (cyclic). Whole positions give the
+    vertices bit for bit."""
+    positions = np.asarray(positions, dtype=np.float64)
+    base = np.floor(positions).astype(np.int64)
+    frac = (positions - base)[:, None]
+    out = p[base % len(p)].copy()
+    inside = frac[:, 0] > 0
+    if inside.any():
+        nxt = p[(base[inside] + 1) % len(p)]
+        out[inside] = (1.0 - frac[inside]) * out[inside] + frac[inside] * nxt
+    return out
+
+
 def arc_length_params(p: FloatArray) -> tuple[FloatArray, float]:
     """Cumulative arc length at each vertex (starting at 0) and the perimeter."""
     lengths = edge_lengths(p)
@@ -100,84 +115,14 @@ def arc_length_params(p: FloatArray) -> tuple[FloatArray, float]:
     return s, float(lengths.sum())
 
 
-def _orient(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
-    return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (
-        c[..., 0] - a[..., 0]
-    )
-
-
-def _on_segment(a: FloatArray, b: FloatArray, c: FloatArray) -> BoolArray:
-    """For c collinear with segment ab: is c within its bounding box?"""
-    return (
-        (np.minimum(a[..., 0], b[..., 0]) <= c[..., 0])
-        & (c[..., 0] <= np.maximum(a[..., 0], b[..., 0]))
-        & (np.minimum(a[..., 1], b[..., 1]) <= c[..., 1])
-        & (c[..., 1] <= np.maximum(a[..., 1], b[..., 1]))
-    )
-
-
-def segments_intersect(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> BoolArray:
-    """Vectorised closed-segment test: does ab meet cd (touching counts)?"""
-    o1, o2 = _orient(a, b, c), _orient(a, b, d)
-    o3, o4 = _orient(c, d, a), _orient(c, d, b)
-    proper = (np.sign(o1) * np.sign(o2) < 0) & (np.sign(o3) * np.sign(o4) < 0)
-    touch = (
-        ((o1 == 0) & _on_segment(a, b, c))
-        | ((o2 == 0) & _on_segment(a, b, d))
-        | ((o3 == 0) & _on_segment(c, d, a))
-        | ((o4 == 0) & _on_segment(c, d, b))
-    )
-    return proper | touch
-
-
-def _candidate_pairs(p: FloatArray) -> IntArray:
-    """Edge pairs (i < j, not adjacent) whose bounding boxes share a grid cell."""
-    n = len(p)
-    a, b = p, np.roll(p, -1, axis=0)
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    origin = p.min(axis=0)
-    extent = float(max(np.max(p.max(axis=0) - origin), 1e-300))
-    # Cells about two mean edges wide hold a few edges each on ordinary polygons.
-    mean_edge = float(np.mean(np.hypot(*(b - a).T)))
-    cell = max(2.0 * mean_edge, extent / 4096.0) * (1 + 1e-9)
-    cells_per_side = int(extent / cell) + 1
-    i0 = np.floor((lo - origin) / cell).astype(np.int64)
-    i1 = np.floor((hi - origin) / cell).astype(np.int64)
-    nx = i1[:, 0] - i0[:, 0] + 1
-    ny = i1[:, 1] - i0[:, 1] + 1
-    counts = nx * ny
-    edge = np.repeat(np.arange(n), counts)
-    # Offset of each (edge, cell) entry within its edge's cell rectangle.
-    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    k = np.arange(len(edge)) - start[edge]
-    cx = i0[edge, 0] + k % nx[edge]
-    cy = i0[edge, 1] + k // nx[edge]
-    cell_id = cx * (cells_per_side + 2) + cy
-    order = np.argsort(cell_id, kind="stable")  # edges stay ascending within a cell
-    edge, cell_id = edge[order], cell_id[order]
-    # Pair every entry with the later entries of the same cell.
-    group_start_flag = np.concatenate([[True], cell_id[1:] != cell_id[:-1]])
-    group_id = np.cumsum(group_start_flag) - 1
-    group_first = np.flatnonzero(group_start_flag)
-    group_size = np.diff(np.concatenate([group_first, [len(edge)]]))
-    rank = np.arange(len(edge)) - group_first[group_id]
-    partners = group_size[group_id] - 1 - rank
-    left = np.repeat(np.arange(len(edge)), partners)
-    run_start = np.concatenate([[0], np.cumsum(partners)[:-1]])
-    right = left + 1 + (np.arange(len(left)) - np.repeat(run_start, partners))
-    ei, ej = edge[left], edge[right]
-    lo_e, hi_e = np.minimum(ei, ej), np.maximum(ei, ej)
-    adjacent = (hi_e - lo_e == 1) | ((lo_e == 0) & (hi_e == n - 1)) | (lo_e == hi_e)
-    key = np.unique(lo_e[~adjacent] * n + hi_e[~adjacent])
-    return np.stack([key // n, key % n], axis=1)
-
-
 def crossing_edges(p: FloatArray, limit: int | None = None) -> IntArray:
     """Pairs (i, j), i < j, of edges of the ring that meet although they are not neighbours,
     plus neighbouring edges that fold back onto each other. Edge i joins vertex i to i + 1.
 
-    A uniform grid keeps the work near O(n) for ordinary polygons.
+    Candidate pairs come from GEOS's STRtree, the exact test from GEOS's `intersects`.
     """
+    import shapely  # GEOS; imported here so commands that never test simplicity start fast
+
     n = len(p)
     if n < 3:
         return np.zeros((0, 2), dtype=np.int64)
@@ -193,18 +138,21 @@ def crossing_edges(p: FloatArray, limit: int | None = None) -> IntArray:
     if len(fold):
         prev = (fold - 1) % n
         found.append(np.stack([np.minimum(prev, fold), np.maximum(prev, fold)], axis=1))
-    pairs = _candidate_pairs(p)
-    if len(pairs):
-        hit = segments_intersect(p[pairs[:, 0]], nxt[pairs[:, 0]], p[pairs[:, 1]], nxt[pairs[:, 1]])
-        found.append(pairs[hit])
-    if not found:
-        return np.zeros((0, 2), dtype=np.int64)
+    segments = shapely.linestrings(np.stack([p, nxt], axis=1))
+    i, j = shapely.STRtree(segments).query(segments, predicate="intersects")
+    apart = (i < j) & (j - i != 1) & ~((i == 0) & (j == n - 1))
+    found.append(np.stack([i[apart], j[apart]], axis=1).astype(np.int64))
     out = np.unique(np.concatenate(found), axis=0)
     return out[:limit] if limit is not None else out
 
 
 def is_simple(p: FloatArray) -> bool:
-    return len(crossing_edges(p, limit=1)) == 0
+    """Whether the (n, 2) ring has no two edges meeting beyond their shared vertices (GEOS)."""
+    import shapely
+
+    if len(p) < 3:
+        return False
+    return bool(shapely.is_simple(shapely.linearrings(p)))
 
 
 def drop_repeats(p: FloatArray, tol: float = 0.0) -> FloatArray:

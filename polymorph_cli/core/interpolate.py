@@ -14,6 +14,18 @@ coarser level's rotation, so its own rotation is the coarser one plus a relative
 length-weighted mean angle between the low-resolution vectors of all paths. This is what
 unwraps the angles: without it a path whose fine vectors turn by a little more than pi
 relative to its coarse ones would spin the wrong way round.
+
+Noise (beyond the paper). A vector or an in/out component shorter than its
+representation's noise floor (`Representation.noise`) carries no trustworthy direction:
+rounded coordinates decide it. So:
+
+* a flag is decided only where the in/out component clears the floor; the second option is
+  taken only where both flags are decided and differ;
+* a vector pair with a vector below the floor is interpolated linearly in the frame turned by
+  the coarser level (v_t = e^{i t w}((1-t) v0 + t v1 e^{-i w}), w the coarser turn): exact at
+  both ends, and a similarity where the pair is one, whatever its angle says;
+* only vectors with a trusted direction and agreeing flags pass their turn on to the finer
+  levels, so neither noise nor a second-option turn of -t pi spins the levels below.
 """
 
 from __future__ import annotations
@@ -25,9 +37,6 @@ import numpy as np
 from ..types import FloatArray
 from .representation import Representation
 
-#: A vector shorter than this fraction of its polygon's size has no usable direction.
-ZERO_LENGTH = 1e-12
-
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
     """Into (-pi, pi]."""
@@ -36,18 +45,21 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Interpolator:
-    """Precomputed per-vector coefficients: v_t = ((1-t) a + t b) * unit * exp(i t w).
+    """Precomputed per-vector coefficients: v_t = ((1-t) A + t B) * exp(i t w).
 
-    a, b, omega : (M, D+1) float arrays; unit : (M, D+1) complex; centroids complex.
+    A, B : (M, D+1) complex; omega : (M, D+1) float; centroids complex.
     """
 
-    a: FloatArray
-    b: FloatArray
-    unit: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
     omega: FloatArray
     centroid0: complex
     centroid1: complex
     global_rotation: float
+
+    @property
+    def depth(self) -> int:
+        return self.A.shape[1] - 1
 
     def centroid(self, t: float) -> complex:
         return (1.0 - t) * self.centroid0 + t * self.centroid1
@@ -58,25 +70,28 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
     v0, v1 = r0.vectors, r1.vectors
     assert v0.shape == v1.shape
     a, b = np.abs(v0), np.abs(v1)
-    tiny0 = a <= ZERO_LENGTH * max(float(a[:, 0].max()), 1e-300)
-    tiny1 = b <= ZERO_LENGTH * max(float(b[:, 0].max()), 1e-300)
-    tiny = tiny0 | tiny1
-    flip = (r0.inward != r1.inward) & ~tiny if use_in_out else np.zeros_like(tiny)
+    vague = (a <= r0.noise) | (b <= r1.noise)
+    if use_in_out:
+        in0, out0 = r0.along > r0.noise, r0.along < -r0.noise
+        in1, out1 = r1.along > r1.noise, r1.along < -r1.noise
+        flip = ((in0 & out1) | (out0 & in1)) & ~vague
+    else:
+        flip = np.zeros_like(vague)
     cross = (v1[:, 0] * np.conj(v0[:, 0])).sum()
     global_rotation = float(np.angle(cross)) if abs(cross) > 0 else 0.0
     # Turn from v0 to v1 modulo 2 pi (less pi where the flags differ); level by level
-    # (rows of the transposed, contiguous arrays) it is unwrapped next to the coarser turn.
-    # A vector without direction turns with the coarser level.
+    # (rows of the transposed, contiguous arrays) it is unwrapped next to the coarser turn
+    # that trusted, agreeing vectors pass down.
     rel = (np.angle(v1 * np.conj(v0)) - np.where(flip, np.pi, 0.0)).T.copy()
-    tiny_t = tiny.T
+    vague_t, flip_t = vague.T, flip.T
     omega_t = np.empty_like(rel)
     previous = np.full(v0.shape[0], global_rotation)
     for k in range(rel.shape[0]):
-        previous = np.where(tiny_t[k], previous, previous + _wrap(rel[k] - previous))
-        omega_t[k] = previous
+        own = previous + _wrap(rel[k] - previous)
+        omega_t[k] = np.where(vague_t[k], previous, own)
+        previous = np.where(vague_t[k] | flip_t[k], previous, own)
     omega = omega_t.T
-    unit = np.where(tiny0, 1.0, v0 / np.where(tiny0, 1.0, a))
-    if tiny0.any():  # direction from the partner, turned back by the level's turn
-        unit[tiny0] = np.exp(1j * (np.angle(v1[tiny0]) - omega[tiny0]))
-    signed_b = np.where(flip, -b, b)
-    return Interpolator(a, signed_b, unit, omega, r0.centroid, r1.centroid, global_rotation)
+    unit0 = v0 / np.where(a > 0, a, 1.0)
+    polar_b = np.where(flip, -b, b) * unit0
+    B = np.where(vague, v1 * np.exp(-1j * omega), polar_b)
+    return Interpolator(v0, B, omega, r0.centroid, r1.centroid, global_rotation)

@@ -4,6 +4,7 @@ per batch of times (stages 4-5)."""
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,6 +14,7 @@ from ..types import FloatArray, IntArray, MorphParams
 from . import baselines, correspondence, evolution, geometry, representation, schedule
 from .interpolate import Interpolator, make_interpolator
 from .reconstruct import reconstruct, reconstruct_even
+from .repair import FoldRepair
 from .representation import Representation
 from .ring import Ring, make_ring
 
@@ -29,16 +31,18 @@ def represent(points: FloatArray, params: MorphParams) -> Representation:
 class Prepared:
     """A source/target pair ready for interpolation.
 
-    source_index, target_index : (M,) int arrays
-        Input vertex indices of source and target at each output vertex: the full
-        correspondence, in the source's input orientation.
+    source_index, target_index : (M,) float arrays
+        Input positions of source and target at each output vertex, the full
+        correspondence in the source's input orientation: an input vertex index, or
+        i + f for the point f of the way along the input edge from vertex i to i + 1
+        (a point the completion inserted; see `geometry.at_positions`).
     """
 
     params: MorphParams
     source: Ring
     target: Ring
-    source_index: IntArray
-    target_index: IntArray
+    source_index: FloatArray
+    target_index: FloatArray
     depth_source: int
     depth_target: int
     steps_source: int
@@ -53,34 +57,20 @@ class Prepared:
     @property
     def depth(self) -> int:
         """Correlated depth: evolution levels each vertex path has after stage 3."""
-        return self.interpolator.a.shape[1] - 1
+        return self.interpolator.depth
 
     @property
     def global_rotation(self) -> float:
         return self.interpolator.global_rotation
 
+    @functools.cached_property
+    def repair(self) -> FoldRepair:
+        """The pair's fold repair (probes its raw frames on first use)."""
+        return FoldRepair(self._raw_frames)
+
     def frame(self, t: float) -> FloatArray:
         """(M, 2) intermediate polygon at time t in [0, 1]."""
-        if self.params.method == "linear":
-            raw = baselines.linear(*self.ends, t)
-        elif self._intrinsic is not None:
-            raw = self._intrinsic(t)
-        else:
-            raw = reconstruct(self.interpolator, t)[self._output_order]
-        return self._finish(raw, t)
-
-    def _finish(self, frame: FloatArray, t: float) -> FloatArray:
-        """The optional per-frame corrections of core.schedule (never at the ends)."""
-        area, untangle = self.params.corrections
-        if not 0.0 < t < 1.0:
-            return frame
-        if untangle:
-            frame, _ = schedule.untangle(frame)
-        if area == "linear":  # after untangling, which shrinks a little
-            a0, a1 = self._end_areas
-            sign = 1.0 if a0 > 0 else -1.0
-            frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
-        return frame
+        return next(self.iter_frames([t]))
 
     def frames(self, times: Sequence[float] | FloatArray) -> FloatArray:
         """(F, M, 2) intermediate polygons."""
@@ -91,17 +81,44 @@ class Prepared:
         return out
 
     def iter_frames(self, times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
-        """The frames one by one (for progress reporting); evenly spaced times take the
-        cheaper incremental path."""
+        """The frames one by one (for progress reporting); the ends are the input points bit
+        for bit."""
         times = np.asarray(times, dtype=np.float64).reshape(-1)
-        steps = np.diff(times)
-        if self.params.method.startswith("gg") and len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
-            polys = reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times))
-            for t, poly in zip(times, polys, strict=True):
-                yield self._finish(poly[self._output_order], float(t))
+        inner = (times > 0.0) & (times < 1.0)
+        raw = iter(self._raw_frames(times[inner]))
+        for t, is_inner in zip(times, inner, strict=True):
+            if is_inner:
+                yield self._finish(next(raw), float(t))
+            else:
+                yield self.ends[0 if t <= 0.0 else 1].copy()
+
+    def _raw_frames(self, times: FloatArray) -> Iterator[FloatArray]:
+        """The method's frames before the corrections, in output order; evenly spaced times
+        take the cheaper incremental reconstruction."""
+        method = self.params.method
+        if method == "linear":
+            yield from (baselines.linear(*self.ends, float(t)) for t in times)
+        elif self._intrinsic is not None:
+            yield from (self._intrinsic(float(t)) for t in times)
         else:
-            for t in times:
-                yield self.frame(float(t))
+            steps = np.diff(times)
+            if len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
+                polys = reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times))
+            else:
+                polys = (reconstruct(self.interpolator, float(t)) for t in times)
+            yield from (poly[self._output_order] for poly in polys)
+
+    def _finish(self, frame: FloatArray, t: float) -> FloatArray:
+        """The corrections: fold repair, then the area schedule (a uniform scaling, which
+        cannot make a frame cross)."""
+        area, untangle = self.params.corrections
+        if untangle:
+            frame = self.repair(frame, t)
+        if area == "linear":
+            a0, a1 = self._end_areas
+            sign = 1.0 if a0 > 0 else -1.0
+            frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
+        return frame
 
 
 def _ring_pairs(pairs: object, source: Ring, target: Ring) -> IntArray:
@@ -162,19 +179,22 @@ def prepare(
         ring_pairs = correspondence.check_pairs(ring_pairs, p.n, q.n)
     except CorrespondenceError as exc:
         raise CorrespondenceError(f"{exc} (after orienting both polygons counter-clockwise)") from None
-    src, tgt = correspondence.complete(p.points, q.points, ring_pairs)
-    r0, r1 = representation.correlate(rep_p.take(src), rep_q.take(tgt))
+    full = correspondence.complete(p.points, q.points, ring_pairs, params.completion_used)
+    r0, r1 = representation.correlate(rep_p.take(full.source, full.source_fraction),
+                                      rep_q.take(full.target, full.target_fraction))
     interp = make_interpolator(r0, r1, use_in_out=params.use_in_out)
-    m = len(src)
+    m = len(full.source)
     order = (-np.arange(m)) % m if p.reversed else np.arange(m)
-    source_pts = np.asarray(source, dtype=np.float64)[p.input_index[src][order]]
-    target_pts = np.asarray(target, dtype=np.float64)[q.input_index[tgt][order]]
+    source_pos = p.input_position(full.source, full.source_fraction)[order]
+    target_pos = q.input_position(full.target, full.target_fraction)[order]
+    source_pts = geometry.at_positions(np.asarray(source, dtype=np.float64), source_pos)
+    target_pts = geometry.at_positions(np.asarray(target, dtype=np.float64), target_pos)
     return Prepared(
         params=params,
         source=p,
         target=q,
-        source_index=p.input_index[src][order],
-        target_index=q.input_index[tgt][order],
+        source_index=source_pos,
+        target_index=target_pos,
         depth_source=rep_p.depth,
         depth_target=rep_q.depth,
         steps_source=rep_p.steps,

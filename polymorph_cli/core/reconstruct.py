@@ -16,7 +16,7 @@ REANCHOR = 16
 
 def reconstruct(interpolator: Interpolator, t: float) -> FloatArray:
     """(M, 2) polygon at time t: the centroid plus the sum of each path's vectors."""
-    turned = interpolator.unit * np.exp(1j * t * interpolator.omega)
+    turned = np.exp(1j * t * interpolator.omega)
     return _sum_paths(interpolator, t, turned)
 
 
@@ -28,14 +28,14 @@ def reconstruct_even(interpolator: Interpolator, t0: float, dt: float, count: in
     for k in range(count):
         t = t0 + k * dt
         if k % REANCHOR == 0:
-            turned = interpolator.unit * np.exp(1j * t * interpolator.omega)
+            turned = np.exp(1j * t * interpolator.omega)
         else:
             turned *= step
         yield _sum_paths(interpolator, t, turned)
 
 
 def _sum_paths(it: Interpolator, t: float, turned: np.ndarray) -> FloatArray:
-    # sum_k ((1-t) a_k + t b_k) turned_k, as two weighted sums (no (M, D) temporaries).
-    z = (1.0 - t) * np.einsum("ij,ij->i", it.a, turned) + t * np.einsum("ij,ij->i", it.b, turned)
+    # sum_k ((1-t) A_k + t B_k) turned_k, as two weighted sums (no (M, D) temporaries).
+    z = (1.0 - t) * np.einsum("ij,ij->i", it.A, turned) + t * np.einsum("ij,ij->i", it.B, turned)
     z += it.centroid(t)
     return np.stack([z.real, z.imag], axis=1)

@@ -13,22 +13,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..types import BoolArray, FloatArray, IntArray
+from ..types import FloatArray, IntArray
 from . import geometry
 from .evolution import Evolution
 
-#: A vector counts as pointing inward unless it points outward by more than this (cosine).
-#: A small dead zone keeps the flag of a vector along the boundary stable under round-off.
-IN_OUT_DEAD_ZONE = 1e-9
+#: Noise floor of a representation, as a fraction of its input's mean edge length: an
+#: in/out component or a vector shorter than this is not trusted to have a direction.
+#: Files round coordinates (2-3 decimals) and a turned copy rounds differently, so fine-level
+#: motions below a small fraction of an edge are decided by that rounding, not by the shape.
+NOISE_EDGE = 0.05
+#: ... and never below this many units in the last place of the largest coordinate.
+NOISE_ULPS = 1e4
 
 
 @dataclass(frozen=True)
 class Representation:
-    """centroid : complex; vectors : (n, d+1) complex; inward : (n, d+1) bool."""
+    """centroid : complex; vectors : (n, d+1) complex; along : (n, d+1) float, the signed
+    inward component of each vector's evolution motion (positive: towards the inside of its
+    polygon; column 0 holds |vector|); noise : the length below which a component or vector
+    is not trusted (see NOISE_EDGE)."""
 
     centroid: complex
     vectors: np.ndarray
-    inward: BoolArray
+    along: FloatArray
+    noise: float
     steps: int
 
     @property
@@ -40,26 +48,54 @@ class Representation:
         z = self.centroid + self.vectors[:, 0]
         return np.stack([z.real, z.imag], axis=1)
 
-    def take(self, index: IntArray) -> "Representation":
-        """Paths of the given vertices (a duplicated vertex gets its vertex's path)."""
-        return Representation(self.centroid, self.vectors[index], self.inward[index], self.steps)
+    def take(self, index: IntArray, fraction: FloatArray | None = None) -> "Representation":
+        """Paths of the given points of the ring, (M,) vertex indices and, optionally, (M,)
+        fractions in [0, 1) along the edge from that vertex to the next.
+
+        A point inside an edge follows the edge at every level (its path is the blend of the
+        two end paths), and its in/out component is taken against that edge's normal; a
+        vertex taken twice gets its vertex's path.
+        """
+        if fraction is None or not np.any(fraction > 0):
+            return Representation(self.centroid, self.vectors[index], self.along[index], self.noise, self.steps)
+        n = self.vectors.shape[0]
+        lam = fraction[:, None]
+        nxt = (index + 1) % n
+        vectors = (1.0 - lam) * self.vectors[index] + lam * self.vectors[nxt]
+        along = self.along[index].copy()
+        inside = np.flatnonzero(fraction > 0)
+        if self.depth and len(inside):
+            # Column j >= 1 is minus the motion from level d-j to level d-j+1; its in/out
+            # component is taken against the edge's normal at level d-j.
+            z = self.centroid + np.cumsum(self.vectors[:, 1:], axis=1) + self.vectors[:, :1]
+            edge = z[nxt[inside]] - z[index[inside]]
+            motion = -vectors[inside, 1:]
+            along[inside, 1:] = (motion * np.conj(edge)).imag / np.maximum(np.abs(edge), 1e-300)
+            along[inside, 0] = np.abs(vectors[inside, 0])
+        return Representation(self.centroid, vectors, along, self.noise, self.steps)
 
 
 def _to_complex(p: FloatArray) -> np.ndarray:
     return p[..., 0] + 1j * p[..., 1]
 
 
-def _points_inward(rings: np.ndarray, step: np.ndarray) -> BoolArray:
-    """For (levels, n) complex rings and the evolution's motion from each: does the motion
-    point to the inside (the left of the counter-clockwise tangent, along the bisector)?
-    Same normal as geometry.inward_normals, in complex form for a stack of levels."""
+def _inward_component(rings: np.ndarray, step: np.ndarray) -> FloatArray:
+    """For (levels, n) complex rings and the evolution's motion from each: the component of
+    the motion towards the inside (the left of the counter-clockwise tangent, along the
+    bisector). Same normal as geometry.inward_normals, in complex form for a stack of levels."""
     e_out = np.roll(rings, -1, axis=1) - rings
     t_out = e_out / np.maximum(np.abs(e_out), 1e-300)
     tangent = np.roll(t_out, 1, axis=1) + t_out
     flat = np.abs(tangent) < 1e-12  # a spike turning back: the incoming edge's normal
     tangent[flat] = np.roll(t_out, 1, axis=1)[flat]
-    along = (1j * tangent * np.conj(step)).real / np.maximum(np.abs(tangent), 1e-300)
-    return along >= -IN_OUT_DEAD_ZONE * np.abs(step)
+    return (1j * tangent * np.conj(step)).real / np.maximum(np.abs(tangent), 1e-300)
+
+
+def noise_floor(points: FloatArray) -> float:
+    """Length below which motions of this input's representation are not trusted."""
+    edge = float(geometry.edge_lengths(points).mean())
+    ulp = float(np.spacing(np.abs(points).max()))
+    return max(NOISE_EDGE * edge, NOISE_ULPS * ulp)
 
 
 def build(evolution: Evolution) -> Representation:
@@ -71,13 +107,14 @@ def build(evolution: Evolution) -> Representation:
     c = complex(centroid[0], centroid[1])
     n = levels.shape[1]
     vectors = np.empty((n, d + 1), dtype=np.complex128)
-    inward = np.ones((n, d + 1), dtype=bool)
+    along = np.empty((n, d + 1))
     vectors[:, 0] = z[d] - c
+    along[:, 0] = np.abs(vectors[:, 0])
     if d:
         # Column j holds level d-j minus level d-j+1: the fine levels reversed.
         vectors[:, 1:] = (z[:-1] - z[1:])[::-1].T
-        inward[:, 1:] = _points_inward(z[:-1], z[1:] - z[:-1])[::-1].T
-    return Representation(c, vectors, inward, evolution.steps)
+        along[:, 1:] = _inward_component(z[:-1], z[1:] - z[:-1])[::-1].T
+    return Representation(c, vectors, along, noise_floor(levels[0]), evolution.steps)
 
 
 def correlated_depth(d1: int, d2: int) -> int:
@@ -106,8 +143,8 @@ def _resample(r: Representation, lo: IntArray, hi: IntArray, unit: int) -> Repre
     src = 1 + lo // unit  # +1: column 0 is the root vector, kept as it is
     weight = (hi - lo) / unit
     vectors = np.concatenate([r.vectors[:, :1], r.vectors[:, src] * weight], axis=1)
-    inward = np.concatenate([r.inward[:, :1], r.inward[:, src]], axis=1)
-    return Representation(r.centroid, vectors, inward, r.steps)
+    along = np.concatenate([r.along[:, :1], r.along[:, src] * weight], axis=1)
+    return Representation(r.centroid, vectors, along, r.noise, r.steps)
 
 
 def _pad(r: Representation, depth: int) -> Representation:
@@ -116,5 +153,5 @@ def _pad(r: Representation, depth: int) -> Representation:
         return r
     n = r.vectors.shape[0]
     vectors = np.concatenate([r.vectors, np.zeros((n, depth), dtype=np.complex128)], axis=1)
-    inward = np.concatenate([r.inward, np.ones((n, depth), dtype=bool)], axis=1)
-    return Representation(r.centroid, vectors, inward, r.steps)
+    along = np.concatenate([r.along, np.zeros((n, depth))], axis=1)
+    return Representation(r.centroid, vectors, along, r.noise, r.steps)

@@ -35,6 +35,26 @@ class Ring:
     def n(self) -> int:
         return len(self.points)
 
+    def input_position(self, vertex: IntArray, fraction: FloatArray) -> FloatArray:
+        """Input positions (see geometry.at_positions) of the points `fraction` of the way
+        along the ring's edges from `vertex` to the next: a whole input index for a vertex."""
+        n_input = len(self.from_input)
+        start = self.input_index[vertex].astype(np.float64)
+        inside = fraction > 0
+        if not inside.any():
+            return start
+        a = self.input_index[vertex[inside]]
+        b = self.input_index[(vertex[inside] + 1) % self.n]
+        lam = fraction[inside]
+        # The input edge ends at the later of the two in input order; repeated vertices
+        # before it have zero-length edges, so the point lies on the edge into it.
+        if self.reversed:
+            pos = (a - 1) % n_input + (1.0 - lam)
+        else:
+            pos = (b - 1) % n_input + lam
+        start[inside] = pos
+        return start
+
 
 def make_ring(vertices: object, name: str = "polygon") -> Ring:
     """Validate an (n, 2) vertex list and orient it counter-clockwise.
@@ -72,7 +92,7 @@ def make_ring(vertices: object, name: str = "polygon") -> Ring:
     area = geometry.signed_area(pts)
     if abs(area) <= 1e-12 * geometry.diameter_bound(pts) ** 2:
         raise PolygonError(f"{name}: polygon has zero area")
-    crossing = geometry.crossing_edges(pts, limit=1)
+    crossing = [] if geometry.is_simple(pts) else geometry.crossing_edges(pts, limit=1)
     if len(crossing):
         i, j = (int(k) for k in crossing[0])
         m = len(pts)

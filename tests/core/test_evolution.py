@@ -116,7 +116,8 @@ def test_representation_is_similarity_equivariant(name):
     moved = similarity(ring, 123.0, 3.7, (1e3, -50.0))
     b = represent(moved, MorphParams())
     assert a.depth == b.depth and a.steps == b.steps
-    np.testing.assert_array_equal(a.inward, b.inward)
     turn = 3.7 * np.exp(1j * np.deg2rad(123.0))
     scale = np.abs(a.vectors).max() * 3.7
     assert np.abs(b.vectors - a.vectors * turn).max() <= 1e-9 * scale
+    assert np.abs(b.along - 3.7 * a.along).max() <= 1e-9 * scale
+    assert b.noise == pytest.approx(3.7 * a.noise, rel=1e-9)

@@ -35,7 +35,22 @@ def test_touching_vertex_and_fold_back_are_not_simple():
     assert not geometry.is_simple(spike)
 
 
-def test_grid_simplicity_agrees_with_brute_force(rng):
+def _orient(a, b, c):
+    return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+
+
+def _segments_meet(a, b, c, d):
+    """Closed-segment test by orientations (touching counts)."""
+    def on(p, q, r):
+        return min(p[0], q[0]) <= r[0] <= max(p[0], q[0]) and min(p[1], q[1]) <= r[1] <= max(p[1], q[1])
+    o1, o2, o3, o4 = _orient(a, b, c), _orient(a, b, d), _orient(c, d, a), _orient(c, d, b)
+    if o1 * o2 < 0 and o3 * o4 < 0:
+        return True
+    return ((o1 == 0 and on(a, b, c)) or (o2 == 0 and on(a, b, d))
+            or (o3 == 0 and on(c, d, a)) or (o4 == 0 and on(c, d, b)))
+
+
+def test_crossing_edges_agree_with_brute_force(rng):
     for trial in range(30):
         n = int(rng.integers(4, 60))
         p = rng.uniform(-1, 1, (n, 2)) if trial % 2 else star_polygon(rng, n)
@@ -45,9 +60,10 @@ def test_grid_simplicity_agrees_with_brute_force(rng):
             for j in range(i + 2, n):
                 if i == 0 and j == n - 1:
                     continue
-                if geometry.segments_intersect(p[i], nxt[i], p[j], nxt[j]):
+                if _segments_meet(p[i], nxt[i], p[j], nxt[j]):
                     brute.add((i, j))
         assert {tuple(x) for x in geometry.crossing_edges(p).tolist()} == brute
+        assert geometry.is_simple(p) == (not brute)
 
 
 def test_large_star_polygon_is_simple(rng):

@@ -73,18 +73,6 @@ def test_area_schedule_makes_areas_linear():
     assert np.abs(areas_free - want).max() > 0.1 * abs(areas[0])  # the plain method bloats
 
 
-def test_untangle_leaves_simple_frames_and_fixes_a_fold():
-    assert schedule.untangle(SQUARE)[1] == 0
-    case = load_sample("notch-to-bulge")
-    plain = prepare(case["source"], case["target"], None, MorphParams(untangle=False, area="free"))
-    folded = plain.frame(0.1)
-    assert not geometry.frame_is_simple(folded)
-    fixed, steps = schedule.untangle(folded)
-    assert 0 < steps <= schedule.UNTANGLE_MAX_STEPS and geometry.frame_is_simple(fixed)
-    # A small fold needs a small change.
-    assert np.abs(fixed - folded).max() < 0.05 * geometry.diameter_bound(folded)
-
-
 def test_score_command(tmp_path):
     out = tmp_path / "f.json"
     case = str(SAMPLES / "E-to-F-pairs.json")

@@ -4,7 +4,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from polymorph_cli import MorphParams, morph, prepare
-from polymorph_cli.core.geometry import diameter_bound, drop_repeats, signed_area
+from polymorph_cli.core.geometry import at_positions, diameter_bound, drop_repeats, signed_area
 from polymorph_cli.core.representation import correlate, correlated_depth
 from polymorph_cli.errors import InputError
 from tests.conftest import load_sample, sample_names, similarity, star_polygon
@@ -32,11 +32,19 @@ def test_endpoints_are_the_inputs(name):
     case = load_sample(name)
     prepared = prepare(case["source"], case["target"], case.get("correspondence"))
     f0, f1 = prepared.frames([0.0, 1.0])
+    # Bit for bit: the input vertices and the points inserted on their edges.
+    np.testing.assert_array_equal(f0, prepared.ends[0])
+    np.testing.assert_array_equal(f1, prepared.ends[1])
+    src, tgt = np.asarray(case["source"], float), np.asarray(case["target"], float)
+    np.testing.assert_array_equal(f0, at_positions(src, prepared.source_index))
+    np.testing.assert_array_equal(f1, at_positions(tgt, prepared.target_index))
     src, tgt = _input_ring(case["source"]), _input_ring(case["target"])
-    assert _is_cyclic_rotation(f0, src, 1e-12 * diameter_bound(src))
+    real0 = prepared.source_index == np.floor(prepared.source_index)
+    real1 = prepared.target_index == np.floor(prepared.target_index)
+    assert _is_cyclic_rotation(f0[real0], src, 0.0)
     same_orientation = (signed_area(src) > 0) == (signed_area(tgt) > 0)
     want = tgt if same_orientation else tgt[::-1]
-    assert _is_cyclic_rotation(f1, want, 1e-12 * diameter_bound(tgt))
+    assert _is_cyclic_rotation(f1[real1], want, 0.0)
 
 
 def _similarity_residual(frame, p):
@@ -146,10 +154,12 @@ def test_random_pairs_prepare_and_hit_the_endpoints(p, q, auto):
     prepared = prepare(p, q, pairs)
     frames = prepared.frames(np.linspace(0, 1, 5))
     assert np.all(np.isfinite(frames))
-    assert _is_cyclic_rotation(frames[0], _input_ring(p), 1e-12 * diameter_bound(p))
+    real0 = prepared.source_index == np.floor(prepared.source_index)
+    real1 = prepared.target_index == np.floor(prepared.target_index)
+    assert _is_cyclic_rotation(frames[0][real0], _input_ring(p), 0.0)
     same = (signed_area(p) > 0) == (signed_area(q) > 0)
     want = _input_ring(q) if same else _input_ring(q)[::-1]
-    assert _is_cyclic_rotation(frames[-1], want, 1e-12 * diameter_bound(q))
+    assert _is_cyclic_rotation(frames[-1][real1], want, 0.0)
 
 
 def test_evenly_spaced_frames_match_frames_computed_one_by_one():

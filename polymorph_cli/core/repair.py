@@ -1,0 +1,193 @@
+"""Beyond the paper: a fold repair that is local in space and continuous in time.
+
+Where the correspondence itself folds (dissimilar pairs), some intermediate frames cross
+themselves. The repair smooths only the vertices near a fold, by a masked backward-Euler
+step of curvature flow, (M + tau K) p = M p0, with the flow time tau a per-edge field that
+falls off smoothly (in vertex index) around the fold and is zero elsewhere; curvature flow
+removes small loops and folds first.
+
+How much, and where, is decided once per pair at probe times that depend on the pair
+only, never on the frames asked for: a grid k / PROBES, refined by bisection (REFINE times)
+where a fold begins or ends between two probes. At each probe whose raw frame crosses: the
+smallest strength on a geometric ladder that makes it simple, spread over a smooth bump in
+index around the fold's vertices; at a simple probe (and at t = 0 and 1): nothing. Between
+consecutive probes each probe's per-vertex amounts hold for half the interval and fade
+smoothly (smoothstep) over the other half, the larger winning, in log-strength (the look
+of a smoothing changes with the log of its strength, so a linear fade would jump). So the correction is a
+continuous function of t, zero at both ends, and the frame at a given t is the same however
+many frames are asked for. A frame that still crosses (a fold between
+probes) gets a further repair of its own, by the same ladder: the last resort, counted in
+`FoldRepair.fallbacks`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..types import FloatArray, IntArray
+from . import geometry
+from .evolution import implicit_step
+
+PROBES = 16  # probe times k / PROBES
+REFINE = 3  # bisections of a probe interval where a fold begins or ends ...
+JUMP = 4.0  # ... or its need changes more than this factor
+FIRST_STRENGTH = 0.05  # flow time of the first rung, in squared mean edges
+GROWTH = 2.0  # each rung this many times the last
+RUNGS = 28
+SAFETY = 1.25  # a probe's need times this: frames between probes may need a little more
+FLOOR = FIRST_STRENGTH / GROWTH**2  # log-strength blending is linear below this strength
+
+
+@dataclass(frozen=True)
+class Need:
+    """At probe time `t`, strength `strength` around the fold vertices `sites`."""
+
+    t: float
+    strength: float
+    sites: IntArray
+
+
+def _bump(x: FloatArray) -> FloatArray:
+    """(1 - x^2)^2 on |x| < 1, else 0: smooth, with a flat top and a soft edge."""
+    y = np.clip(1.0 - x * x, 0.0, None)
+    return y * y
+
+
+def _radius(strength: float) -> float:
+    """Reach in vertices of a flow of this strength: its diffusion length plus a margin."""
+    return 4.0 + 3.0 * np.sqrt(strength)
+
+
+def _index_distance(m: int, sites: IntArray) -> FloatArray:
+    """Cyclic distance in vertices from every vertex to the nearest site."""
+    sites = np.unique(sites % m)
+    idx = np.arange(m)
+    k = np.searchsorted(sites, idx)
+    left = sites[(k - 1) % len(sites)]
+    right = sites[k % len(sites)]
+    return np.minimum((idx - left) % m, (right - idx) % m).astype(np.float64)
+
+
+def _mask(m: int, sites: IntArray, strength: float) -> FloatArray:
+    return strength * _bump(_index_distance(m, sites) / _radius(strength))
+
+
+def _fold_sites(frame: FloatArray) -> IntArray:
+    """Vertices at the ends of crossing edges."""
+    pairs = geometry.crossing_edges(frame)
+    if len(pairs) == 0:
+        return np.zeros(0, dtype=np.int64)
+    return np.unique(np.concatenate([pairs.ravel(), pairs.ravel() + 1]) % len(frame))
+
+
+def smooth(frame: FloatArray, amount: FloatArray) -> FloatArray:
+    """The frame after one masked implicit curvature-flow step: vertex amounts (M,) in
+    squared mean edges; vertices away from every weighted edge are returned bit for bit."""
+    tau_edge = 0.5 * (amount + np.roll(amount, -1))
+    moving = (tau_edge > 0) | (np.roll(tau_edge, 1) > 0)
+    if not moving.any():
+        return frame
+    lengths = geometry.edge_lengths(frame)
+    mean = float(lengths.mean())
+    stepped = implicit_step(frame, tau_edge * mean * mean, np.maximum(lengths, 1e-9 * mean))
+    out = frame.copy()
+    out[moving] = stepped[moving]
+    return out
+
+
+def _ladder(frame: FloatArray, base: FloatArray) -> tuple[FloatArray, float, IntArray]:
+    """Smallest rung that makes `frame` simple on top of `base` amounts: (repaired frame,
+    strength, sites); the strength is inf if no rung does."""
+    m = len(frame)
+    sites = _fold_sites(frame)
+    if len(sites) == 0:  # GEOS saw a touch our candidate test did not: repair everywhere
+        sites = np.arange(m)
+    strength = FIRST_STRENGTH
+    for _ in range(RUNGS):
+        repaired = smooth(frame, np.maximum(base, _mask(m, sites, strength)))
+        if geometry.is_simple(repaired):
+            return repaired, strength, sites
+        strength *= GROWTH
+    return repaired, float("inf"), sites
+
+
+def _smoothstep(x: float) -> float:
+    x = min(max(x, 0.0), 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _differ(a: Need | None, b: Need | None) -> bool:
+    if a is None or b is None:
+        return (a is None) != (b is None)
+    return max(a.strength, b.strength) > JUMP * min(a.strength, b.strength)
+
+
+class FoldRepair:
+    """Needs found at the probe times of one pair's raw frames, and the repair they imply.
+
+    raw : callable, (F,) times -> iterable of F raw (M, 2) frames.
+    """
+
+    def __init__(self, raw: Callable[[FloatArray], Iterable[FloatArray]]) -> None:
+        self._raw = raw
+        self.unresolved = 0  # probes no rung could untangle
+        self.fallbacks = 0  # frames that needed a repair of their own
+        grid = np.arange(1, PROBES) / PROBES
+        found = {0.0: None, 1.0: None}
+        found.update(zip(grid.tolist(), (self._need(t, f) for t, f in zip(grid, raw(grid), strict=True)),
+                         strict=True))
+        # Where a fold begins or ends between two probes, or its need changes more than
+        # JUMP-fold, bisect towards the change.
+        times = sorted(found)
+        todo = [(lo, hi, 0) for lo, hi in zip(times[:-1], times[1:], strict=True)]
+        while todo:
+            lo, hi, depth = todo.pop()
+            if depth < REFINE and _differ(found[lo], found[hi]):
+                mid = 0.5 * (lo + hi)
+                found[mid] = self._need(mid, next(iter(raw(np.array([mid])))))
+                todo += [(lo, mid, depth + 1), (mid, hi, depth + 1)]
+        self.times = np.array(sorted(found))
+        self.needs = [found[t] for t in self.times.tolist()]
+
+    def _need(self, t: float, frame: FloatArray) -> Need | None:
+        if geometry.is_simple(frame):
+            return None
+        _, strength, sites = _ladder(frame, np.zeros(len(frame)))
+        if not np.isfinite(strength):
+            self.unresolved += 1
+            strength = FIRST_STRENGTH * GROWTH ** (RUNGS - 1)
+        return Need(float(t), SAFETY * strength, sites)
+
+    @property
+    def crossing_probes(self) -> list[Need]:
+        return [n for n in self.needs if n is not None]
+
+    def _level(self, k: int, m: int) -> FloatArray:
+        need = self.needs[k]
+        if need is None:
+            return np.zeros(m)
+        return np.log1p(_mask(m, need.sites, need.strength) / FLOOR)
+
+    def amount(self, t: float, m: int) -> FloatArray:
+        """(M,) strengths at time t: continuous in t, zero at t = 0 and 1 and wherever the
+        probes either side are simple."""
+        k = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2))
+        if self.needs[k] is None and self.needs[k + 1] is None:
+            return np.zeros(m)
+        x = float(np.clip((t - self.times[k]) / (self.times[k + 1] - self.times[k]), 0.0, 1.0))
+        # Each probe's level holds for half the interval and fades smoothly over the other
+        # half; the larger wins, so between two folding probes both are fully repaired.
+        keep = 1.0 - _smoothstep(2.0 * x - 1.0)
+        rise = _smoothstep(2.0 * x)
+        level = np.maximum(keep * self._level(k, m), rise * self._level(k + 1, m))
+        return FLOOR * np.expm1(level)
+
+    def __call__(self, frame: FloatArray, t: float) -> FloatArray:
+        repaired = smooth(frame, self.amount(t, len(frame)))
+        if 0.0 < t < 1.0 and not geometry.is_simple(repaired):
+            self.fallbacks += 1
+            repaired, _, _ = _ladder(repaired, np.zeros(len(frame)))
+        return repaired

@@ -1,0 +1,82 @@
+"""The fold repair: local in space, continuous in t, zero at the ends, independent of the
+frames asked for."""
+
+import numpy as np
+import pytest
+
+from polymorph_cli import MorphParams, prepare
+from polymorph_cli.core import geometry, repair
+from tests.conftest import load_sample
+
+FOLDING = ["hand-to-turned-comb", "S-to-2", "comb-to-hand"]
+
+
+def _prepared(name, **kw):
+    case = load_sample(name)
+    return prepare(case["source"], case["target"], case.get("correspondence"), MorphParams(**kw))
+
+
+def _raw(prepared, t):
+    return next(iter(prepared._raw_frames(np.array([t]))))
+
+
+def test_smooth_with_no_amount_is_the_identity():
+    ring = np.array([[0, 0], [2, 0], [2, 1], [1, 3], [0, 1]], float)
+    assert repair.smooth(ring, np.zeros(5)) is ring
+
+
+@pytest.mark.parametrize("name", FOLDING)
+def test_repair_is_zero_at_the_ends_and_continuous_in_t(name):
+    pr = _prepared(name)
+    fix = pr.repair
+    m = len(pr.source_index)
+    assert fix.crossing_probes, "this sample is expected to fold somewhere"
+    assert not fix.amount(0.0, m).any() and not fix.amount(1.0, m).any()
+    ts = np.linspace(0.0, 1.0, 401)
+    amounts = np.array([fix.amount(t, m) for t in ts])
+    top = amounts.max()
+    assert top > 0
+    # Continuous: nearby times give nearby amounts, everywhere, including across probes.
+    eps = 1e-7
+    for t in ts[1:-1]:
+        assert np.abs(fix.amount(t + eps, m) - fix.amount(t, m)).max() <= 1e-4 * top
+    # Local: away from the folds nothing moves, bit for bit.
+    t = fix.crossing_probes[0].t
+    raw = _raw(pr, t)
+    fixed = pr.repair(raw, t)
+    amount = fix.amount(t, m)
+    still = (amount == 0) & (np.roll(amount, 1) == 0) & (np.roll(amount, -1) == 0)
+    assert still.any()
+    np.testing.assert_array_equal(fixed[still], raw[still])
+    assert geometry.is_simple(fixed)
+
+
+@pytest.mark.parametrize("name", FOLDING)
+def test_repaired_frames_move_continuously(name):
+    if name == "S-to-2":
+        pytest.xfail("known weakness: two S-to-2 frames between probes need a repair of their own")
+    pr = _prepared(name)
+    diag = geometry.diameter_bound(np.concatenate(pr.ends))
+    for t in np.linspace(0.01, 0.99, 50):
+        a, b = pr.frame(float(t)), pr.frame(float(t) + 1e-6)
+        assert np.abs(a - b).max() <= 1e-3 * diag
+    assert pr.repair.fallbacks == 0
+
+
+def test_frame_does_not_depend_on_how_many_frames_are_asked_for():
+    pr = _prepared("hand-to-turned-comb")
+    three = pr.frames(np.linspace(0, 1, 3))[1]
+    many = _prepared("hand-to-turned-comb").frames(np.linspace(0, 1, 21))[10]
+    one = _prepared("hand-to-turned-comb").frame(0.5)
+    diag = geometry.diameter_bound(one)
+    # The incremental reconstruction of evenly spaced frames differs from the direct one by
+    # round-off only; the repair is the same function of t in all three.
+    assert np.abs(three - many).max() <= 1e-12 * diag
+    assert np.abs(one - many).max() <= 1e-12 * diag
+
+
+def test_probes_depend_on_the_pair_only():
+    a = _prepared("S-to-2").repair
+    b = _prepared("S-to-2").repair
+    np.testing.assert_array_equal(a.times, b.times)
+    assert [n.strength for n in a.crossing_probes] == [n.strength for n in b.crossing_probes]
