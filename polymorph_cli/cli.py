@@ -14,7 +14,7 @@ from .core.pipeline import Prepared, prepare
 from .errors import PolymorphError
 from .io import atomic, jsonio, render
 from .io import inputs as inputs_io
-from .types import AREAS, METHODS, SCHEMES, MorphParams
+from .types import AREAS, COMPLETIONS, METHODS, SCHEMES, MorphParams
 
 FORMATS = ("json", "svg", "smil", "gif", "apng", "webp", "sheet")
 ANIMATED = ("smil", "gif", "apng", "webp")
@@ -103,7 +103,10 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 @click.option("--area", "area", type=click.Choice(AREAS), default=DEFAULTS.area, show_default=True,
               help="linear: scale each frame so its area interpolates the end areas linearly.")
 @click.option("--untangle/--no-untangle", default=DEFAULTS.untangle, show_default=True,
-              help="Smooth a self-intersecting frame by the fewest curvature-flow steps that make it simple.")
+              help="Repair folds where they are, by a local smoothing that varies smoothly with t.")
+@click.option("--completion", type=click.Choice(COMPLETIONS), default=DEFAULTS.completion, show_default=True,
+              help="insert: no duplicated vertices (points inserted on the other polygon's edges); "
+                   "closest: the paper's closest-vertex rule, duplicating vertices (gg-plain always).")
 @click.option("--scheme", type=click.Choice(SCHEMES), default=DEFAULTS.scheme, show_default=True,
               help="Evolution scheme: implicit (log-time semi-implicit) or explicit (the paper's).")
 @click.option("--max-levels", type=click.IntRange(1, 100000), default=DEFAULTS.max_levels,
@@ -122,7 +125,7 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: str,
           output: Path | None, precision: int, ease: str, duration: float, fps: float,
           loop: bool, pingpong: bool, size: str, fill: str, stroke: str, background: str,
-          method: str, area: str, untangle: bool,
+          method: str, area: str, untangle: bool, completion: str,
           scheme: str, max_levels: int, in_out: bool, source_id: str | None,
           target_id: str | None, tolerance: float, cache_dir: Path | None, no_cache: bool,
           verbose: bool, quiet: bool) -> None:
@@ -139,7 +142,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
     pixels = _size(size)
     if len(inputs) not in (1, 2):
         raise click.UsageError("give one case file or a source and a target shape file")
-    params = MorphParams(method=method, area=area, untangle=untangle, scheme=scheme,  # type: ignore[arg-type]
+    params = MorphParams(method=method, area=area, untangle=untangle, completion=completion,  # type: ignore[arg-type]
+                         scheme=scheme,
                          max_levels=max_levels, use_in_out=in_out)
     warn = (lambda m: None) if quiet else (lambda m: click.echo(f"warning: {m}", err=True))
     try:
@@ -289,7 +293,7 @@ def score(frames_file: Path, case_file: Path | None, as_json: bool) -> None:
         kwargs: dict = {}
         if case_file is not None:
             source, target, _ = jsonio.read_case(case_file)
-            corr = np.asarray(doc.get("correspondence", []), dtype=np.int64).reshape(-1, 2)
+            corr = np.asarray(doc.get("correspondence", []), dtype=np.float64).reshape(-1, 2)
             if len(corr) != frames.shape[1]:
                 raise PolymorphError(f"{frames_file}: no correspondence matching the frames")
             pairs = [(p["source"], p["target"], p["frame_vertex"]) for p in doc.get("pairs", [])]
@@ -364,7 +368,7 @@ def _metadata(prepared: Prepared, pairs: list[list[int]] | None) -> dict:
         "generator": f"polymorph {__version__}",
         "params": prepared.params.as_dict(),
         "vertices": int(len(corr)),
-        "correspondence": corr.tolist(),
+        "correspondence": [[_position(a), _position(b)] for a, b in corr.tolist()],
         "depth": {
             "source": prepared.depth_source,
             "target": prepared.depth_target,
@@ -381,6 +385,11 @@ def _metadata(prepared: Prepared, pairs: list[list[int]] | None) -> dict:
         meta["start_pair"] = [int(prepared.source.input_index[prepared.start.source_vertex]),
                               int(prepared.target.input_index[prepared.start.target_vertex])]
     return meta
+
+
+def _position(x: float) -> int | float:
+    """An input vertex index, or vertex + fraction for a point inserted on an edge."""
+    return int(x) if x == int(x) else round(x, 12)
 
 
 def _frame_vertex(corr: np.ndarray, prepared: Prepared, i: int, j: int) -> int:
@@ -409,6 +418,10 @@ def _report(prepared: Prepared, prep_s: float, frames_s: float) -> None:
         f"global rotation: {np.degrees(prepared.global_rotation):.3f} deg",
         f"time: prepare {prep_s * 1e3:.1f} ms, frames {frames_s * 1e3:.1f} ms",
     ]
+    if prepared.params.corrections[1]:
+        fix = prepared.repair
+        lines.append(f"fold repair: {len(fix.crossing_probes)} of {len(fix.times) - 2} probe frames fold; "
+                     f"{fix.fallbacks} frames needed a repair of their own, {fix.unresolved} probes unresolved")
     for line in lines:
         click.echo(line, err=True)
 

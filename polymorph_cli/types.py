@@ -65,8 +65,8 @@ class MorphParams:
         ``"free"``: areas as the method gives them; ``"linear"``: every frame scaled about
         its centroid so its area is the linear interpolation of the end areas.
     untangle:
-        Smooth a self-intersecting frame by the fewest curvature-flow steps that make it
-        simple (see core.schedule).
+        Repair folds locally, by an amount continuous in t and zero at both ends (see
+        core.repair).
     """
 
     method: Method = "gg"

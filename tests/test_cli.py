@@ -145,3 +145,16 @@ def test_output_may_not_overwrite_an_input(tmp_path):
     result = CliRunner().invoke(main, ["morph", str(case), "-o", str(case)])
     assert result.exit_code == 2 and "is an input file" in result.output
     assert case.read_text() == Path(CASE).read_text()
+
+
+def test_frame_at_half_is_the_same_for_3_and_21_frames(tmp_path):
+    import json
+
+    case = str(SAMPLES / "hand-to-turned-comb.json")  # a pair whose frames get repaired
+    runner = CliRunner()
+    out3, out21 = tmp_path / "3.json", tmp_path / "21.json"
+    assert runner.invoke(main, ["morph", case, "--frames", "3", "-o", str(out3)]).exit_code == 0
+    assert runner.invoke(main, ["morph", case, "--frames", "21", "-o", str(out21)]).exit_code == 0
+    a, b = json.loads(out3.read_text()), json.loads(out21.read_text())
+    assert a["t"][1] == b["t"][10] == 0.5
+    assert a["frames"][1] == b["frames"][10]

@@ -104,9 +104,10 @@ def _corner_response(d: FloatArray, e: FloatArray, top: float, bottom: float) ->
     return lapack.dptsv(d, e, z[:, None])[2][:, 0]
 
 
-def implicit_step(p: FloatArray, tau: float, lengths: FloatArray | None = None) -> FloatArray:
+def implicit_step(p: FloatArray, tau: float | FloatArray, lengths: FloatArray | None = None) -> FloatArray:
     """One backward-Euler step of curve shortening flow with lumped arc-length mass m:
-    (M + tau K) p_new = M p_old, K the stiffness matrix with weights 1 / edge length."""
+    (M + tau K) p_new = M p_old, K the stiffness matrix with weights 1 / edge length; tau
+    may be one value per edge (edge i joins vertex i and i + 1)."""
     lengths = geometry.edge_lengths(p) if lengths is None else lengths
     stiffness = tau / lengths
     mass = 0.5 * (np.roll(lengths, 1) + lengths)

@@ -13,6 +13,9 @@ import numpy as np
 from ..types import FloatArray, IntArray
 from . import geometry
 
+#: A pair whose best similarity fit leaves less than this (relative) counts as similar.
+NEAR_SIMILAR = 1e-3
+
 
 @dataclass
 class Score:
@@ -25,8 +28,10 @@ class Score:
     min_area_ratio: float = 1.0
     endpoint_error: float | None = None
     pair_error: float | None = None
+    input_similarity_residual: float | None = None
     similarity_residual: float | None = None
-    smoothness: float = 0.0
+    perimeter_deviation: float = 0.0
+    popping: float = 0.0
     distortion: float = 0.0
 
     def as_dict(self) -> dict:
@@ -63,8 +68,8 @@ def score(
     frames: FloatArray,
     source: FloatArray | None = None,
     target: FloatArray | None = None,
-    source_index: IntArray | None = None,
-    target_index: IntArray | None = None,
+    source_index: FloatArray | IntArray | None = None,
+    target_index: FloatArray | IntArray | None = None,
     pairs: list[tuple[int, int, int]] | None = None,
     max_crossings: int = 20,
 ) -> Score:
@@ -77,9 +82,13 @@ def score(
     - endpoint error: largest distance of a vertex of the first (last) frame from its source
       (target) vertex, relative to the bounding-box diagonal;
     - pair error: the same at t = 1 for the given pairs (source, target, frame vertex);
-    - similarity residual: when the target is a similarity of the source under the
-      correspondence, the largest residual of the best similarity fit of any frame;
-    - smoothness: largest second difference of a vertex trajectory over consecutive frames,
+    - similarity residual: when the target is nearly a similarity of the source under the
+      correspondence (input similarity residual, the best fit's largest residual relative
+      to the target's size, below NEAR_SIMILAR), the largest such residual of any frame
+      against the source;
+    - perimeter deviation: max over t of |L(t) - ((1-t) L0 + t L1)| / max(L0, L1), L the
+      perimeter (lost detail shortens the outline);
+    - popping: largest second difference of a vertex trajectory over consecutive frames,
       relative to the diagonal;
     - distortion: largest |L(t) - ((1-t) L0 + t L1)| over edges and frames, relative to the
       mean edge length of the two ends.
@@ -109,8 +118,12 @@ def score(
     )
     if f_count >= 3:
         second = frames[2:] - 2 * frames[1:-1] + frames[:-2]
-        result.smoothness = float(np.hypot(second[..., 0], second[..., 1]).max() / diag)
+        result.popping = float(np.hypot(second[..., 0], second[..., 1]).max() / diag)
     lengths = np.hypot(*(np.roll(frames, -1, axis=1) - frames).transpose(2, 0, 1))
+    perimeter = lengths.sum(axis=1)
+    lin_perimeter = (1 - times) * perimeter[0] + times * perimeter[-1]
+    result.perimeter_deviation = float(
+        np.abs(perimeter - lin_perimeter).max() / max(perimeter[0], perimeter[-1], 1e-300))
     lin_len = (1 - times)[:, None] * lengths[0] + times[:, None] * lengths[-1]
     mean_edge = max(float(0.5 * (lengths[0].mean() + lengths[-1].mean())), 1e-300)
     result.distortion = float(np.abs(lengths - lin_len).max() / mean_edge)
@@ -118,14 +131,17 @@ def score(
         src, tgt = np.asarray(source, float), np.asarray(target, float)
         d_src = max(geometry.diameter_bound(src), 1e-300)
         d_tgt = max(geometry.diameter_bound(tgt), 1e-300)
-        e0 = np.hypot(*(frames[0] - src[source_index]).T).max() / d_src
-        e1 = np.hypot(*(frames[-1] - tgt[target_index]).T).max() / d_tgt
+        ends_src = geometry.at_positions(src, np.asarray(source_index, dtype=np.float64))
+        ends_tgt = geometry.at_positions(tgt, np.asarray(target_index, dtype=np.float64))
+        e0 = np.hypot(*(frames[0] - ends_src).T).max() / d_src
+        e1 = np.hypot(*(frames[-1] - ends_tgt).T).max() / d_tgt
         result.endpoint_error = float(max(e0, e1))
         if pairs:
             result.pair_error = float(max(
                 np.hypot(*(frames[-1][k] - tgt[j])) / d_tgt for _, j, k in pairs
             ))
-        if _similarity_fit(src[source_index], tgt[target_index]) < 1e-9:
-            ref = src[source_index]
-            result.similarity_residual = float(max(_similarity_fit(ref, f) for f in frames))
+        own = _similarity_fit(ends_src, ends_tgt)
+        if own < NEAR_SIMILAR:
+            result.input_similarity_residual = own
+            result.similarity_residual = float(max(_similarity_fit(ends_src, f) for f in frames))
     return result

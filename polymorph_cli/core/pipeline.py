@@ -3,8 +3,8 @@ per batch of times (stages 4-5)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
 import functools
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np

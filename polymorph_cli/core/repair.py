@@ -136,7 +136,7 @@ class FoldRepair:
         self.unresolved = 0  # probes no rung could untangle
         self.fallbacks = 0  # frames that needed a repair of their own
         grid = np.arange(1, PROBES) / PROBES
-        found = {0.0: None, 1.0: None}
+        found: dict[float, Need | None] = {0.0: None, 1.0: None}
         found.update(zip(grid.tolist(), (self._need(t, f) for t, f in zip(grid, raw(grid), strict=True)),
                          strict=True))
         # Where a fold begins or ends between two probes, or its need changes more than
@@ -163,7 +163,7 @@ class FoldRepair:
 
     @property
     def crossing_probes(self) -> list[Need]:
-        return [n for n in self.needs if n is not None]
+        return [n for n in self.needs if n is not None]  # type: ignore[misc]
 
     def _level(self, k: int, m: int) -> FloatArray:
         need = self.needs[k]

@@ -92,7 +92,7 @@ def make_ring(vertices: object, name: str = "polygon") -> Ring:
     area = geometry.signed_area(pts)
     if abs(area) <= 1e-12 * geometry.diameter_bound(pts) ** 2:
         raise PolygonError(f"{name}: polygon has zero area")
-    crossing = [] if geometry.is_simple(pts) else geometry.crossing_edges(pts, limit=1)
+    crossing = np.zeros((0, 2), dtype=np.int64) if geometry.is_simple(pts) else geometry.crossing_edges(pts, limit=1)
     if len(crossing):
         i, j = (int(k) for k in crossing[0])
         m = len(pts)

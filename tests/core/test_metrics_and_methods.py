@@ -4,7 +4,7 @@ from click.testing import CliRunner
 
 from polymorph_cli import MorphParams, prepare
 from polymorph_cli.cli import main
-from polymorph_cli.core import baselines, geometry, schedule
+from polymorph_cli.core import baselines, geometry
 from polymorph_cli.core.metrics import score
 from tests.conftest import SAMPLES, load_sample, similarity
 

@@ -170,3 +170,50 @@ def test_evenly_spaced_frames_match_frames_computed_one_by_one():
     together = prepared.frames(times)
     one_by_one = np.stack([prepared.frame(float(t)) for t in times])
     assert np.abs(together - one_by_one).max() <= 1e-12 * diameter_bound(one_by_one[0])
+
+
+def _rounded_turned_pair(n, decimals, seed=3):
+    """A detailed star-shaped outline and its copy turned by 135 degrees and scaled by 1.3,
+    both rounded as files round them."""
+    rng = np.random.default_rng(seed)
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    k = np.arange(2, 80)
+    r = 1 + (0.3 * k[:, None] ** -1.1 * np.cos(k[:, None] * a + rng.uniform(0, 6.3, (len(k), 1)))).sum(0)
+    p = 200 * np.stack([r * np.cos(a), r * np.sin(a)], axis=1) + [300, 200]
+    return np.round(p, decimals), np.round(similarity(p, 135.0, 1.3, (40.0, -25.0)), decimals)
+
+
+@pytest.mark.parametrize("n, decimals", [(150, 1), (150, 2), (800, 2), (800, 3), (5000, 2)])
+def test_rounded_turned_copy_morphs_as_a_similarity(n, decimals):
+    from polymorph_cli.core.metrics import score
+
+    p, q = _rounded_turned_pair(n, decimals)
+    prepared = prepare(p, q)
+    times = np.linspace(0, 1, 21)
+    result = score(times, prepared.frames(times), p, q, prepared.source_index, prepared.target_index)
+    own = result.input_similarity_residual
+    assert own is not None and 0 < own < 1e-3
+    assert result.similarity_residual <= 10 * own
+
+
+def test_noisy_similar_pair_flags_agree():
+    # Wherever both flags of a rounded turned copy are decided, they agree; without the
+    # noise floor, rounding makes some of them disagree.
+    from polymorph_cli.core import correspondence, representation
+    from polymorph_cli.core.pipeline import represent
+    from polymorph_cli.core.ring import make_ring
+
+    p, q = (make_ring(x).points for x in _rounded_turned_pair(800, 2))
+    rp, rq = represent(p, MorphParams()), represent(q, MorphParams())
+    full = correspondence.complete(p, q, np.array([[0, 0]]))
+    r0, r1 = representation.correlate(rp.take(full.source), rq.take(full.target))
+    assert r0.depth == r1.depth
+    trusted = (np.abs(r0.vectors) > r0.noise) & (np.abs(r1.vectors) > r1.noise)
+
+    def disagree(floor0, floor1):
+        in0, out0 = r0.along > floor0, r0.along < -floor0
+        in1, out1 = r1.along > floor1, r1.along < -floor1
+        return (in0 & out1) | (out0 & in1)
+
+    assert not (disagree(r0.noise, r1.noise) & trusted).any()
+    assert disagree(0.0, 0.0).any()  # the paper's flags, decided by rounding
