@@ -29,8 +29,9 @@ NODE_DIR = Path(__file__).resolve().parent / ".node"
 #: name -> parameters; gg is the default, gg-plain the paper's method as printed.
 VARIANTS = {
     "gg": {},
+    "gg-closest": {"completion": "closest"},
+    "gg-raw": {"untangle": False},
     "gg-plain": {"method": "gg-plain"},
-    "gg-area": {"area": "linear"},
     "linear": {"method": "linear", "untangle": False, "area": "free"},
     "intrinsic": {"method": "intrinsic", "untangle": False, "area": "free"},
 }
@@ -77,8 +78,20 @@ def run_sample(case: dict, variant: str, base: MorphParams) -> tuple[np.ndarray,
         for i, j in case["correspondence"]:
             k = int(np.flatnonzero((pr.source_index == i) & (pr.target_index == j))[0])
             pairs.append((i, j, k))
-    s = score(TIMES, frames, pr.ends[0], pr.ends[1], np.arange(m), np.arange(m), pairs)
-    return frames, s.as_dict()
+    s = score(TIMES, frames, pr.ends[0], pr.ends[1], np.arange(m), np.arange(m), pairs).as_dict()
+    s["fallbacks"] = pr.repair.fallbacks if params.corrections[1] else 0
+    return frames, s
+
+
+def _ratio(figures: dict) -> float | None:
+    own, frames = figures.get("input_similarity_residual"), figures.get("similarity_residual")
+    return None if own is None or frames is None else frames / max(own, 1e-300)
+
+
+def _cell(value) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.3g}" if isinstance(value, float) else str(value)
 
 
 def sheet(name: str, rows: dict[str, np.ndarray], source, target, out: Path) -> None:
@@ -108,19 +121,25 @@ def main() -> None:
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     base = MorphParams()
-    columns = ["self_intersecting_frames", "area_deviation", "min_area_ratio", "distortion", "smoothness"]
-    short = ["bad/21", "area dev", "min area", "distortion", "smooth"]
+    columns = ["self_intersecting_frames", "perimeter_deviation", "popping", "similarity_ratio",
+               "area_deviation", "distortion", "fallbacks"]
+    short = ["bad/21", "perimeter dev", "popping", "sim/input", "area dev", "distortion", "repaired alone"]
     lines = ["| sample | method | " + " | ".join(short) + " |", "|" + "---|" * (len(short) + 2)]
     totals: dict[str, int] = {}
+    perimeter: dict[str, list[float]] = {}
+    popping: dict[str, list[float]] = {}
     for path in sorted(SAMPLES.glob("*.json")):
         case = json.loads(path.read_text())
         rows = {}
         for method in VARIANTS:
             frames, figures = run_sample(case, method, base)
+            figures["similarity_ratio"] = _ratio(figures)
             rows[method] = frames
             totals[method] = totals.get(method, 0) + figures["self_intersecting_frames"]
-            cells = [f"{figures[c]:.3g}" if isinstance(figures[c], float) else str(figures[c]) for c in columns]
+            cells = [_cell(figures[c]) for c in columns]
             lines.append(f"| {path.stem} | {method} | " + " | ".join(cells) + " |")
+            perimeter.setdefault(method, []).append(figures["perimeter_deviation"])
+            popping.setdefault(method, []).append(figures["popping"])
         if args.flubber:
             src = np.asarray(case["source"], float)
             tgt = np.asarray(case["target"], float)
@@ -128,14 +147,23 @@ def main() -> None:
             if frames is not None:
                 m = len(frames[0])
                 figures = score(TIMES, frames).as_dict()
+                figures["similarity_ratio"] = None
+                figures["fallbacks"] = "-"
                 rows["flubber"] = frames
                 totals["flubber"] = totals.get("flubber", 0) + figures["self_intersecting_frames"]
-                cells = [f"{figures[c]:.3g}" if isinstance(figures[c], float) else str(figures[c]) for c in columns]
+                cells = [_cell(figures[c]) for c in columns]
                 lines.append(f"| {path.stem} | flubber | " + " | ".join(cells) + " |")
+                perimeter.setdefault("flubber", []).append(figures["perimeter_deviation"])
+                popping.setdefault("flubber", []).append(figures["popping"])
                 del m
         sheet(path.stem, rows, case["source"], case["target"], args.out)
     lines.append("")
     lines.append("Self-intersecting frames in all: " + ", ".join(f"{k} {v}" for k, v in totals.items()))
+    lines.append("")
+    lines.append("| method | frames that cross | perimeter deviation, 90th percentile | popping, largest |")
+    lines.append("|---|---|---|---|")
+    for k in totals:
+        lines.append(f"| {k} | {totals[k]} | {np.percentile(perimeter[k], 90):.3g} | {max(popping[k]):.3g} |")
     table = "\n".join(lines) + "\n"
     (args.out / "quality.md").write_text(table)
     print(table)

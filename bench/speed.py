@@ -49,25 +49,26 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     ts = np.linspace(0, 1, 21)
-    for label, params in (("default (untangle guard, area schedule)", MorphParams()),
-                          ("plain (gg-plain, the paper's method)", MorphParams(method="gg-plain"))):
-        print(f"{label}: {params.as_dict()}")
-        table(params, ts, args.repeat)
-
-
-def table(params: MorphParams, ts: np.ndarray, repeat: int) -> None:
-    print(f"{'n':>6s} {'prepare ms':>11s} {'21 frames ms':>13s} {'total ms':>9s} "
-          f"{'linear ms':>10s} {'ratio':>7s} {'depth':>6s} {'steps':>11s}")
+    variants = {"default": MorphParams(), "plain": MorphParams(method="gg-plain")}
+    print("prepare + 21 frames (the fold repair's probes included: a fresh pair every run)")
+    print(f"{'n':>6s} " + " ".join(f"{k + ' ms':>12s}" for k in variants)
+          + f" {'default/plain':>14s} {'plain/linear':>13s} {'M':>7s} {'fold probes':>12s}")
     for n in (150, 1000, 5000, 20000):
         p, q = flower(n), blob(n)
-        t_prep, pr = best_result(lambda p=p, q=q: prepare(p, q, [[0, 0]], params), repeat)
-        t_frames = best(lambda pr=pr: pr.frames(ts), repeat)
-        f0, f1 = pr.frames([0.0, 1.0])
-        t_linear = best(lambda f0=f0, f1=f1: [(1 - t) * f0 + t * f1 for t in ts], repeat)
-        total = t_prep + t_frames
-        print(f"{n:6d} {t_prep * 1e3:11.1f} {t_frames * 1e3:13.1f} {total * 1e3:9.1f} "
-              f"{t_linear * 1e3:10.2f} {total / t_linear:7.0f} {pr.depth:6d} "
-              f"{pr.steps_source:5d}/{pr.steps_target:<5d}")
+        times = {}
+        for name, params in variants.items():
+            def run(params=params):
+                pr = prepare(p, q, [[0, 0]], params)
+                return pr, pr.frames(ts)
+            times[name], (pr, _) = best_result(run, args.repeat)
+            if name == "default":
+                folds = len(pr.repair.crossing_probes)
+                m = len(pr.source_index)
+        f0, f1 = pr.ends
+        t_linear = best(lambda f0=f0, f1=f1: [(1 - t) * f0 + t * f1 for t in ts], args.repeat)
+        print(f"{n:6d} " + " ".join(f"{times[k] * 1e3:12.1f}" for k in variants)
+              + f" {times['default'] / times['plain']:14.2f} {times['plain'] / t_linear:13.0f}"
+              f" {m:7d} {folds:12d}")
 
 
 if __name__ == "__main__":

@@ -150,6 +150,28 @@ def rotate(p: np.ndarray, degrees: float, scale: float = 1.0, shift=(0.0, 0.0)) 
     return np.round(scale * p @ m.T + np.asarray(shift), 6)
 
 
+def detailed_outline(n: int, seed: int = 3) -> np.ndarray:
+    """A detailed star-shaped outline (78 Fourier modes), 400 units across, off the origin."""
+    rng = np.random.default_rng(seed)
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    k = np.arange(2, 80)
+    r = 1 + (0.3 * k[:, None] ** -1.1 * np.cos(k[:, None] * a + rng.uniform(0, 6.3, (len(k), 1)))).sum(0)
+    return 200 * np.stack([r * np.cos(a), r * np.sin(a)], axis=1) + [300, 200]
+
+
+def coastline(n: int = 640, seed: int = 7) -> np.ndarray:
+    """A map-like outline: a blob whose radius carries 1/f noise down to the vertex spacing,
+    with a few bays, 100 units across."""
+    rng = np.random.default_rng(seed)
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    k = np.arange(1, n // 4)
+    amp = 0.12 * k**-0.9
+    r = 1 + (amp[:, None] * np.cos(k[:, None] * a + rng.uniform(0, 2 * np.pi, (len(k), 1)))).sum(0)
+    r -= 0.25 * np.exp(-(((a - 2.0 + np.pi) % (2 * np.pi) - np.pi) / 0.12) ** 2)  # a bay
+    r -= 0.2 * np.exp(-(((a - 4.4 + np.pi) % (2 * np.pi) - np.pi) / 0.08) ** 2)
+    return np.round(50 * np.stack([1.3 * r * np.cos(a), r * np.sin(a)], axis=1) + [60, 50], 3)
+
+
 def write(name: str, source: np.ndarray, target: np.ndarray, pairs=None, note: str = "") -> None:
     case = {"note": note, "source": source.tolist(), "target": target.tolist()}
     if pairs:
@@ -182,6 +204,11 @@ def main() -> None:
           note="bold sans G into a serif G turned by 120 degrees: a large rotation")
     write("hand-to-turned-comb", hand(), rotate(np.array(comb_outline(4, 100.0, 60.0, 20.0)), -150.0),
           note="hand into a comb turned upside down")
+    big = detailed_outline(3000)
+    write("outline3000-turned", np.round(big, 3), np.round(rotate(big, 135.0, 1.3, (40.0, -25.0)), 3),
+          note="a detailed 3,000-vertex outline and its copy turned by 135 degrees, both rounded to 3 decimals")
+    write("coast-to-2", coastline(), glyph("2", font),
+          note="a map-like outline (1/f noise, bays) into the glyph 2 (DejaVu Sans Bold)")
     write("star-to-star-turned", np.round(star(6, 50, 25), 4), np.round(star(6, 50, 10, 0.4), 4),
           note="six-pointed star into a thinner, turned one")
 
