@@ -115,11 +115,32 @@ def arc_length_params(p: FloatArray) -> tuple[FloatArray, float]:
     return s, float(lengths.sum())
 
 
+def _orient(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+    return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+
+def _within_box(a: FloatArray, b: FloatArray, c: FloatArray) -> np.ndarray:
+    """For c collinear with segment ab: does it lie in ab's bounding box?"""
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    return np.all((lo <= c) & (c <= hi), axis=1)
+
+
+def _segments_meet(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> np.ndarray:
+    """Vectorised closed-segment test: does ab meet cd (touching counts)?"""
+    o1, o2 = _orient(a, b, c), _orient(a, b, d)
+    o3, o4 = _orient(c, d, a), _orient(c, d, b)
+    proper = (np.sign(o1) * np.sign(o2) < 0) & (np.sign(o3) * np.sign(o4) < 0)
+    touch = (((o1 == 0) & _within_box(a, b, c)) | ((o2 == 0) & _within_box(a, b, d))
+             | ((o3 == 0) & _within_box(c, d, a)) | ((o4 == 0) & _within_box(c, d, b)))
+    return proper | touch
+
+
 def crossing_edges(p: FloatArray, limit: int | None = None) -> IntArray:
     """Pairs (i, j), i < j, of edges of the ring that meet although they are not neighbours,
     plus neighbouring edges that fold back onto each other. Edge i joins vertex i to i + 1.
 
-    Candidate pairs come from GEOS's STRtree, the exact test from GEOS's `intersects`.
+    Candidate pairs come from GEOS's STRtree (bounding boxes, ten times faster than its
+    `intersects` predicate), the exact test from orientation signs here.
     """
     import shapely  # GEOS; imported here so commands that never test simplicity start fast
 
@@ -139,9 +160,11 @@ def crossing_edges(p: FloatArray, limit: int | None = None) -> IntArray:
         prev = (fold - 1) % n
         found.append(np.stack([np.minimum(prev, fold), np.maximum(prev, fold)], axis=1))
     segments = shapely.linestrings(np.stack([p, nxt], axis=1))
-    i, j = shapely.STRtree(segments).query(segments, predicate="intersects")
+    i, j = shapely.STRtree(segments).query(segments)
     apart = (i < j) & (j - i != 1) & ~((i == 0) & (j == n - 1))
-    found.append(np.stack([i[apart], j[apart]], axis=1).astype(np.int64))
+    i, j = i[apart], j[apart]
+    hit = _segments_meet(p[i], nxt[i], p[j], nxt[j])
+    found.append(np.stack([i[hit], j[hit]], axis=1).astype(np.int64))
     out = np.unique(np.concatenate(found), axis=0)
     return out[:limit] if limit is not None else out
 
