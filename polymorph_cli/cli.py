@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -20,6 +21,8 @@ FORMATS = ("json", "svg", "smil", "gif", "apng", "webp", "sheet")
 ANIMATED = ("smil", "gif", "apng", "webp")
 EASES = ("linear", "in-out")
 DEFAULTS = MorphParams()
+MAX_FRAMES = 100_000  # a hard cap whatever the memory; more is never a sensible animation
+MAX_SIDE = 8192  # raster width or height in pixels (supersampled 4x while drawing)
 
 
 def parse_pairs(text: str | None) -> list[list[int]] | None:
@@ -45,7 +48,46 @@ def _say(quiet: bool, message: str) -> None:
         click.echo(message, err=True)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Guarded(click.Group):
+    """Last resort: an exception no command anticipated becomes one line and exit 1
+    (POLYMORPH_DEBUG=1 lets it through with its traceback)."""
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        ctx.meta["polymorph.argv"] = list(args)  # to name the files in an internal error
+        return super().parse_args(ctx, args)
+
+    def invoke(self, ctx: click.Context) -> object:
+        try:
+            return super().invoke(ctx)
+        except (click.ClickException, click.exceptions.Exit, click.Abort):
+            raise
+        except PolymorphError as exc:
+            raise click.ClickException(str(exc)) from None
+        except MemoryError:
+            raise click.ClickException(
+                f"{_named_files(ctx)}: out of memory; ask for fewer --frames or a smaller --size"
+            ) from None
+        except BrokenPipeError:
+            # The reader went away (e.g. `| head`); nothing more can be written there.
+            sys.stdout = open(os.devnull, "w")  # so the interpreter's final flush does not fail too
+            raise click.exceptions.Exit(1) from None
+        except Exception as exc:
+            if os.environ.get("POLYMORPH_DEBUG"):
+                raise
+            detail = " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
+            raise click.ClickException(
+                f"{_named_files(ctx)}: internal error ({detail}); please report it "
+                "(POLYMORPH_DEBUG=1 shows the traceback)"
+            ) from None
+
+
+def _named_files(ctx: click.Context) -> str:
+    argv = ctx.meta.get("polymorph.argv", [])
+    files = [a for a in argv[1:] if not a.startswith("-") and os.path.exists(a)]
+    return ", ".join(files) or "polymorph"
+
+
+@click.group(cls=_Guarded, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="polymorph")
 def main() -> None:
     """Morph one simple polygon into another (Goldstein & Gotsman, multiresolution
@@ -63,7 +105,49 @@ def _size(text: str) -> tuple[int, int | None]:
         raise click.BadParameter(f"{text!r} is not WIDTH or WIDTHxHEIGHT", param_hint="--size") from None
     if size[0] < 1 or (size[1] is not None and size[1] < 1):
         raise click.BadParameter("must be positive", param_hint="--size")
+    if max(size[0], size[1] or 0) > MAX_SIDE:
+        raise click.BadParameter(f"at most {MAX_SIDE} pixels a side, got {text}", param_hint="--size")
     return size
+
+
+def _finite(ctx: click.Context, param: click.Parameter, value: float) -> float:
+    # click's FloatRange lets nan and inf through (every comparison with nan is false).
+    if value is not None and not np.isfinite(value):
+        raise click.BadParameter(f"must be a finite number, got {value}")
+    return value
+
+
+def available_memory() -> int | None:
+    """Bytes the system can give this process now, if the platform says."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _check_memory(frame_count: int, vertices: int, fmt: str, pixels: tuple[int, int | None],
+                  names: str) -> None:
+    """Refuse up front a job whose frames cannot fit: `vertices` is a lower bound of the
+    morph's vertex count (the larger polygon), so a refused job would surely not fit."""
+    need = frame_count * vertices * 16 * 2  # the frames and one working copy (rounding, easing)
+    if fmt == "json":
+        need += frame_count * vertices * 2 * 24  # the text, about 24 bytes a coordinate
+    elif fmt in ANIMATED and fmt != "smil":
+        width, height = pixels
+        need += frame_count * width * (height or width) * 3  # every image is kept until encoded
+    have = available_memory()
+    if have is not None and need > have:
+        raise click.ClickException(
+            f"{names}: {frame_count} frames of at least {vertices} vertices need about "
+            f"{need / 2**30:.2f} GiB, more than the {have / 2**30:.2f} GiB available; ask for fewer --frames"
+        )
 
 
 def _ease(times: np.ndarray, ease: str) -> np.ndarray:
@@ -87,9 +171,9 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
               help="Decimals written for coordinates.")
 @click.option("--ease", type=click.Choice(EASES), default="linear", show_default=True,
               help="Easing of t over the frames.")
-@click.option("--duration", type=click.FloatRange(min=0.01), default=2.0, show_default=True,
+@click.option("--duration", type=click.FloatRange(min=0.01), default=2.0, show_default=True, callback=_finite,
               help="smil: seconds for one pass.")
-@click.option("--fps", type=click.FloatRange(min=0.1, max=100), default=20.0, show_default=True,
+@click.option("--fps", type=click.FloatRange(min=0.1, max=100), default=20.0, show_default=True, callback=_finite,
               help="gif/apng/webp: frames per second.")
 @click.option("--loop/--no-loop", default=True, show_default=True, help="Animations repeat forever.")
 @click.option("--pingpong", is_flag=True, help="Animations run forward then back.")
@@ -112,7 +196,7 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
               help="The paper's in/out heuristic for vector pairs.")
 @click.option("--source-id", help="SVG source: id of the element to morph (default: the only closed shape).")
 @click.option("--target-id", help="SVG target: id of the element to morph (default: the only closed shape).")
-@click.option("--tolerance", type=float, default=0.1, show_default=True,
+@click.option("--tolerance", type=float, default=0.1, show_default=True, callback=_finite,
               help="SVG curves: largest distance (user units) between a curve and its polygon.")
 @click.option("--cache-dir", type=click.Path(path_type=Path), default=None,
               help="Representation cache [default: $POLYMORPH_CACHE_DIR or the platform cache dir].")
@@ -135,6 +219,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
     """
     if frame_count < 2:
         raise click.BadParameter(f"must be at least 2, got {frame_count}", param_hint="--frames")
+    if frame_count > MAX_FRAMES:
+        raise click.BadParameter(f"at most {MAX_FRAMES}, got {frame_count}", param_hint="--frames")
     user_pairs = parse_pairs(pairs)
     pixels = _size(size)
     if len(inputs) not in (1, 2):
@@ -146,6 +232,10 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
         loaded = inputs_io.load(inputs, source_id, target_id, tolerance)
         for warning in loaded.warnings:
             warn(warning)
+        _check_memory(frame_count * (2 if pingpong and fmt in ANIMATED else 1),
+                      max(len(loaded.source), len(loaded.target)), fmt, pixels, ", ".join(map(str, inputs)))
+        if user_pairs is not None:
+            jsonio.check_index_size(user_pairs, "--pairs")
         use_pairs = user_pairs if user_pairs is not None else loaded.pairs
         store = cache.RepresentationCache(None if no_cache else (cache_dir or cache.default_dir()), warn)
         for rep, points, key in loaded.representations:
@@ -203,7 +293,15 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
             atomic.write_bytes(output, render.encode_animation(images, fmt, fps, loop))
         _say(quiet, f"wrote {output}")
     except PolymorphError as exc:
-        raise click.ClickException(str(exc)) from None
+        raise click.ClickException(_naming(str(exc), inputs, output)) from None
+
+
+def _naming(message: str, inputs: tuple[Path, ...], output: Path | None) -> str:
+    """`message`, prefixed with the inputs unless it names a file already (pair and
+    convergence errors come from the core, which knows no file names)."""
+    if any(str(p) in message for p in (*inputs, *([output] if output else []))):
+        return message
+    return f"{', '.join(map(str, inputs))}: {message}"
 
 
 def _not_an_input(output: Path, inputs: tuple[Path, ...]) -> None:
@@ -225,7 +323,7 @@ def _raster_with_progress(frames: np.ndarray, pixels: tuple[int, int | None],
 @click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
               help="The .rep file [default: SHAPE with suffix .rep].")
 @click.option("--id", "element_id", help="SVG: id of the element (default: the only closed shape).")
-@click.option("--tolerance", type=float, default=0.1, show_default=True, help="SVG curve flattening tolerance.")
+@click.option("--tolerance", type=float, default=0.1, show_default=True, callback=_finite, help="SVG curve flattening tolerance.")
 @click.option("--scheme", type=click.Choice(SCHEMES), default=DEFAULTS.scheme, show_default=True,
               help="Evolution scheme.")
 @click.option("--max-levels", type=click.IntRange(1, 100000), default=DEFAULTS.max_levels,
@@ -313,7 +411,7 @@ def score(frames_file: Path, case_file: Path | None, as_json: bool) -> None:
 @main.command()
 @click.argument("frames_file", type=click.Path(path_type=Path))
 @click.argument("reference", type=click.Path(path_type=Path))
-@click.option("--tolerance", type=click.FloatRange(min=0), default=1e-6, show_default=True,
+@click.option("--tolerance", type=click.FloatRange(min=0), default=1e-6, show_default=True, callback=_finite,
               help="Largest allowed coordinate difference, relative to the reference's size.")
 def check(frames_file: Path, reference: Path, tolerance: float) -> None:
     """Compare a frames JSON file with a reference; exit 1 with a summary if they differ."""

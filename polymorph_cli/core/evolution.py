@@ -176,8 +176,12 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
     The work is done in normalised coordinates (centroid at 0, unit area), so every
     threshold is relative and a similar copy evolves into the similar copy.
     """
-    centre = geometry.area_centroid(p)
-    scale = np.sqrt(abs(geometry.signed_area(p)))
+    # The centroid's sums are cubic in the coordinates and overflow above ~1e102; scaling
+    # by a power of two first is exact, so ordinary inputs give bit-identical results.
+    big = float(np.abs(p).max())
+    unit = 2.0 ** -np.frexp(big)[1] if big > 0 else 1.0
+    centre = geometry.area_centroid(p * unit) / unit
+    scale = np.sqrt(abs(geometry.signed_area(p * unit))) / unit
     q = (p - centre) / scale
     levels, steps = _flow(q, params)
     levels = levels * scale + centre

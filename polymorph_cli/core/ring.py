@@ -10,6 +10,13 @@ from ..errors import PolygonError
 from ..types import FloatArray, IntArray
 from . import geometry
 
+#: Largest coordinate magnitude accepted: the stages form products of up to three
+#: coordinates (centroids, areas), which must stay finite.
+MAX_COORDINATE = 1e100
+#: Smallest bounding-box extent accepted: products of four lengths (correlations) must
+#: stay clear of underflow.
+MIN_EXTENT = 1e-70
+
 
 @dataclass(frozen=True)
 class Ring:
@@ -40,18 +47,28 @@ def make_ring(vertices: object, name: str = "polygon") -> Ring:
     """Validate an (n, 2) vertex list and orient it counter-clockwise.
 
     A last vertex equal to the first is dropped; consecutive repeated vertices are merged.
-    Raises PolygonError naming `name` for non-finite values, fewer than three distinct
-    vertices, zero area or self-intersection.
+    Raises PolygonError naming `name` for non-finite values, coordinates beyond
+    MAX_COORDINATE, an extent below MIN_EXTENT, fewer than three distinct vertices, zero
+    area or self-intersection.
     """
     try:
         p = np.array(vertices, dtype=np.float64)
     except (TypeError, ValueError):
         raise PolygonError(f"{name}: vertices must be a list of [x, y] number pairs") from None
+    except OverflowError:  # an integer too large for a float
+        raise PolygonError(
+            f"{name}: a coordinate is beyond ±{MAX_COORDINATE:g}; scale the polygon down"
+        ) from None
     if p.ndim != 2 or p.shape[1] != 2:
         raise PolygonError(f"{name}: vertices must be a list of [x, y] number pairs")
     if not np.all(np.isfinite(p)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(p), axis=1))[0])
         raise PolygonError(f"{name}: vertex {bad} has a non-finite coordinate")
+    if p.size and np.abs(p).max() > MAX_COORDINATE:
+        bad = int(np.flatnonzero(np.abs(p).max(axis=1) > MAX_COORDINATE)[0])
+        raise PolygonError(
+            f"{name}: vertex {bad} has a coordinate beyond ±{MAX_COORDINATE:g}; scale the polygon down"
+        )
     n_input = len(p)
     if n_input >= 2 and np.array_equal(p[0], p[-1]):
         n_input -= 1
@@ -69,6 +86,11 @@ def make_ring(vertices: object, name: str = "polygon") -> Ring:
     pts = p[input_index]
     if len(pts) < 3:
         raise PolygonError(f"{name}: needs at least 3 distinct vertices, got {len(pts)}")
+    extent = float(np.ptp(pts, axis=0).max())
+    if extent < MIN_EXTENT:
+        raise PolygonError(
+            f"{name}: polygon is {extent:.3g} across, below {MIN_EXTENT:g}; scale the polygon up"
+        )
     area = geometry.signed_area(pts)
     if abs(area) <= 1e-12 * geometry.diameter_bound(pts) ** 2:
         raise PolygonError(f"{name}: polygon has zero area")

@@ -26,6 +26,10 @@ def _load(path: Path) -> Any:
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    except RecursionError:
+        raise InputError(f"{path}: not usable JSON: arrays or objects nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer literal of more digits than Python converts
+        raise InputError(f"{path}: not valid JSON: {' '.join(str(exc).split())[:120]}") from None
 
 
 def _vertices(value: Any, where: str) -> list:
@@ -50,7 +54,16 @@ def parse_pairs_value(value: Any, where: str) -> list[list[int]] | None:
     )
     if not ok:
         raise InputError(f"{where}: correspondence must be a list of [source, target] index pairs")
+    check_index_size(value, where)
     return value or None
+
+
+def check_index_size(pairs: list[list[int]], where: str) -> None:
+    """Refuse indices no polygon can have (they would overflow the integer arrays)."""
+    for pair in pairs:
+        for i in pair:
+            if abs(i) > 2**62:
+                raise InputError(f"{where}: correspondence index {i:.3g} is out of range")
 
 
 def read_case(path: Path) -> tuple[list, list, list[list[int]] | None]:
@@ -110,8 +123,10 @@ def read_frames(path: Path) -> tuple[FloatArray, FloatArray, dict[str, Any]]:
     try:
         t = np.array(data["t"], dtype=np.float64)
         frames = np.array(data["frames"], dtype=np.float64)
-    except (KeyError, TypeError, ValueError):
+    except (KeyError, TypeError, ValueError, OverflowError):
         raise InputError(f"{path}: malformed frames file") from None
-    if frames.ndim != 3 or frames.shape[2] != 2 or len(t) != len(frames):
+    if frames.ndim != 3 or frames.shape[2] != 2 or t.ndim != 1 or len(t) != len(frames):
         raise InputError(f"{path}: malformed frames file")
+    if not (np.isfinite(frames).all() and np.isfinite(t).all()):
+        raise InputError(f"{path}: malformed frames file (a non-finite number)")
     return t, frames, data

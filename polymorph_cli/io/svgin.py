@@ -12,6 +12,7 @@ of the chosen shape. Labels shared by source and target become correspondence pa
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree.ElementTree import Element, ParseError
@@ -62,9 +63,16 @@ def _matrix(attr: str | None, where: str) -> np.ndarray:
     if not attr:
         return np.eye(3)
     try:
-        return np.asarray(parse_transform(attr), dtype=float)
+        # Strict and with warnings as errors: by default svgpathtools skips what it cannot
+        # read (an unknown or malformed transform would silently become the identity).
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            m = np.asarray(parse_transform(attr, strict=True), dtype=float)
     except Exception:
         raise InputError(f"{where}: cannot parse transform {attr!r}") from None
+    if not np.isfinite(m).all():
+        raise InputError(f"{where}: transform {attr!r} is not finite")
+    return m
 
 
 def _walk(node: Element, m: np.ndarray, path: Path, out: list, markers: list) -> None:
@@ -87,6 +95,13 @@ def _describe(element: Element, tag: str) -> str:
     return f"<{tag} id={ident!r}>" if ident else f"<{tag}> (no id)"
 
 
+def _path_data(element: Element, tag: str, path: Path) -> str:
+    try:
+        return SHAPES[tag](element.attrib)
+    except (ValueError, TypeError, IndexError, KeyError) as exc:
+        raise InputError(f"{path}: {_describe(element, tag)}: bad attribute ({exc})") from None
+
+
 def _is_closed(tag: str, d: str) -> bool:
     if tag != "path":
         return True
@@ -100,7 +115,8 @@ def _flatten(d: str, tolerance: float, where: str) -> list[np.ndarray]:
     if bad:
         raise InputError(f"{where}: unparsable path data (unexpected {bad.group()!r} at {bad.start()})")
     try:
-        parsed = parse_path(d)
+        with np.errstate(all="ignore"):  # absurd arcs are caught below, not warned about
+            parsed = parse_path(d)
     except Exception as exc:
         raise InputError(f"{where}: unparsable path data ({exc})") from None
     rings = []
@@ -110,8 +126,12 @@ def _flatten(d: str, tolerance: float, where: str) -> list[np.ndarray]:
             pts.append(seg.start)
             if isinstance(seg, Line):
                 continue
-            probe = np.asarray(seg.point(np.linspace(0.0, 1.0, 33)))
-            second = np.abs(probe[2:] - 2 * probe[1:-1] + probe[:-2]).max() * 32**2
+            with np.errstate(all="ignore"):
+                probe = np.asarray(seg.point(np.linspace(0.0, 1.0, 33)))
+                second = np.abs(probe[2:] - 2 * probe[1:-1] + probe[:-2]).max() * 32**2
+            if not np.isfinite(second):
+                kind = "arc (absurd radius?)" if isinstance(seg, Arc) else "curve"
+                raise InputError(f"{where}: {kind} from {seg.start:g} to {seg.end:g} has non-finite points")
             pieces = int(np.clip(np.ceil(np.sqrt(second / (8 * tolerance))), 1, MAX_PIECES))
             if isinstance(seg, Arc):
                 pieces = max(pieces, 2)
@@ -122,6 +142,8 @@ def _flatten(d: str, tolerance: float, where: str) -> list[np.ndarray]:
             if abs(end - pts[0]) > 1e-12 * max(1.0, abs(end)):
                 pts.append(end)
         ring = np.array([[p.real, p.imag] for p in pts])
+        if not np.isfinite(ring).all():
+            raise InputError(f"{where}: a coordinate is not finite (too large for a float?)")
         if len(ring) >= 3:
             rings.append(ring)
     return rings
@@ -158,7 +180,10 @@ def read_svg(path: Path, element_id: str | None = None, tolerance: float = 0.1) 
         raise InputError(f"{path}: not an SVG document (root element <{_local(root.tag)}>)")
     shapes: list = []
     markers: list = []
-    _walk(root, np.eye(3), Path(path), shapes, markers)
+    try:
+        _walk(root, np.eye(3), Path(path), shapes, markers)
+    except RecursionError:
+        raise InputError(f"{path}: elements nested too deeply") from None
     if element_id is not None:
         chosen = [s for s in shapes if s[0].get("id") == element_id]
         if not chosen:
@@ -166,7 +191,7 @@ def read_svg(path: Path, element_id: str | None = None, tolerance: float = 0.1) 
             found = ", ".join(ids) if ids else "none"
             raise InputError(f"{path}: no shape with id {element_id!r} (shape ids: {found})")
     else:
-        chosen = [s for s in shapes if _is_closed(s[1], SHAPES[s[1]](s[0].attrib))]
+        chosen = [s for s in shapes if _is_closed(s[1], _path_data(s[0], s[1], path))]
         if not chosen:
             raise InputError(f"{path}: no closed shape (path, polygon, polyline, rect, circle, ellipse)")
         if len(chosen) > 1:
@@ -174,7 +199,7 @@ def read_svg(path: Path, element_id: str | None = None, tolerance: float = 0.1) 
             raise InputError(f"{path}: {len(chosen)} closed shapes, choose one by id: {names}")
     element, tag, m = chosen[0]
     where = f"{path}: {_describe(element, tag)}"
-    d = SHAPES[tag](element.attrib)
+    d = _path_data(element, tag, path)
     # Flatten in local units with the tolerance scaled back from user units.
     stretch = float(np.linalg.svd(m[:2, :2], compute_uv=False).max()) or 1.0
     rings = _flatten(d, tolerance / stretch, where)

@@ -1,0 +1,231 @@
+"""A corpus of bad inputs: each gives one line on stderr naming the file, the right exit
+code, no traceback and no internal error, and writes or replaces nothing."""
+
+import os
+import stat
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from polymorph_cli import cli
+from polymorph_cli.cli import main
+from tests.conftest import SAMPLES
+
+TRI = "[[0,0],[4,0],[0,3]]"
+GOOD = '{"source": [[0,0],[4,0],[4,4],[0,4]], "target": [[0,0],[4,0],[0,3]]}'
+BLOB = str(SAMPLES / "svg" / "blob.svg")
+
+# A warning printed on the way would be a second line on stderr.
+pytestmark = pytest.mark.filterwarnings("error")
+
+
+def case(source: str, target: str = TRI, extra: str = "") -> str:
+    return f'{{"source": {source}, "target": {target}{extra}}}'
+
+
+def svg(body: str, head: str = "") -> str:
+    return f'{head}<svg xmlns="http://www.w3.org/2000/svg">{body}</svg>'
+
+
+LAUGHS = (
+    '<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY a "aaaaaaaaaa">'
+    '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;"><!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;">]>'
+)
+EXTERNAL = '<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
+
+# (id, input text or bytes, extra arguments, exit code, part of the message).
+# One input: a JSON case file named bad.json; SVG input (named bad.svg) is morphed into a
+# sample blob. The message must name bad.json / bad.svg unless the code is 2.
+JSON_CASES = [
+    ("empty-file", "", [], 1, "not valid JSON"),
+    ("truncated", '{"source": [[0,0],', [], 1, "not valid JSON"),
+    ("not-utf8", b"\xff\xfe\x00{\x00", [], 1, "cannot read"),
+    ("nested-arrays", "[" * 100_000 + "]" * 100_000, [], 1, "nested too deeply"),
+    ("nested-objects", '{"a":' * 50_000 + "1" + "}" * 50_000, [], 1, "nested too deeply"),
+    ("5000-digit-integer", case(f"[[0,0],[{'9' * 5000},0],[0,1]]"), [], 1, "not valid JSON"),
+    ("int-beyond-float", case(f"[[0,0],[{10**400},0],[0,1]]"), [], 1, "beyond"),
+    ("float-overflow-literal", case("[[0,0],[1e999,0],[0,1]]"), [], 1, "non-finite"),
+    ("nan-literal", case("[[0,0],[NaN,0],[0,1]]"), [], 1, "non-finite"),
+    ("infinity-literal", case("[[0,0],[1,0],[0,-Infinity]]"), [], 1, "non-finite"),
+    ("near-float-max", case("[[0,0],[1.7976931348623157e308,0],[0,1.7e308]]"), [], 1, "beyond"),
+    ("square-1e154", case("[[0,0],[1e154,0],[1e154,1e154],[0,1e154]]"), [], 1, "beyond"),
+    ("negative-huge", case("[[-1e300,-1e300],[1,0],[0,1]]"), [], 1, "beyond"),
+    ("subnormal-polygon", case("[[0,0],[5e-324,0],[0,5e-324]]"), [], 1, "scale the polygon up"),
+    ("tiny-polygon", case("[[0,0],[1e-150,0],[0,1e-150]]"), [], 1, "scale the polygon up"),
+    ("far-and-small", case("[[1e50,1e50],[1.00000000000000001e50,1e50],[1e50,1.00000000000000001e50]]"), [], 1,
+     "distinct vertices"),
+    ("strings", case('[["0","0"],["1","0"],["0","1"]]'), [], 1, "number pairs"),
+    ("booleans", case("[[true,false],[1,0],[0,1]]"), [], 1, "number pairs"),
+    ("triples", case("[[0,0,0],[1,0,0],[0,1,0]]"), [], 1, "number pairs"),
+    ("source-object", case('{"x": 1}'), [], 1, "number pairs"),
+    ("top-level-list", "[[0,0],[1,0],[0,1]]", [], 1, 'needs "source"'),
+    ("null", "null", [], 1, 'needs "source"'),
+    ("one-point", case("[[1,1],[1,1],[1,1]]"), [], 1, "at least 3 distinct"),
+    ("collinear", case("[[0,0],[1,1],[2,2],[3,3]]"), [], 1, "zero area"),
+    ("bow-tie", case("[[0,0],[2,2],[2,0],[0,1]]"), [], 1, "not simple"),
+    ("pairs-floats", case(TRI, extra=', "correspondence": [[0.5, 1]]'), [], 1, "index pairs"),
+    ("pairs-huge-index", case(TRI, extra=f', "correspondence": [[{10**30}, 0]]'), [], 1, "out of range"),
+    ("pairs-negative", case(TRI, extra=', "correspondence": [[-1, 0]]'), [], 1, "out of range"),
+    ("pairs-crossing", case("[[0,0],[2,0],[2,2],[0,2]]", "[[0,0],[2,0],[2,2],[0,2]]",
+                            ', "correspondence": [[0,0],[1,2],[2,1]]'), [], 1, "cross"),
+    ("cli-pairs-huge", GOOD, ["--pairs", f"{10**30}:0"], 1, "out of range"),
+    ("cli-pairs-garbage", GOOD, ["--pairs", "1:2:3"], 2, "SOURCE:TARGET"),
+    ("frames-huge", GOOD, ["--frames", "100000000"], 2, "at most"),
+    ("frames-negative", GOOD, ["--frames", "-5"], 2, "at least 2"),
+    ("precision-99", GOOD, ["--precision", "99"], 2, "--precision"),
+    ("size-huge", GOOD, ["--format", "gif", "--size", "100000"], 2, "at most"),
+    ("size-zero", GOOD, ["--format", "gif", "--size", "0x0"], 2, "positive"),
+    ("fps-nan", GOOD, ["--format", "gif", "--fps", "nan"], 2, "finite"),
+    ("duration-inf", GOOD, ["--format", "smil", "--duration", "inf"], 2, "finite"),
+    ("bad-colour", GOOD, ["--format", "gif", "--fill", "#zz"], 1, "colour"),
+]
+
+SVG_CASES = [
+    ("not-xml", "this is not <svg", [], 1, "not valid XML"),
+    ("not-svg", "<html><body/></html>", [], 1, "not an SVG"),
+    ("billion-laughs", LAUGHS + svg('<text>&c;</text><rect width="5" height="5"/>'), [], 1, "refused"),
+    ("external-entity", EXTERNAL + svg('<text>&x;</text><rect width="5" height="5"/>'), [], 1, "refused"),
+    ("deep-groups", svg("<g>" * 50_000 + '<rect width="5" height="5"/>' + "</g>" * 50_000), [], 1,
+     "nested too deeply"),
+    ("absurd-arc", svg('<path d="M0 0 A 1e308 1e308 0 0 1 10 0 L 10 10 L 0 10 Z"/>'), [], 1, "arc"),
+    ("flat-arc", svg('<path d="M0 0 A 1e200 1e-200 0 0 1 10 0 L 10 10 L 0 10 Z"/>'), [], 1, "arc"),
+    ("huge-coordinate", svg('<path d="M0 0 L 1e400 0 L 0 10 Z"/>'), [], 1, "bad.svg"),
+    ("huge-transform", svg('<rect width="5" height="5" transform="scale(1e300)"/>'), [], 1, "beyond"),
+    ("nan-transform", svg('<rect width="5" height="5" transform="rotate(nan)"/>'), [], 1, "bad.svg"),
+    ("singular-transform", svg('<rect width="5" height="5" transform="matrix(0 0 0 0 0 0)"/>'), [], 1,
+     "bad.svg"),
+    ("garbage-transform", svg('<rect width="5" height="5" transform="skewQ(3)"/>'), [], 1, "transform"),
+    ("rect-bad-number", svg('<rect width="abc" height="5"/>'), [], 1, "bad.svg"),
+    ("circle-huge-radius", svg('<circle r="1e400"/>'), [], 1, "bad.svg"),
+    ("polygon-odd-points", svg('<polygon points="0,0 5,0 5"/>'), [], 1, "bad.svg"),
+    ("closed-point", svg('<path d="M 0 0 Z"/>'), [], 1, "fewer than 3"),
+    ("empty-svg", svg(""), [], 1, "no closed shape"),
+    ("two-shapes", svg('<rect width="5" height="5"/><circle r="3"/>'), [], 1, "choose one by id"),
+    ("path-junk", svg('<path d="M0 0 L5 0 L 5 5 # Z"/>'), [], 1, "unparsable"),
+    ("path-no-numbers", svg('<path d="M L Z"/>'), [], 1, "bad.svg"),
+    ("tolerance-zero", svg('<circle r="3"/>'), ["--tolerance", "0"], 1, "tolerance"),
+    ("tolerance-nan", svg('<circle r="3"/>'), ["--tolerance", "nan"], 2, "finite"),
+]
+
+
+def invoke(args: list[str], env: dict | None = None):
+    return CliRunner().invoke(main, args, env=env)
+
+
+def assert_one_clean_line(result, code: int, message: str, name: str | None) -> None:
+    # An exception that reached click's runner would be in result.exception.
+    assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
+    assert result.exit_code == code, (result.exit_code, result.stderr)
+    assert "Traceback" not in result.output + result.stderr
+    assert "internal error" not in result.stderr
+    lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
+    if code == 2:  # click's usage errors: a usage line, a hint, then the error
+        assert lines and lines[-1].startswith("Error:"), result.stderr
+    else:
+        assert len(lines) == 1, result.stderr
+        if name is not None:
+            assert name in lines[0], lines[0]
+    assert message in result.stderr, result.stderr
+
+
+def _write(path: Path, content: str | bytes) -> None:
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content, encoding="utf-8")
+
+
+@pytest.mark.parametrize("content, args, code, message", [c[1:] for c in JSON_CASES],
+                         ids=[c[0] for c in JSON_CASES])
+def test_bad_json_case(tmp_path, content, args, code, message):
+    bad = tmp_path / "bad.json"
+    _write(bad, content)
+    out = tmp_path / "out.json"
+    result = invoke(["morph", str(bad), "-o", str(out), *args])
+    assert_one_clean_line(result, code, message, str(bad))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.json"]
+
+
+@pytest.mark.parametrize("content, args, code, message", [c[1:] for c in SVG_CASES],
+                         ids=[c[0] for c in SVG_CASES])
+def test_bad_svg_shape(tmp_path, content, args, code, message):
+    bad = tmp_path / "bad.svg"
+    _write(bad, content)
+    out = tmp_path / "out.json"
+    result = invoke(["morph", str(bad), BLOB, "-o", str(out), *args])
+    assert_one_clean_line(result, code, message, str(bad))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.svg"]
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("[" * 100_000, "nested too deeply"),
+        ('{"format": "polymorph-frames", "t": [0, 1], "frames": [[[0, 0]], [[1e400, 0]]]}', "malformed"),
+        ('{"format": "polymorph-frames", "t": [0, 1], "frames": [[[0, 0]], [[0]]]}', "malformed"),
+        (f'{{"format": "polymorph-frames", "t": [0, 1], "frames": [[[0, {10**400}]], [[0, 0]]]}}', "malformed"),
+        ('{"format": "polymorph-frames", "t": {}, "frames": []}', "malformed"),
+        ('{"format": "other"}', "not a polymorph-frames"),
+    ],
+    ids=["nested", "inf", "ragged", "huge-int", "t-object", "wrong-format"],
+)
+@pytest.mark.parametrize("command", ["check", "score"])
+def test_bad_frames_files(tmp_path, command, content, message):
+    bad = tmp_path / "bad.json"
+    _write(bad, content)
+    args = ["check", str(bad), str(bad)] if command == "check" else ["score", str(bad)]
+    assert_one_clean_line(invoke(args), 1, message, str(bad))
+
+
+def test_bad_rep_file(tmp_path):
+    bad = tmp_path / "bad.rep"
+    bad.write_bytes(b"PK\x03\x04 not really a zip")
+    result = invoke(["morph", str(bad), BLOB, "-o", str(tmp_path / "out.json")])
+    assert_one_clean_line(result, 1, "not a valid representation file", str(bad))
+
+
+def test_input_is_a_directory(tmp_path):
+    (tmp_path / "d.json").mkdir()
+    result = invoke(["morph", str(tmp_path / "d.json"), "-o", str(tmp_path / "out.json")])
+    assert_one_clean_line(result, 1, "cannot read", str(tmp_path / "d.json"))
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
+def test_read_only_directory(tmp_path):
+    (tmp_path / "case.json").write_text(GOOD)
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    try:
+        result = invoke(["morph", str(tmp_path / "case.json"), "-o", str(locked / "out.json")])
+        assert_one_clean_line(result, 1, "cannot write", str(locked / "out.json"))
+    finally:
+        locked.chmod(0o700)
+
+
+def test_frames_that_cannot_fit_in_memory_are_refused_with_the_estimate(tmp_path, monkeypatch):
+    monkeypatch.setattr(cli, "available_memory", lambda: 10_000_000)
+    bad = tmp_path / "case.json"
+    bad.write_text(GOOD)
+    result = invoke(["morph", str(bad), "--frames", "50000", "-o", str(tmp_path / "out.json")])
+    assert_one_clean_line(result, 1, "GiB, more than the 0.01 GiB available", str(bad))
+    assert not (tmp_path / "out.json").exists()
+    assert invoke(["morph", str(bad), "--frames", "20", "-o", str(tmp_path / "out.json")]).exit_code == 0
+
+
+def test_unexpected_errors_are_one_line_unless_debugging(tmp_path, monkeypatch):
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("an unforeseen bug")
+
+    monkeypatch.setattr(cli, "prepare", broken)
+    good = tmp_path / "case.json"
+    good.write_text(GOOD)
+    result = invoke(["morph", str(good), "-o", str(tmp_path / "out.json")])
+    assert result.exit_code == 1 and isinstance(result.exception, SystemExit)
+    (line,) = result.stderr.splitlines()
+    assert "internal error (ZeroDivisionError: an unforeseen bug)" in line and str(good) in line
+    assert "POLYMORPH_DEBUG=1" in line
+    debug = invoke(["morph", str(good)], env={"POLYMORPH_DEBUG": "1"})
+    assert isinstance(debug.exception, ZeroDivisionError)  # the real exception, traceback and all
+    assert not (tmp_path / "out.json").exists()
