@@ -259,7 +259,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
         if fmt == "json":
             text = jsonio.frames_document(times, frames, precision, _metadata(prepared, use_pairs))
             if output is None or str(output) == "-":
-                click.echo(text, nl=False)
+                _to_stdout(text)
                 return
             _not_an_input(output, inputs)
             atomic.write_text(output, text)
@@ -284,8 +284,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
                 if len(frames) > 2 else frames
             png = render.sheet_png(src, tgt, picks, style)
             svg_text = render.sheet_svg(src, tgt, picks, precision, style)
-            atomic.write_bytes(output.with_suffix(".png"), png)
-            atomic.write_text(output, svg_text)
+            atomic.write_all([(output.with_suffix(".png"), png), (output, svg_text.encode("utf-8"))])
         else:
             output = output or Path(f"{stem}.{'png' if fmt == 'apng' else fmt}")
             _not_an_input(output, inputs)
@@ -306,8 +305,28 @@ def _naming(message: str, inputs: tuple[Path, ...], output: Path | None) -> str:
 
 def _not_an_input(output: Path, inputs: tuple[Path, ...]) -> None:
     for path in inputs:
-        if path.exists() and output.exists() and output.resolve() == path.resolve():
+        try:
+            same = os.path.samefile(output, path)
+        except OSError:  # either does not exist (or cannot be examined: the write will say)
+            same = False
+        if same:
             raise click.UsageError(f"output {output} is an input file; choose another -o")
+
+
+def _to_stdout(text: str) -> None:
+    try:
+        stream = getattr(sys.stdout, "buffer", None)
+        if stream is not None:
+            sys.stdout.flush()
+            stream.write(text.encode("utf-8"))
+            stream.flush()
+        else:
+            sys.stdout.write(text)
+            sys.stdout.flush()
+    except BrokenPipeError:
+        raise
+    except OSError as exc:  # e.g. stdout redirected to a full disk
+        raise PolymorphError(f"standard output: cannot write: {exc.strerror or exc}") from None
 
 
 def _raster_with_progress(frames: np.ndarray, pixels: tuple[int, int | None],

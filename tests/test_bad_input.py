@@ -191,6 +191,33 @@ def test_input_is_a_directory(tmp_path):
     assert_one_clean_line(result, 1, "cannot read", str(tmp_path / "d.json"))
 
 
+# Output paths: the case is good, the place to write is not.
+@pytest.mark.parametrize(
+    "setup, out, args, message",
+    [
+        (lambda d: (d / "dir.json").mkdir(), "dir.json", [], "is a directory"),
+        (lambda d: None, "missing/out.json", [], "cannot write"),
+        (lambda d: None, "x" * 300 + ".json", [], "cannot write"),
+        (lambda d: (d / "file").write_text("x"), "file/out.json", [], "cannot write"),
+        (lambda d: (d / "file").write_text("x"), "file", ["--format", "svg"], "not a directory"),
+        (lambda d: (d / "s.svg").mkdir(), "s.svg", ["--format", "sheet"], "is a directory"),
+        (lambda d: (d / "s.png").mkdir(), "s.svg", ["--format", "sheet"], "is a directory"),
+        (lambda d: (d / "a.gif").mkdir(), "a.gif", ["--format", "gif", "--size", "20"], "is a directory"),
+        (lambda d: None, ".", [], "is a directory"),
+    ],
+    ids=["dir", "missing-parent", "name-too-long", "parent-is-file", "svg-into-file", "sheet-svg-dir",
+         "sheet-png-dir", "gif-dir", "dot"],
+)
+def test_bad_output_paths_write_nothing(tmp_path, monkeypatch, setup, out, args, message):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "case.json").write_text(GOOD)
+    setup(tmp_path)
+    before = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+    result = invoke(["morph", "case.json", "-o", out, *args])
+    assert_one_clean_line(result, 1, message, None)
+    assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == before
+
+
 @pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
 def test_read_only_directory(tmp_path):
     (tmp_path / "case.json").write_text(GOOD)

@@ -1,14 +1,27 @@
-"""Atomic writes: a temporary file beside the target, then os.replace."""
+"""Writing outputs: atomic for regular files (a temporary file beside the target, then
+os.replace), written through for anything else.
+
+A rename may only ever replace a regular file: renaming over a device node, a FIFO or
+/dev/stdout would replace that node with a plain file. So when the target exists and is
+not a regular file, or lives under /dev or /proc (where /dev/stdout and /proc/self/fd/N
+lead to whatever the process's descriptors are), the data is written through it instead.
+Every failure (no space, no permission, a directory in the way) is an InputError with
+one line naming the path.
+"""
 
 from __future__ import annotations
 
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
 from ..errors import InputError
+
+#: Directories of special files: never rename anything there, never create temp files.
+SPECIAL_DIRS = ("/dev/", "/proc/")
 
 
 def _umask() -> int:
@@ -17,53 +30,128 @@ def _umask() -> int:
     return mask
 
 
+def _cannot(path: Path, exc: OSError, what: str = "cannot write") -> InputError:
+    return InputError(f"{path}: {what}: {exc.strerror or exc}")
+
+
+def writes_through(path: Path) -> bool:
+    """True if `path` must be written through rather than replaced by a rename: it exists
+    and is not a regular file, or it is under /dev or /proc. InputError for a directory
+    or a path that cannot be examined."""
+    special = os.path.abspath(path).startswith(SPECIAL_DIRS)
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return special
+    except OSError as exc:
+        raise _cannot(path, exc) from None
+    if stat.S_ISDIR(mode):
+        raise InputError(f"{path}: is a directory; name a file to write")
+    return special or not stat.S_ISREG(mode)
+
+
+def _write_through(path: Path, data: bytes) -> None:
+    # O_APPEND: /dev/stdout redirected with >> must not overwrite what is there; devices
+    # and pipes ignore it. No O_CREAT: nothing new is created under /dev or /proc.
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | getattr(os, "O_NOCTTY", 0))
+    except OSError as exc:
+        raise _cannot(path, exc) from None
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+    except OSError as exc:
+        raise _cannot(path, exc) from None
+    finally:
+        os.close(fd)
+
+
+def _stage(path: Path, data: bytes) -> str:
+    """A temporary file beside `path` holding `data`, with a normal file's mode."""
+    directory = path.parent if str(path.parent) else Path(".")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise _cannot(path, exc, "cannot write here") from None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise _cannot(path, exc) from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return tmp
+
+
 def write_text(path: Path, text: str) -> None:
     """Write `text` to `path` so that readers see the old file or the whole new one."""
     write_bytes(path, text.encode("utf-8"))
 
 
 def write_bytes(path: Path, data: bytes) -> None:
-    """Write `data` to `path` atomically (temporary file beside it, then os.replace)."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
+    """Write `data` to `path`: atomically for a regular file, through it otherwise."""
+    write_all([(Path(path), data)])
+
+
+def write_all(items: Iterable[tuple[Path, bytes]]) -> None:
+    """Write several files as one job: every target is checked and every regular file's
+    data staged before anything is replaced, so a bad target or a full disk found while
+    staging leaves all of them untouched."""
+    plan = [(Path(p), data, writes_through(Path(p))) for p, data in items]
+    staged: list[tuple[str, Path]] = []
     try:
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot write here: {exc.strerror}") from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give a normal file's mode
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        for path, data, through in plan:
+            if not through:
+                staged.append((_stage(path, data), path))
+        for tmp, path in staged:
+            try:
+                os.replace(tmp, path)
+            except OSError as exc:
+                raise _cannot(path, exc) from None
+        for path, data, through in plan:
+            if through:
+                _write_through(path, data)
+    finally:
+        for tmp, _ in staged:
+            Path(tmp).unlink(missing_ok=True)
 
 
 def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]:
     """Write (name, text) files into `directory`: all are written to a fresh temporary
     folder first, so a failure leaves nothing new behind, then moved in one by one."""
     directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise InputError(f"{directory}: is not a directory (frames go into a directory)")
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"{directory}: cannot create output directory: {exc.strerror}") from None
-    if not directory.is_dir():
-        raise InputError(f"{directory}: is not a directory")
+        raise _cannot(directory, exc, "cannot create output directory") from None
     try:
         staging = Path(tempfile.mkdtemp(dir=directory, prefix=".polymorph-"))
     except OSError as exc:
-        raise InputError(f"{directory}: cannot write here: {exc.strerror}") from None
+        raise _cannot(directory, exc, "cannot write here") from None
     written = []
     try:
         staged = []
         for name, text in files:
             target = staging / name
-            target.write_text(text, encoding="utf-8", newline="\n")
+            try:
+                target.write_text(text, encoding="utf-8", newline="\n")
+            except OSError as exc:
+                raise _cannot(directory / name, exc) from None
             staged.append(target)
         for target in staged:
             final = directory / target.name
-            os.replace(target, final)
+            try:
+                if final.is_dir():
+                    raise InputError(f"{final}: is a directory; cannot write a frame there")
+                os.replace(target, final)
+            except OSError as exc:
+                raise _cannot(final, exc) from None
             written.append(final)
     finally:
         shutil.rmtree(staging, ignore_errors=True)

@@ -1,0 +1,142 @@
+"""Atomic writes replace only regular files; devices, FIFOs and descriptor links are
+written through, and a failed write is one InputError. Device nodes are made in a
+temporary directory (never a real device)."""
+
+import os
+import stat
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from polymorph_cli.cli import main
+from polymorph_cli.errors import InputError
+from polymorph_cli.io import atomic
+from tests.conftest import SAMPLES
+
+CASE = str(SAMPLES / "star-to-cross.json")
+FULL, NULL = (1, 7), (1, 3)  # Linux's always-full and null character devices
+
+
+def make_device(path: Path, numbers: tuple[int, int]) -> Path:
+    try:
+        os.mknod(path, stat.S_IFCHR | 0o666, os.makedev(*numbers))
+    except (PermissionError, AttributeError, OSError) as exc:
+        pytest.skip(f"cannot make a device node here: {exc}")
+    return path
+
+
+def is_char_device(path: Path) -> bool:
+    return stat.S_ISCHR(os.lstat(path).st_mode)
+
+
+def only(directory: Path, *names: str) -> bool:
+    return sorted(p.name for p in directory.iterdir()) == sorted(names)
+
+
+def test_a_full_device_is_written_through_and_reported(tmp_path):
+    full = make_device(tmp_path / "full", FULL)
+    with pytest.raises(InputError, match=r"full: cannot write: No space left on device$"):
+        atomic.write_bytes(full, b"x" * 10_000)
+    assert is_char_device(full) and only(tmp_path, "full")
+
+
+def test_a_null_device_is_written_through(tmp_path):
+    null = make_device(tmp_path / "null", NULL)
+    atomic.write_text(null, "frames")
+    assert is_char_device(null) and only(tmp_path, "null")
+
+
+def test_morph_into_a_full_device_is_one_line_exit_1(tmp_path):
+    full = make_device(tmp_path / "full", FULL)
+    result = CliRunner().invoke(main, ["morph", CASE, "-o", str(full)])
+    assert result.exit_code == 1 and isinstance(result.exception, SystemExit)
+    (line,) = result.stderr.splitlines()
+    assert line == f"Error: {full}: cannot write: No space left on device"
+    assert is_char_device(full) and only(tmp_path, "full")
+
+
+@pytest.mark.parametrize("fmt, name", [("json", "out"), ("smil", "out"), ("sheet", "out.svg")])
+def test_morph_into_a_null_device_keeps_the_node(tmp_path, fmt, name):
+    null = make_device(tmp_path / name, NULL)
+    result = CliRunner().invoke(main, ["morph", CASE, "--format", fmt, "-o", str(null)])
+    assert result.exit_code == 0, result.output
+    assert is_char_device(null)
+    if fmt == "sheet":  # the PNG beside it is a regular file
+        assert (tmp_path / "out.png").is_file()
+
+
+def test_stdout_on_a_full_device_is_one_line_exit_1(tmp_path):
+    full = make_device(tmp_path / "full", FULL)
+    with open(full, "wb") as sink:
+        proc = subprocess.run([sys.executable, "-m", "polymorph_cli", "morph", CASE], stdout=sink,
+                              stderr=subprocess.PIPE, text=True, timeout=120)
+    assert proc.returncode == 1
+    assert proc.stderr.strip().splitlines() == [
+        f"Error: {CASE}: standard output: cannot write: No space left on device"]
+
+
+def test_a_fifo_is_written_through(tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(Path(fifo).read_bytes()), daemon=True)
+    reader.start()
+    result = CliRunner().invoke(main, ["morph", CASE, "--frames", "3", "-o", str(fifo)])
+    reader.join(timeout=30)
+    assert result.exit_code == 0, result.output
+    assert got and got[0].startswith(b'{"format":"polymorph-frames"')
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode) and only(tmp_path, "pipe")
+
+
+def test_descriptor_links_are_written_through():
+    read_end, write_end = os.pipe()
+    try:
+        atomic.write_bytes(Path(f"/proc/self/fd/{write_end}"), b"through the pipe")
+        assert os.read(read_end, 100) == b"through the pipe"
+    except InputError:
+        pytest.skip("no /proc/self/fd here")
+    finally:
+        os.close(read_end)
+        os.close(write_end)
+
+
+def test_dev_paths_are_never_renamed_over():
+    # Only the decision is tested: the special files themselves are left alone.
+    assert atomic.writes_through(Path("/dev/stdout"))
+    assert atomic.writes_through(Path("/dev/does-not-exist"))
+
+
+def test_regular_files_are_still_replaced_atomically(tmp_path):
+    target = tmp_path / "out.json"
+    target.write_text("old")
+    inode = target.stat().st_ino
+    atomic.write_text(target, "new")
+    assert target.read_text() == "new" and target.stat().st_ino != inode
+    assert only(tmp_path, "out.json")
+
+
+def test_a_multi_file_job_replaces_nothing_if_one_target_is_bad(tmp_path):
+    keep = tmp_path / "a.png"
+    keep.write_bytes(b"old")
+    (tmp_path / "b.svg").mkdir()
+    with pytest.raises(InputError, match="b.svg: is a directory"):
+        atomic.write_all([(keep, b"new"), (tmp_path / "b.svg", b"new")])
+    assert keep.read_bytes() == b"old" and only(tmp_path, "a.png", "b.svg")
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
+def test_permission_denied_is_one_error(tmp_path):
+    locked = tmp_path / "ro"
+    locked.mkdir()
+    (locked / "out.json").write_text("old")
+    locked.chmod(0o500)
+    try:
+        with pytest.raises(InputError, match="cannot write here: Permission denied"):
+            atomic.write_text(locked / "out.json", "new")
+        assert (locked / "out.json").read_text() == "old"
+    finally:
+        locked.chmod(0o700)
