@@ -110,6 +110,24 @@ def _size(text: str) -> tuple[int, int | None]:
     return size
 
 
+class _Precision(click.ParamType):
+    """0..15 decimals, or 'exact' (JSON only)."""
+
+    name = "0..15|exact"
+
+    def convert(self, value: object, param: click.Parameter | None, ctx: click.Context | None) -> int | str:
+        if value == jsonio.EXACT or isinstance(value, int):
+            decimals = value
+        else:
+            try:
+                decimals = int(str(value))
+            except ValueError:
+                self.fail(f"{value!r} is neither a number of decimals nor 'exact'", param, ctx)
+        if decimals != jsonio.EXACT and not 0 <= int(decimals) <= 15:
+            self.fail(f"{value} is not in the range 0..15 (or 'exact')", param, ctx)
+        return decimals
+
+
 def _finite(ctx: click.Context, param: click.Parameter, value: float) -> float:
     # click's FloatRange lets nan and inf through (every comparison with nan is false).
     if value is not None and not np.isfinite(value):
@@ -167,8 +185,9 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
               help="json: a file or - for stdout [default: -]; svg: a directory "
                    "[default: <first input>-frames]; smil: [default: <first input>-morph.svg]; others: a "
                    "file [default: <first input>.<ext>, sheet: -sheet.svg and .png].")
-@click.option("--precision", type=click.IntRange(0, 15), default=6, show_default=True,
-              help="Decimals written for coordinates.")
+@click.option("--precision", type=_Precision(), default=6, show_default=True,
+              help="Decimals written for coordinates; json: 'exact' writes the shortest decimal "
+                   "that reads back to the same double.")
 @click.option("--ease", type=click.Choice(EASES), default="linear", show_default=True,
               help="Easing of t over the frames.")
 @click.option("--duration", type=click.FloatRange(min=0.01), default=2.0, show_default=True, callback=_finite,
@@ -207,7 +226,7 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 @click.option("-v", "--verbose", is_flag=True, help="Report the correspondence, depths and timings on stderr.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress or messages on stderr.")
 def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: str,
-          output: Path | None, precision: int, ease: str, duration: float, fps: float,
+          output: Path | None, precision: int | str, ease: str, duration: float, fps: float,
           loop: bool, pingpong: bool, size: str, fill: str, stroke: str, background: str,
           method: str, area: str, untangle: bool, completion: str,
           scheme: str, max_levels: int, in_out: bool, source_id: str | None,
@@ -224,6 +243,9 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
         raise click.BadParameter(f"must be at least 2, got {frame_count}", param_hint="--frames")
     if frame_count > MAX_FRAMES:
         raise click.BadParameter(f"at most {MAX_FRAMES}, got {frame_count}", param_hint="--frames")
+    if precision == jsonio.EXACT and fmt != "json":
+        raise click.BadParameter("'exact' is for --format json; give a number of decimals",
+                                 param_hint="--precision")
     user_pairs = parse_pairs(pairs)
     pixels = _size(size)
     if len(inputs) not in (1, 2):

@@ -13,6 +13,7 @@ from ..types import FloatArray
 
 FRAMES_FORMAT = "polymorph-frames"
 FRAMES_VERSION = 1
+EXACT = "exact"  # --precision: shortest round-trip decimals
 
 
 def _load(path: Path) -> Any:
@@ -92,11 +93,17 @@ def rounded(a: FloatArray, precision: int) -> list:
     return (np.round(np.asarray(a, dtype=np.float64), precision) + 0.0).tolist()
 
 
-def format_frames(frames: FloatArray, precision: int) -> str:
-    """(F, M, 2) frames as a JSON array with exactly `precision` decimals per number.
+def format_frames(frames: FloatArray, precision: int | str) -> str:
+    """(F, M, 2) frames as a JSON array with exactly `precision` decimals per number, or
+    with precision EXACT the shortest decimal of each that reads back to the same double.
 
     One %-format per frame keeps this fast for large frames; rounding first (and adding
     0.0, which turns -0.0 into 0.0) makes the text the same on every machine."""
+    if precision == EXACT:
+        # Python's float repr is the shortest round-trip decimal, the same everywhere.
+        exact = np.asarray(frames, dtype=np.float64) + 0.0
+        return json.dumps(exact.tolist(), separators=(",", ":"), allow_nan=False)
+    assert isinstance(precision, int)
     frames = np.round(np.asarray(frames, dtype=np.float64), precision) + 0.0
     num = f"%.{precision}f"
     row = "[" + ",".join([f"[{num},{num}]"] * frames.shape[1]) + "]"
@@ -104,13 +111,13 @@ def format_frames(frames: FloatArray, precision: int) -> str:
 
 
 def frames_document(
-    times: FloatArray, frames: FloatArray, precision: int, extra: dict[str, Any]
+    times: FloatArray, frames: FloatArray, precision: int | str, extra: dict[str, Any]
 ) -> str:
     head = {
         "format": FRAMES_FORMAT,
         "version": FRAMES_VERSION,
         **extra,
-        "t": rounded(times, 12),
+        "t": (np.asarray(times, dtype=np.float64) + 0.0).tolist() if precision == EXACT else rounded(times, 12),
     }
     text = json.dumps(head, separators=(",", ":"))
     return text[:-1] + ',"frames":' + format_frames(frames, precision) + "}\n"
