@@ -20,6 +20,11 @@ In both, vertices that collapse together (closer than `merge_distance` mean edge
 implicit, 0.2 explicit; as the two vertices at the bottom of a notch do) are merged and move as one from then on:
 otherwise the explicit stable step shrinks to nothing (the flow stalls) and the implicit
 system's weights overflow. Every input vertex keeps its own path.
+
+A ring whose mean edge is dominated by a few long edges (a needle spike on a small body),
+or one that collapses to fewer than three vertices, is evolved with its long edges cut to
+the median edge length; the extra vertices move with the flow but are not stored, and
+convexity is judged on the input vertices.
 """
 
 from __future__ import annotations
@@ -34,6 +39,9 @@ from ..types import FloatArray, IntArray, MorphParams
 from . import geometry
 
 EXPLICIT_STEP = 0.2  # explicit scheme: step as a fraction of the squared shortest edge
+#: Mean edge above this many median edges: long edges are subdivided (largest among the
+#: samples 3.9, the hand; a square with a needle fails unsubdivided from about 5.7).
+LONG_EDGES = 4.5
 
 
 @dataclass(frozen=True)
@@ -184,7 +192,19 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
     centre = geometry.area_centroid(p * unit) / unit
     scale = np.sqrt(abs(geometry.signed_area(p * unit))) / unit
     q = (p - centre) / scale
-    levels, steps = _flow(q, params)
+    # A few long edges (a needle spike on a small body) make the mean edge, and with it the
+    # first step and the merge distance, far too large for the rest: the body vanishes in
+    # one step and the polygon collapses. Such rings, and any ring that collapses, are
+    # evolved with their long edges cut to the median edge.
+    lengths = geometry.edge_lengths(q)
+    median = float(np.median(lengths))
+    long_edges = float(lengths.mean()) > LONG_EDGES * median
+    try:
+        levels, steps = _flow(q, params, median if long_edges else None)
+    except _Collapsed:
+        if long_edges:
+            raise
+        levels, steps = _flow(q, params, median)
     levels = levels * scale + centre
     levels[0] = p  # exactly, so the paths telescope back to the input
     return Evolution(levels=levels, steps=steps)
@@ -215,31 +235,63 @@ def _merge_short_edges(
     return merged, run_of[owner]
 
 
-def _flow(q: FloatArray, params: MorphParams) -> tuple[FloatArray, int]:
+class _Collapsed(ConvergenceError):
+    """The flow merged the polygon into fewer than three vertices before it was convex."""
+
+
+def _subdivide(q: FloatArray, spacing: float) -> tuple[FloatArray, IntArray]:
+    """`q` with every edge longer than `spacing` cut into equal pieces no longer than it,
+    and the index of each input vertex in the result."""
+    e = np.roll(q, -1, axis=0) - q
+    pieces = np.maximum(1, np.ceil(np.hypot(e[:, 0], e[:, 1]) / spacing)).astype(np.int64)
+    owner = np.concatenate([[0], np.cumsum(pieces)[:-1]])
+    along = np.arange(int(pieces.sum())) - np.repeat(owner, pieces)
+    frac = (along / np.repeat(pieces, pieces))[:, None]
+    return np.repeat(q, pieces, axis=0) + frac * np.repeat(e, pieces, axis=0), owner
+
+
+def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> tuple[FloatArray, int]:
     """The evolution loop shared by both schemes: step, merge collapsing vertices, stop at
-    convexity, keep evenly spaced snapshots."""
+    convexity, keep evenly spaced snapshots.
+
+    With `spacing`, long edges are first subdivided (see evolve): the extra vertices
+    evolve like the others but are not stored, and convexity is that of the input
+    vertices' polygon."""
     n = len(q)
-    mean_edge = float(geometry.edge_lengths(q).mean())
+    if spacing is None:
+        active, owner = q, np.arange(n)  # owner: active vertex each input vertex follows
+    else:
+        active, owner = _subdivide(q, spacing)
+    mean_edge = float(geometry.edge_lengths(active).mean())
     tau = params.first_step * mean_edge**2
-    owner = np.arange(n)  # active vertex each input vertex follows
-    active = q
     buffer = _LevelBuffer(params.max_levels)
     step = 0
     edges = geometry.edge_vectors(active)
-    while not (len(active) >= 3 and geometry.is_strictly_convex(active, edges=edges)):
-        if step >= params.max_steps or len(active) < 3:
+    while True:
+        kept = active if spacing is None else active[np.unique(owner)]
+        if len(kept) < 3:
+            raise _Collapsed(
+                f"polygon evolution ({params.scheme}) collapsed to {len(kept)} vertices at step "
+                f"{step} before becoming convex"
+            )
+        if geometry.is_strictly_convex(kept, edges=edges if spacing is None else None):
+            break
+        if step >= params.max_steps:
             raise ConvergenceError(
-                f"polygon evolution ({params.scheme}) did not become convex within {step} steps"
+                f"polygon evolution ({params.scheme}) did not become convex within {params.max_steps} steps"
             )
         if buffer.wants(step):
             buffer.offer(step, active[owner])
-        if params.scheme == "implicit":
-            active = implicit_step(active, tau, edges[1])
-            tau *= params.step_growth
-        else:
-            move, a = explicit_displacement(active)
-            active = active + a * move
+        with np.errstate(all="ignore"):  # a breakdown is caught just below, not warned about
+            if params.scheme == "implicit":
+                active = implicit_step(active, tau, edges[1])
+                tau *= params.step_growth
+            else:
+                move, a = explicit_displacement(active)
+                active = active + a * move
         step += 1
+        if not np.isfinite(active).all():
+            raise ConvergenceError(f"polygon evolution ({params.scheme}) broke down numerically at step {step}")
         edges = geometry.edge_vectors(active)
         below = params.merge_below * float(edges[1].mean())
         merged, owner = _merge_short_edges(active, owner, edges[1], below)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from polymorph_cli import MorphParams
+from polymorph_cli import ConvergenceError, MorphParams, morph
 from polymorph_cli.core import evolution, geometry
 from polymorph_cli.core.pipeline import represent
 from polymorph_cli.core.ring import make_ring
@@ -121,3 +121,39 @@ def test_representation_is_similarity_equivariant(name):
     assert np.abs(b.vectors - a.vectors * turn).max() <= 1e-9 * scale
     assert np.abs(b.along - 3.7 * a.along).max() <= 1e-9 * scale
     assert b.noise == pytest.approx(3.7 * a.noise, rel=1e-9)
+
+
+def _needle_square(width, length, kind="tip"):
+    """A unit square with a needle `width` wide and `length` long out of its right side."""
+    lo, hi = 0.5 - width / 2, 0.5 + width / 2
+    needle = [[1 + length, 0.5]] if kind == "tip" else [[1 + length, lo], [1 + length, hi]]
+    return np.array([[0, 0], [1, 0], [1, lo], *needle, [1, hi], [1, 1], [0, 1]], float)
+
+
+@pytest.mark.parametrize("scheme", ["implicit", "explicit"])
+@pytest.mark.parametrize("kind", ["tip", "flat"])
+@pytest.mark.parametrize("width, length", [(1e-3, 10), (1e-3, 30), (1e-3, 100), (1e-5, 1000)])
+def test_a_long_needle_spike_converges(scheme, kind, width, length):
+    ring = make_ring(_needle_square(width, length, kind)).points
+    evo = evolution.evolve(ring, MorphParams(scheme=scheme))
+    assert geometry.is_strictly_convex(geometry.drop_repeats(evo.levels[-1]))
+    assert evo.levels.shape[1:] == ring.shape  # the extra vertices are not stored
+    assert evo.depth <= MorphParams().max_levels
+    if length >= 30:  # subdivided: the square survives to the convex level (at 10 it
+        assert geometry.signed_area(evo.levels[-1]) >= 0.5  # shrinks to 0.16: still weak)
+    np.testing.assert_array_equal(evo.levels[0], ring)
+
+
+def test_collapse_and_step_budget_are_reported_as_such():
+    q = make_ring(_needle_square(1e-3, 30)).points
+    q = (q - geometry.area_centroid(q)) / np.sqrt(geometry.signed_area(q))
+    with pytest.raises(ConvergenceError, match=r"collapsed to 2 vertices at step \d before becoming convex$"):
+        evolution._flow(q, MorphParams())  # unsubdivided: the square vanishes in one step
+    spiral = make_ring(_spiral(400)).points
+    with pytest.raises(ConvergenceError, match=r"did not become convex within 3 steps$"):
+        evolution.evolve(spiral, MorphParams(max_steps=3))
+
+
+def test_a_needle_morphs_end_to_end():
+    frames = morph(_needle_square(1e-3, 30), [[0, 0], [2, 0], [2, 2], [0, 2]], None, 5, MorphParams())
+    assert np.isfinite(frames).all() and frames.shape[0] == 5
