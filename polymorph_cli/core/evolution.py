@@ -32,7 +32,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lapack
 
 from ..errors import ConvergenceError
 from ..types import FloatArray, IntArray, MorphParams
@@ -62,11 +61,53 @@ class Evolution:
         return len(self.levels) - 1
 
 
+#: Systems up to this size are solved in plain Python (under 2 ms each); larger ones by
+#: LAPACK, whose import (scipy.linalg, ~0.2 s) only pays off on big rings.
+PYTHON_SOLVE_UP_TO = 2000
+
+
+def _solve_tridiagonal_spd(d: FloatArray, e: FloatArray, rhs: FloatArray) -> FloatArray:
+    """Solve the symmetric positive definite tridiagonal system with diagonal d (n,) and
+    off-diagonal e (n - 1,) for rhs (n, k)."""
+    if len(d) > PYTHON_SOLVE_UP_TO:
+        from scipy.linalg import lapack  # here, so small jobs never import scipy
+
+        _, _, y, info = lapack.dptsv(d, e, np.asfortranarray(rhs))
+        if info != 0:  # cannot happen for the diagonally dominant systems built here
+            raise ConvergenceError(f"tridiagonal solve failed (LAPACK info {info})")
+        return y
+    try:
+        return _ldlt_solve(d, e, rhs)
+    except ZeroDivisionError:  # a zero pivot: only for a degenerate ring
+        raise ConvergenceError("tridiagonal solve failed (zero pivot)") from None
+
+
+def _ldlt_solve(d: FloatArray, e: FloatArray, rhs: FloatArray) -> FloatArray:
+    """LAPACK's dptsv (L D L^T factorisation, dpttrf, then dptts2) operation for operation
+    on Python floats, so the result is the same to the last bit."""
+    dd, ee = d.tolist(), e.tolist()
+    n = len(dd)
+    for i in range(n - 1):
+        ei = ee[i]
+        ee[i] = ei / dd[i]
+        dd[i + 1] = dd[i + 1] - ee[i] * ei
+    out = np.empty(rhs.shape)
+    for j in range(rhs.shape[1]):
+        b = rhs[:, j].tolist()
+        for i in range(1, n):
+            b[i] = b[i] - b[i - 1] * ee[i - 1]
+        b[n - 1] = b[n - 1] / dd[n - 1]
+        for i in range(n - 2, -1, -1):
+            b[i] = b[i] / dd[i] - b[i + 1] * ee[i]
+        out[:, j] = b
+    return out
+
+
 def _solve_cyclic_spd(diag: FloatArray, off: FloatArray, rhs: FloatArray) -> FloatArray:
     """Solve the symmetric cyclic tridiagonal system with diagonal `diag` and off-diagonal
     off[i] joining unknowns i and i + 1 (off[-1] joins n - 1 and 0); rhs is (n, k).
 
-    Sherman-Morrison around LAPACK's symmetric positive definite tridiagonal solver: with
+    Sherman-Morrison around the symmetric positive definite tridiagonal solver: with
     gamma = -diag[0] the rank-one correction keeps the reduced system positive definite.
     """
     gamma = -diag[0]
@@ -75,9 +116,7 @@ def _solve_cyclic_spd(diag: FloatArray, off: FloatArray, rhs: FloatArray) -> Flo
     d[0] -= gamma
     d[-1] -= corner * corner / gamma
     e = off[:-1]
-    _, _, y, info = lapack.dptsv(d, e, np.asfortranarray(rhs))
-    if info != 0:  # cannot happen for the diagonally dominant systems built here
-        raise ConvergenceError(f"tridiagonal solve failed (LAPACK info {info})")
+    y = _solve_tridiagonal_spd(d, e, rhs)
     z = _corner_response(d, e, gamma, corner)
     scale = corner / gamma
     factor = (y[0] + y[-1] * scale) / (1.0 + z[0] + z[-1] * scale)
@@ -98,10 +137,10 @@ def _corner_response(d: FloatArray, e: FloatArray, top: float, bottom: float) ->
     while 2 * rows < n:
         head = np.zeros((rows, 1))
         head[0, 0] = top
-        near = lapack.dptsv(d[:rows], e[: rows - 1], head)[2][:, 0]
+        near = _solve_tridiagonal_spd(d[:rows], e[: rows - 1], head)[:, 0]
         tail = np.zeros((rows, 1))
         tail[-1, 0] = bottom
-        far = lapack.dptsv(d[-rows:], e[-(rows - 1):], tail)[2][:, 0]
+        far = _solve_tridiagonal_spd(d[-rows:], e[-(rows - 1):], tail)[:, 0]
         mid = rows // 2
         if abs(near[mid]) <= 1e-18 * abs(near[0]) and abs(far[-mid - 1]) <= 1e-18 * abs(far[-1]):
             z[:rows] = near
@@ -109,7 +148,7 @@ def _corner_response(d: FloatArray, e: FloatArray, top: float, bottom: float) ->
             return z
         rows *= 4
     z[0], z[-1] = top, bottom
-    return lapack.dptsv(d, e, z[:, None])[2][:, 0]
+    return _solve_tridiagonal_spd(d, e, z[:, None])[:, 0]
 
 
 def implicit_step(p: FloatArray, tau: float | FloatArray, lengths: FloatArray | None = None) -> FloatArray:

@@ -157,3 +157,24 @@ def test_collapse_and_step_budget_are_reported_as_such():
 def test_a_needle_morphs_end_to_end():
     frames = morph(_needle_square(1e-3, 30), [[0, 0], [2, 0], [2, 2], [0, 2]], None, 5, MorphParams())
     assert np.isfinite(frames).all() and frames.shape[0] == 5
+
+
+@pytest.mark.parametrize("n", [2, 3, 10, 150, 2000])
+def test_python_tridiagonal_solver_is_lapacks_to_the_bit(rng, n):
+    from scipy.linalg import lapack
+
+    for _ in range(5):
+        off = -rng.uniform(0.1, 30, n - 1) * 10 ** rng.uniform(-3, 3)
+        diag = rng.uniform(0.5, 1, n) + np.abs(np.r_[off, 0]) + np.abs(np.r_[0, off])
+        rhs = rng.normal(size=(n, 2))
+        want = lapack.dptsv(diag, off, np.asfortranarray(rhs))[2]
+        np.testing.assert_array_equal(evolution._ldlt_solve(diag, off, rhs), want)
+
+
+def test_large_systems_go_to_lapack_with_the_same_answer(rng):
+    n = evolution.PYTHON_SOLVE_UP_TO + 500
+    off = -rng.uniform(0.1, 30, n - 1)
+    diag = rng.uniform(0.5, 1, n) + np.abs(np.r_[off, 0]) + np.abs(np.r_[0, off])
+    rhs = rng.normal(size=(n, 2))
+    np.testing.assert_array_equal(evolution._solve_tridiagonal_spd(diag, off, rhs),
+                                  evolution._ldlt_solve(diag, off, rhs))
