@@ -55,7 +55,10 @@ def main() -> None:
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="polymorph-startup-"))
     try:
-        env = {**os.environ, "POLYMORPH_CACHE_DIR": str(work / "cache")}
+        # Bytecode caches as in a normal installation (pip compiles them; an environment
+        # that forbids writing them would time the compiler, not polymorph).
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env["POLYMORPH_CACHE_DIR"] = str(work / "cache")
         out = str(work / "out.json")
         pm = polymorph()
         case = str(SAMPLES / "star-to-cross.json")

@@ -6,16 +6,19 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 import numpy as np
 
-from . import __version__, cache
-from .core.pipeline import Prepared, prepare
+from . import __version__
 from .errors import PolymorphError
-from .io import atomic, jsonio, render
-from .io import inputs as inputs_io
+from .io import atomic, jsonio
 from .types import AREAS, COMPLETIONS, METHODS, SCHEMES, MorphParams
+
+if TYPE_CHECKING:  # the core, the cache and the renderers are imported by the commands using them
+    from .core.pipeline import Prepared
+    from .io import render
 
 FORMATS = ("json", "svg", "smil", "gif", "apng", "webp", "sheet")
 ANIMATED = ("smil", "gif", "apng", "webp")
@@ -254,6 +257,11 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
                          scheme=scheme,
                          max_levels=max_levels, use_in_out=in_out)
     warn = (lambda m: None) if quiet else (lambda m: click.echo(f"warning: {m}", err=True))
+    from . import cache
+    from .core.pipeline import prepare
+    from .io import inputs as inputs_io
+    from .io import render
+
     try:
         loaded = inputs_io.load(inputs, source_id, target_id, tolerance)
         for warning in loaded.warnings:
@@ -357,6 +365,8 @@ def _to_stdout(text: str) -> None:
 
 def _raster_with_progress(frames: np.ndarray, pixels: tuple[int, int | None],
                           style: render.Style, quiet: bool) -> list:
+    from .io import render
+
     if quiet or not sys.stderr.isatty():
         return render.raster_frames(frames, pixels, style)
     with click.progressbar(length=len(frames), label="drawing", file=sys.stderr) as bar:
@@ -379,6 +389,8 @@ def prepare_command(shape: Path, output: Path | None, element_id: str | None, to
     """Compute a shape's representation once, for `morph` to take in place of the shape
     (a Makefile step: SHAPE.rep depends on SHAPE). Morphs with other evolution
     parameters recompute it."""
+    from . import cache
+
     params = MorphParams(scheme=scheme, max_levels=max_levels)  # type: ignore[arg-type]
     output = output or shape.with_suffix(".rep")
     try:
@@ -403,6 +415,8 @@ def cache_group() -> None:
 @click.option("--cache-dir", type=click.Path(path_type=Path), default=None, help="Cache directory.")
 def cache_info(cache_dir: Path | None) -> None:
     """Where the cache is, and how many entries and bytes it holds."""
+    from . import cache
+
     directory = cache_dir or cache.default_dir()
     count, size = cache.info(directory)
     click.echo(f"{directory}: {count} entries, {size} bytes")
@@ -412,6 +426,8 @@ def cache_info(cache_dir: Path | None) -> None:
 @click.option("--cache-dir", type=click.Path(path_type=Path), default=None, help="Cache directory.")
 def cache_clear(cache_dir: Path | None) -> None:
     """Remove every cache entry."""
+    from . import cache
+
     directory = cache_dir or cache.default_dir()
     click.echo(f"removed {cache.clear(directory)} entries from {directory}")
 

@@ -245,7 +245,7 @@ def test_unexpected_errors_are_one_line_unless_debugging(tmp_path, monkeypatch):
     def broken(*args, **kwargs):
         raise ZeroDivisionError("an unforeseen bug")
 
-    monkeypatch.setattr(cli, "prepare", broken)
+    monkeypatch.setattr("polymorph_cli.core.pipeline.prepare", broken)
     good = tmp_path / "case.json"
     good.write_text(GOOD)
     result = invoke(["morph", str(good), "-o", str(tmp_path / "out.json")])
