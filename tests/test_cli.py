@@ -158,3 +158,21 @@ def test_frame_at_half_is_the_same_for_3_and_21_frames(tmp_path):
     a, b = json.loads(out3.read_text()), json.loads(out21.read_text())
     assert a["t"][1] == b["t"][10] == 0.5
     assert a["frames"][1] == b["frames"][10]
+
+
+def test_start_up_loads_only_what_a_command_needs():
+    # --help needs neither the core nor scipy; a small morph needs no scipy (its solves
+    # run in Python below PYTHON_SOLVE_UP_TO vertices).
+    code = (
+        "import sys; from polymorph_cli.cli import main\n"
+        "try: main(sys.argv[1:])\n"
+        "except SystemExit: pass\n"
+        "print(' '.join(m for m in ('scipy', 'polymorph_cli.core.pipeline', 'PIL', 'svgpathtools') "
+        "if m in sys.modules))"
+    )
+    def loaded(*args):
+        proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=120)
+        return proc.stdout.split("\n")[-2].split()
+
+    assert loaded("--help") == []
+    assert loaded("morph", CASE, "-q", "--no-cache") == ["polymorph_cli.core.pipeline"]
