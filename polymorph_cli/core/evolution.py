@@ -22,8 +22,8 @@ otherwise the explicit stable step shrinks to nothing (the flow stalls) and the 
 system's weights overflow. Every input vertex keeps its own path.
 
 A ring whose mean edge is dominated by a few long edges (a needle spike on a small body),
-or one that collapses to fewer than three vertices, is evolved with its long edges cut to
-the median edge length; the extra vertices move with the flow but are not stored, and
+or one that collapses (to fewer than three vertices, or to a point: a coarse spiral), is
+evolved with its long edges cut to the median edge length; the extra vertices move with the flow but are not stored, and
 convexity is judged on the input vertices.
 """
 
@@ -41,6 +41,10 @@ EXPLICIT_STEP = 0.2  # explicit scheme: step as a fraction of the squared shorte
 #: Mean edge above this many median edges: long edges are subdivided (largest among the
 #: samples 3.9, the hand; a square with a needle fails unsubdivided from about 5.7).
 LONG_EDGES = 4.5
+#: A collapsing ring is retried with its edges cut to 1, 1/2, 1/4 ... of the median edge.
+REFINEMENTS = 4
+#: Area (of the unit start) below which the flow has collapsed to a point.
+COLLAPSED_AREA = 1e-9
 
 
 @dataclass(frozen=True)
@@ -233,17 +237,28 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
     q = (p - centre) / scale
     # A few long edges (a needle spike on a small body) make the mean edge, and with it the
     # first step and the merge distance, far too large for the rest: the body vanishes in
-    # one step and the polygon collapses. Such rings, and any ring that collapses, are
-    # evolved with their long edges cut to the median edge.
+    # one step and the polygon collapses. Such rings, and any ring that collapses (a coarse
+    # spiral shrinks to a point first), are evolved with their long edges cut to the median
+    # edge.
+    # If even that collapses, the cut is halved, up to REFINEMENTS times.
     lengths = geometry.edge_lengths(q)
     median = float(np.median(lengths))
     long_edges = float(lengths.mean()) > LONG_EDGES * median
-    try:
-        levels, steps = _flow(q, params, median if long_edges else None)
-    except _Collapsed:
-        if long_edges:
-            raise
-        levels, steps = _flow(q, params, median)
+    perimeter = float(lengths.sum())
+    finer = [median / 2**k for k in range(REFINEMENTS)
+             if k == 0 or perimeter * 2**k / median <= 20 * len(q) + 1000]  # bounded work
+    spacings: list[float | None] = finer if long_edges else [None, *finer]
+    collapsed = ""
+    for spacing in spacings:
+        try:
+            levels, steps = _flow(q, params, spacing)
+            break
+        except _Collapsed as exc:
+            collapsed = str(exc)
+    else:
+        raise ConvergenceError(
+            f"{collapsed}, even with its edges cut to 1/{2 ** (len(finer) - 1)} of the median edge"
+        )
     levels = levels * scale + centre
     levels[0] = p  # exactly, so the paths telescope back to the input
     return Evolution(levels=levels, steps=steps)
@@ -329,8 +344,12 @@ def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> t
                 move, a = explicit_displacement(active)
                 active = active + a * move
         step += 1
-        if not np.isfinite(active).all():
-            raise ConvergenceError(f"polygon evolution ({params.scheme}) broke down numerically at step {step}")
+        # Shrunk to a point without becoming convex (large steps on a coarse ring can do
+        # that; the area starts at 1 here): a collapse, which a finer ring may avoid.
+        if not (np.isfinite(active).all() and geometry.signed_area(active) > COLLAPSED_AREA):
+            raise _Collapsed(
+                f"polygon evolution ({params.scheme}) collapsed to a point at step {step} before becoming convex"
+            )
         edges = geometry.edge_vectors(active)
         below = params.merge_below * float(edges[1].mean())
         merged, owner = _merge_short_edges(active, owner, edges[1], below)

@@ -178,3 +178,17 @@ def test_large_systems_go_to_lapack_with_the_same_answer(rng):
     rhs = rng.normal(size=(n, 2))
     np.testing.assert_array_equal(evolution._solve_tridiagonal_spd(diag, off, rhs),
                                   evolution._ldlt_solve(diag, off, rhs))
+
+
+def test_a_coarse_spiral_that_shrinks_to_a_point_is_refined_until_it_converges():
+    # Found by bench/fuzz.py: 1.5 turns in 10 vertices; the unrefined flow shrinks it to a
+    # point before it is convex (then to NaN).
+    p = np.array([[125.0, 0.0], [-14.743, 199.456], [-272.011, -40.433], [76.841, -341.461],
+                  [406.625, 123.618], [382.706, 116.346], [71.352, -317.071], [-247.283, -36.758],
+                  [-12.9, 174.524], [100.0, 0.0]])
+    ring = make_ring(p).points
+    q = (ring - geometry.area_centroid(ring)) / np.sqrt(geometry.signed_area(ring))
+    with pytest.raises(ConvergenceError, match="collapsed to a point"):
+        evolution._flow(q, MorphParams())
+    evo = evolution.evolve(ring, MorphParams())
+    assert geometry.is_strictly_convex(geometry.drop_repeats(evo.levels[-1]))
