@@ -159,7 +159,7 @@ def _check_memory(frame_count: int, vertices: int, fmt: str, pixels: tuple[int, 
     morph's vertex count (the larger polygon), so a refused job would surely not fit."""
     need = frame_count * vertices * 16 * 2  # the frames and one working copy (rounding, easing)
     if fmt == "json":
-        need += frame_count * vertices * 2 * 24  # the text, about 24 bytes a coordinate
+        need += frame_count * vertices * 2 * 24  # the text and its UTF-8 copy, ~12 bytes a coordinate each
     elif fmt in ANIMATED and fmt != "smil":
         width, height = pixels
         need += frame_count * width * (height or width) * 3  # every image is kept until encoded

@@ -64,7 +64,7 @@ def _collinear(rng: np.random.Generator, n: int, run: int) -> np.ndarray:
 
 
 def _spiral(rng: np.random.Generator, n: int, turns: float) -> np.ndarray:
-    s = np.linspace(0, 1, max(n // 2, 4))
+    s = np.linspace(0, 1, max(n // 2, int(8 * turns) + 4))  # coarser would cross itself
     a = 2 * np.pi * turns * s
     outer = np.stack([(1.25 + 3 * s) * np.cos(a), (1.25 + 3 * s) * np.sin(a)], 1)
     inner = np.stack([(1 + 3 * s) * np.cos(a), (1 + 3 * s) * np.sin(a)], 1)
