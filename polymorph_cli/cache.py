@@ -9,6 +9,7 @@ renamed, so concurrent runs (make -j) never see half an entry.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import io
 import os
@@ -25,7 +26,12 @@ from .io import atomic
 from .types import ALGORITHM_VERSION, FloatArray, MorphParams
 
 SUFFIX = ".rep.npz"
-_FIELDS = ("vectors", "along", "noise", "centroid", "steps", "points", "key")
+#: Bumped when the entry layout changes, so old entries are misses, not corrupt entries.
+FORMAT = 2
+# Every field of Representation is stored as "rep_<name>", whatever the fields are, so a
+# change of the representation needs no change here.
+_REP_FIELDS = tuple(f.name for f in dataclasses.fields(Representation))
+_FIELDS = (*(f"rep_{name}" for name in _REP_FIELDS), "points", "key")
 
 
 def default_dir() -> Path:
@@ -41,7 +47,7 @@ def default_dir() -> Path:
 
 def entry_key(points: FloatArray, params: MorphParams) -> str:
     h = hashlib.sha256()
-    h.update(f"polymorph-representation/{ALGORITHM_VERSION}/{params.representation_key()}/".encode())
+    h.update(f"polymorph-representation/{ALGORITHM_VERSION}/{FORMAT}/{params.representation_key()}/".encode())
     h.update(np.ascontiguousarray(points, dtype="<f8").tobytes())
     return h.hexdigest()[:32]
 
@@ -62,15 +68,9 @@ def _digest_one(name: str, a: np.ndarray) -> str:
 def encode(rep: Representation, points: FloatArray, key: str, extra: dict | None = None) -> bytes:
     """Entry bytes; `extra` arrays (e.g. the input vertices of a .rep file) ride along,
     covered by the checksum too."""
-    arrays = {
-        "vectors": rep.vectors,
-        "along": rep.along,
-        "noise": np.array(rep.noise, dtype=np.float64),
-        "centroid": np.array(rep.centroid, dtype=np.complex128),
-        "steps": np.array(rep.steps, dtype=np.int64),
-        "points": np.asarray(points, dtype=np.float64),
-        "key": np.frombuffer(key.encode(), dtype=np.uint8),
-    }
+    arrays = {f"rep_{name}": np.asarray(getattr(rep, name)) for name in _REP_FIELDS}
+    arrays["points"] = np.asarray(points, dtype=np.float64)
+    arrays["key"] = np.frombuffer(key.encode(), dtype=np.uint8)
     extras = {f"extra_{k}": np.asarray(v) for k, v in (extra or {}).items()}
     buf = io.BytesIO()
     digest = _digest(arrays) + "".join(_digest_one(k, v) for k, v in sorted(extras.items()))
@@ -95,13 +95,18 @@ def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
     want = _digest(arrays) + "".join(_digest_one(k, v) for k, v in sorted(extras.items()))
     if checksum != want:
         raise CorruptEntry("checksum mismatch")
-    rep = Representation(
-        centroid=complex(arrays["centroid"]),
-        vectors=arrays["vectors"],
-        along=arrays["along"],
-        noise=float(arrays["noise"]),
-        steps=int(arrays["steps"]),
-    )
+    n = len(arrays["points"])
+    values = {}
+    for name in _REP_FIELDS:
+        a = arrays[f"rep_{name}"]
+        # A file with a valid checksum may still be made up: per-vertex arrays must match
+        # the ring, and every number be finite, or the core would fail far from here.
+        if a.dtype.kind in "biufc" and not np.isfinite(a).all():
+            raise CorruptEntry(f"{name} is not finite")
+        if a.ndim and len(a) != n:
+            raise CorruptEntry(f"{name} has {len(a)} rows for {n} vertices")
+        values[name] = a.item() if a.ndim == 0 else a  # scalars back to Python numbers
+    rep = Representation(**values)
     return (rep, arrays["points"], arrays["key"].tobytes().decode(),
             *(extras[f"extra_{k}"] for k in extra))
 

@@ -1,15 +1,19 @@
 """A corpus of bad inputs: each gives one line on stderr naming the file, the right exit
 code, no traceback and no internal error, and writes or replaces nothing."""
 
+import dataclasses
 import os
 import stat
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from polymorph_cli import cli
+from polymorph_cli import MorphParams, cache, cli
 from polymorph_cli.cli import main
+from polymorph_cli.core.pipeline import represent
+from polymorph_cli.core.ring import make_ring
 from tests.conftest import SAMPLES
 
 TRI = "[[0,0],[4,0],[0,3]]"
@@ -183,6 +187,24 @@ def test_bad_rep_file(tmp_path):
     bad.write_bytes(b"PK\x03\x04 not really a zip")
     result = invoke(["morph", str(bad), BLOB, "-o", str(tmp_path / "out.json")])
     assert_one_clean_line(result, 1, "not a valid representation file", str(bad))
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda v: v[:2], "vectors has 2 rows for 5 vertices"),
+    (lambda v: np.full_like(v, np.nan), "vectors is not finite"),
+])
+def test_made_up_rep_file_with_a_valid_checksum(tmp_path, damage, message):
+    # A hostile .rep can carry a correct checksum; its arrays are checked against the ring.
+    shape = np.array([[0, 0], [4, 0], [4, 4], [0, 4], [2, 2.5]], float)
+    ring = make_ring(shape)
+    rep = represent(ring.points, MorphParams())
+    bad_rep = dataclasses.replace(rep, vectors=damage(rep.vectors))
+    bad = tmp_path / "bad.rep"
+    bad.write_bytes(cache.encode(bad_rep, ring.points, cache.entry_key(ring.points, MorphParams()),
+                                 {"input": shape}))
+    result = invoke(["morph", str(bad), BLOB, "-o", str(tmp_path / "out.json")])
+    assert_one_clean_line(result, 1, message, str(bad))
+    assert not (tmp_path / "out.json").exists()
 
 
 def test_input_is_a_directory(tmp_path):
