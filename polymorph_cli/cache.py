@@ -183,11 +183,12 @@ def clear(directory: Path) -> int:
     return removed
 
 
-def write_rep(path: Path, vertices: FloatArray, params: MorphParams) -> Representation:
-    """A .rep file for Makefiles: the input vertices and their representation."""
+def write_rep(path: Path, vertices: FloatArray, params: MorphParams, name: str | None = None) -> Representation:
+    """A .rep file for Makefiles: the input vertices and their representation; errors
+    name the polygon `name` (its file)."""
     from .core.ring import make_ring
 
-    ring = make_ring(vertices, str(path))
+    ring = make_ring(vertices, name or str(path))
     rep = represent(ring.points, params)
     atomic.write_bytes(path, encode(rep, ring.points, entry_key(ring.points, params),
                                     {"input": np.asarray(vertices, dtype=np.float64)}))

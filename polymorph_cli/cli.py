@@ -72,7 +72,13 @@ class _Guarded(click.Group):
             ) from None
         except BrokenPipeError:
             # The reader went away (e.g. `| head`); nothing more can be written there.
-            sys.stdout = open(os.devnull, "w")  # so the interpreter's final flush does not fail too
+            # Point stdout at /dev/null so the interpreter's final flush does not fail too.
+            try:
+                devnull = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(devnull, sys.stdout.fileno())
+                os.close(devnull)
+            except (OSError, ValueError, AttributeError):  # not a real file (tests)
+                pass
             raise click.exceptions.Exit(1) from None
         except Exception as exc:
             if os.environ.get("POLYMORPH_DEBUG"):
@@ -400,7 +406,7 @@ def prepare_command(shape: Path, output: Path | None, element_id: str | None, to
             vertices = read_svg(shape, element_id, tolerance).vertices
         else:
             vertices = np.asarray(jsonio.read_polygon(shape), dtype=np.float64)
-        rep = cache.write_rep(output, vertices, params)
+        rep = cache.write_rep(output, vertices, params, name=str(shape))
     except PolymorphError as exc:
         raise click.ClickException(str(exc)) from None
     _say(quiet, f"wrote {output} (depth {rep.depth}, {rep.steps} steps)")

@@ -207,6 +207,35 @@ def test_made_up_rep_file_with_a_valid_checksum(tmp_path, damage, message):
     assert not (tmp_path / "out.json").exists()
 
 
+@pytest.mark.parametrize(
+    "content, out, message",
+    [
+        ('{"polygon": [[0, 0], [1, 0]]}', None, "at least 3 distinct"),
+        ("[" * 100_000, None, "nested too deeply"),
+        ('{"polygon": [[0, 0], [1, 0], [0, 1]]}', ".", "is a directory"),
+    ],
+    ids=["two-vertices", "nested", "output-dir"],
+)
+def test_prepare_names_the_shape(tmp_path, monkeypatch, content, out, message):
+    monkeypatch.chdir(tmp_path)
+    Path("shape.json").write_text(content)
+    result = invoke(["prepare", "shape.json", *(["-o", out] if out else [])])
+    assert_one_clean_line(result, 1, message, None if out else "shape.json")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["shape.json"]
+
+
+def test_a_closed_output_pipe_is_exit_1_without_a_traceback(tmp_path, monkeypatch):
+    def closed(text):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(cli, "_to_stdout", closed)
+    good = tmp_path / "case.json"
+    good.write_text(GOOD)
+    result = invoke(["morph", str(good)])
+    assert result.exit_code == 1 and isinstance(result.exception, SystemExit)
+    assert "Traceback" not in result.stderr
+
+
 def test_input_is_a_directory(tmp_path):
     (tmp_path / "d.json").mkdir()
     result = invoke(["morph", str(tmp_path / "d.json"), "-o", str(tmp_path / "out.json")])
