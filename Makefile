@@ -37,6 +37,8 @@ bench: $(STAMP) ## run the benchmarks (numbers, not assertions)
 	$(BIN)/python bench/speed.py
 	$(BIN)/python bench/quality.py --flubber
 	$(BIN)/python bench/cache.py
+	$(BIN)/python bench/startup.py
+	$(BIN)/python bench/fuzz.py --examples 1000
 
 # Every sample in every format; each file depends on its input, so reruns redo only what
 # changed and make -j is safe (outputs are written atomically, the cache is shared safely).
