@@ -233,7 +233,10 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
     big = float(np.abs(p).max())
     unit = 2.0 ** -np.frexp(big)[1] if big > 0 else 1.0
     centre = geometry.area_centroid(p * unit) / unit
-    scale = np.sqrt(abs(geometry.signed_area(p * unit))) / unit
+    # The area about the centre: uncentred shoelace sums cancel far from the origin.
+    scale = np.sqrt(abs(geometry.signed_area((p - centre) * unit))) / unit
+    if not scale > 0:  # make_ring refuses such rings; evolve may be called directly
+        raise ConvergenceError("polygon evolution: the polygon has no area")
     q = (p - centre) / scale
     # A few long edges (a needle spike on a small body) make the mean edge, and with it the
     # first step and the merge distance, far too large for the rest: the body vanishes in

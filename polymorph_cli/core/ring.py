@@ -111,7 +111,9 @@ def make_ring(vertices: object, name: str = "polygon") -> Ring:
         raise PolygonError(
             f"{name}: polygon is {extent:.3g} across, below {MIN_EXTENT:g}; scale the polygon up"
         )
-    area = geometry.signed_area(pts)
+    # Centred first: far from the origin the shoelace sums cancel, and their rounding
+    # could decide the orientation of a thin polygon.
+    area = geometry.signed_area(pts - pts.mean(axis=0))
     if abs(area) <= 1e-12 * geometry.diameter_bound(pts) ** 2:
         raise PolygonError(f"{name}: polygon has zero area")
     crossing = np.zeros((0, 2), dtype=np.int64) if geometry.is_simple(pts) else geometry.crossing_edges(pts, limit=1)

@@ -192,3 +192,18 @@ def test_a_coarse_spiral_that_shrinks_to_a_point_is_refined_until_it_converges()
         evolution._flow(q, MorphParams())
     evo = evolution.evolve(ring, MorphParams())
     assert geometry.is_strictly_convex(geometry.drop_repeats(evo.levels[-1]))
+
+
+def test_a_far_sliver_evolves():
+    from tests.core.test_ring import FAR_SLIVER
+
+    evo = evolution.evolve(make_ring(FAR_SLIVER).points, MorphParams())
+    assert np.isfinite(evo.levels).all() and evo.depth == 0  # a triangle is convex
+
+
+def test_huge_coordinates_evolve_like_small_ones(rng):
+    p = make_ring(star_polygon(rng, 60)).points
+    small = evolution.evolve(p, MorphParams())
+    huge = evolution.evolve(p * 2.0**300, MorphParams())  # the centroid's sums would overflow
+    assert huge.steps == small.steps
+    np.testing.assert_array_equal(huge.levels, small.levels * 2.0**300)
