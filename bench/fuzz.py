@@ -4,7 +4,8 @@ with and without pairs; counts outcomes instead of stopping at the first failure
     python bench/fuzz.py [--examples 2000] [--max-vertices 120] [--seed 0]
 
 Outcomes: "ok" (every property held), a PolymorphError class name (refused cleanly:
-allowed), "PROPERTY" (a property broke) or "BUG <exception>" (another exception escaped).
+allowed), "PROPERTY" (a property broke) or "BUG <exception>" (another exception escaped,
+or a numpy RuntimeWarning, which would be a stray line on stderr).
 The first few non-allowed examples are printed in full, ready to paste into a test.
 Frame simplicity is not checked yet.
 """
@@ -15,6 +16,7 @@ import argparse
 import sys
 import time
 import traceback
+import warnings
 from collections import Counter
 from pathlib import Path
 
@@ -31,6 +33,7 @@ def main() -> None:
     ap.add_argument("--max-vertices", type=int, default=120)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
+    warnings.simplefilter("error", RuntimeWarning)  # a numpy warning is a stray stderr line: a bug
     outcomes: Counter[str] = Counter()
     by_kind: Counter[tuple[str, str]] = Counter()
     bad: list[str] = []

@@ -3,11 +3,15 @@ long): only PolymorphError escapes, frames are finite, the ends are the input po
 exactly, pairs are held. Simplicity of the frames is not asserted yet."""
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from polymorph_cli import prepare
 from tests.strategies import check_morph, pairs_for, polygons, same_orientation
+
+# A numpy warning would be a stray line on a user's stderr.
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
 
 SHORT = settings(max_examples=60, deadline=None, derandomize=True,
                  suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
