@@ -23,7 +23,8 @@ system's weights overflow. Every input vertex keeps its own path.
 
 A ring whose mean edge is dominated by a few long edges (a needle spike on a small body),
 or one that collapses (to fewer than three vertices, or to a point: a coarse spiral), is
-evolved with its long edges cut to the median edge length; the extra vertices move with the flow but are not stored, and
+evolved with its long edges cut to the median edge length (then 1/2, 1/4, 1/8 of it while
+it still collapses); the extra vertices move with the flow but are not stored, and
 convexity is judged on the input vertices.
 """
 
@@ -242,8 +243,7 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
     # first step and the merge distance, far too large for the rest: the body vanishes in
     # one step and the polygon collapses. Such rings, and any ring that collapses (a coarse
     # spiral shrinks to a point first), are evolved with their long edges cut to the median
-    # edge.
-    # If even that collapses, the cut is halved, up to REFINEMENTS times.
+    # edge; if even that collapses, the cut is halved, up to REFINEMENTS times.
     lengths = geometry.edge_lengths(q)
     median = float(np.median(lengths))
     long_edges = float(lengths.mean()) > LONG_EDGES * median
