@@ -42,6 +42,10 @@ EXPLICIT_STEP = 0.2  # explicit scheme: step as a fraction of the squared shorte
 #: Mean edge above this many median edges: long edges are subdivided (largest among the
 #: samples 3.9, the hand; a square with a needle fails unsubdivided from about 5.7).
 LONG_EDGES = 4.5
+#: First step above this many times the ring's area per 2 pi (the flow sweeps area at
+#: 2 pi per unit time): too coarse, so long edges are subdivided (largest among the samples
+#: 1.8, a 12-vertex star; a square with a needle 3 times its side: 3.2).
+COARSE_STEP = 2.5
 #: A collapsing ring is retried with its edges cut to 1, 1/2, 1/4 ... of the median edge.
 REFINEMENTS = 4
 #: Area (of the unit start) below which the flow has collapsed to a point.
@@ -246,7 +250,9 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
     # edge; if even that collapses, the cut is halved, up to REFINEMENTS times.
     lengths = geometry.edge_lengths(q)
     median = float(np.median(lengths))
-    long_edges = float(lengths.mean()) > LONG_EDGES * median
+    # ... or a first step that alone would sweep COARSE_STEP times the (unit) area.
+    coarse = 2 * np.pi * params.first_step * float(lengths.mean()) ** 2 > COARSE_STEP
+    long_edges = float(lengths.mean()) > LONG_EDGES * median or coarse
     perimeter = float(lengths.sum())
     finer = [median / 2**k for k in range(REFINEMENTS)
              if k == 0 or perimeter * 2**k / median <= 20 * len(q) + 1000]  # bounded work

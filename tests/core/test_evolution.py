@@ -139,8 +139,9 @@ def test_a_long_needle_spike_converges(scheme, kind, width, length):
     assert geometry.is_strictly_convex(geometry.drop_repeats(evo.levels[-1]))
     assert evo.levels.shape[1:] == ring.shape  # the extra vertices are not stored
     assert evo.depth <= MorphParams().max_levels
-    if length >= 30:  # subdivided: the square survives to the convex level (at 10 it
-        assert geometry.signed_area(evo.levels[-1]) >= 0.5  # shrinks to 0.16: still weak)
+    # Subdivided, the square survives to the convex level (unsubdivided, a needle 10 long
+    # left 0.16 of it, 30 long none).
+    assert geometry.signed_area(evo.levels[-1]) >= 0.4
     np.testing.assert_array_equal(evo.levels[0], ring)
 
 
