@@ -57,7 +57,7 @@ def main() -> None:
         p, q = flower(n), blob(n)
         times = {}
         for name, params in variants.items():
-            def run(params=params):
+            def run(params=params, p=p, q=q):
                 pr = prepare(p, q, [[0, 0]], params)
                 return pr, pr.frames(ts)
             times[name], (pr, _) = best_result(run, args.repeat)

@@ -24,8 +24,9 @@ rounded coordinates decide it. So:
 * a vector pair with a vector below the floor is interpolated linearly in the frame turned by
   the coarser level (v_t = e^{i t w}((1-t) v0 + t v1 e^{-i w}), w the coarser turn): exact at
   both ends, and a similarity where the pair is one, whatever its angle says;
-* only vectors with a trusted direction and agreeing flags pass their turn on to the finer
-  levels, so neither noise nor a second-option turn of -t pi spins the levels below.
+* only vectors with a trusted direction and agreeing flags, turning by at most a quarter
+  turn relative to the coarser level, pass their turn on to the finer levels, so neither
+  noise nor a second-option turn of -t pi nor a stray half turn spins the levels below.
 """
 
 from __future__ import annotations
@@ -36,6 +37,12 @@ import numpy as np
 
 from ..types import FloatArray
 from .representation import Representation
+
+#: A level passes its turn on to the finer levels only if it turns by at most this
+#: relative to the coarser level: a larger relative turn is an accident of that level (a
+#: motion along the boundary, an undecided flag) and passed on it spins the whole detail
+#: below it, one vertex differently from its neighbour.
+PASSED_TURN = 0.5 * np.pi
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -87,9 +94,11 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
     omega_t = np.empty_like(rel)
     previous = np.full(v0.shape[0], global_rotation)
     for k in range(rel.shape[0]):
-        own = previous + _wrap(rel[k] - previous)
+        delta = _wrap(rel[k] - previous)
+        own = previous + delta
         omega_t[k] = np.where(vague_t[k], previous, own)
-        previous = np.where(vague_t[k] | flip_t[k], previous, own)
+        keep = vague_t[k] | flip_t[k] | (np.abs(delta) > PASSED_TURN)
+        previous = np.where(keep, previous, own)
     omega = omega_t.T
     unit0 = v0 / np.where(a > 0, a, 1.0)
     polar_b = np.where(flip, -b, b) * unit0

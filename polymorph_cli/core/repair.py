@@ -15,7 +15,8 @@ consecutive probes each probe's per-vertex amounts hold for half the interval an
 smoothly (smoothstep) over the other half, the larger winning, in log-strength (the look
 of a smoothing changes with the log of its strength, so a linear fade would jump). So the correction is a
 continuous function of t, zero at both ends, and the frame at a given t is the same however
-many frames are asked for. A frame that still crosses (a fold between
+many frames are asked for. Where the blend leaves a frame at the half or quarter points of
+an interval crossing, that frame becomes a probe too. A frame that still crosses (a fold between
 probes) gets a further repair of its own, by the same ladder: the last resort, counted in
 `FoldRepair.fallbacks`.
 """
@@ -34,6 +35,7 @@ from .evolution import implicit_step
 PROBES = 16  # probe times k / PROBES
 REFINE = 3  # bisections of a probe interval where a fold begins or ends ...
 JUMP = 4.0  # ... or its need changes more than this factor
+VERIFY = 2  # levels of bisection at which the blend is checked (and probed where it fails)
 FIRST_STRENGTH = 0.05  # flow time of the first rung, in squared mean edges
 GROWTH = 2.0  # each rung this many times the last
 RUNGS = 28
@@ -149,8 +151,27 @@ class FoldRepair:
                 mid = 0.5 * (lo + hi)
                 found[mid] = self._need(mid, next(iter(raw(np.array([mid])))))
                 todo += [(lo, mid, depth + 1), (mid, hi, depth + 1)]
+        self._settle(found)
+        # The blend is checked at the half (and quarter) points of every interval next to a
+        # fold; where it leaves the frame crossing, that frame becomes a probe too.
+        todo = [(lo, hi, 0) for lo, hi, a, b in self._intervals() if a is not None or b is not None]
+        while todo:
+            lo, hi, depth = todo.pop()
+            mid = 0.5 * (lo + hi)
+            frame = next(iter(raw(np.array([mid]))))
+            if not geometry.is_simple(smooth(frame, self.amount(mid, len(frame)))):
+                found[mid] = self._need(mid, frame)
+                self._settle(found)
+            if depth + 1 < VERIFY:
+                todo += [(lo, mid, depth + 1), (mid, hi, depth + 1)]
+
+    def _settle(self, found: dict[float, Need | None]) -> None:
         self.times = np.array(sorted(found))
         self.needs = [found[t] for t in self.times.tolist()]
+
+    def _intervals(self) -> list[tuple[float, float, Need | None, Need | None]]:
+        t = self.times.tolist()
+        return list(zip(t[:-1], t[1:], self.needs[:-1], self.needs[1:], strict=True))
 
     def _need(self, t: float, frame: FloatArray) -> Need | None:
         if geometry.is_simple(frame):
@@ -180,8 +201,8 @@ class FoldRepair:
         x = float(np.clip((t - self.times[k]) / (self.times[k + 1] - self.times[k]), 0.0, 1.0))
         # Each probe's level holds for half the interval and fades smoothly over the other
         # half; the larger wins, so between two folding probes both are fully repaired.
-        keep = 1.0 - _smoothstep(2.0 * x - 1.0)
-        rise = _smoothstep(2.0 * x)
+        keep = 1.0 - _smoothstep(4.0 * x - 3.0)
+        rise = _smoothstep(4.0 * x)
         level = np.maximum(keep * self._level(k, m), rise * self._level(k + 1, m))
         return FLOOR * np.expm1(level)
 

@@ -8,7 +8,7 @@ from polymorph_cli import MorphParams, prepare
 from polymorph_cli.core import geometry, repair
 from tests.conftest import load_sample
 
-FOLDING = ["hand-to-turned-comb", "S-to-2", "comb-to-hand"]
+FOLDING = ["hand-to-turned-comb", "S-to-2", "coast-to-2"]
 
 
 def _prepared(name, **kw):
@@ -53,8 +53,6 @@ def test_repair_is_zero_at_the_ends_and_continuous_in_t(name):
 
 @pytest.mark.parametrize("name", FOLDING)
 def test_repaired_frames_move_continuously(name):
-    if name == "S-to-2":
-        pytest.xfail("known weakness: two S-to-2 frames between probes need a repair of their own")
     pr = _prepared(name)
     diag = geometry.diameter_bound(np.concatenate(pr.ends))
     for t in np.linspace(0.01, 0.99, 50):
