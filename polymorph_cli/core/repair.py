@@ -39,17 +39,23 @@ VERIFY = 2  # levels of bisection at which the blend is checked (and probed wher
 FIRST_STRENGTH = 0.05  # flow time of the first rung, in squared mean edges
 GROWTH = 2.0  # each rung this many times the last
 RUNGS = 28
+CLUSTER_GAP = 8  # fold vertices further apart than this (in vertices) climb ladders of their own
 SAFETY = 1.25  # a probe's need times this: frames between probes may need a little more
 FLOOR = FIRST_STRENGTH / GROWTH**2  # log-strength blending is linear below this strength
 
 
 @dataclass(frozen=True)
 class Need:
-    """At probe time `t`, strength `strength` around the fold vertices `sites`."""
+    """At probe time `t`, the per-vertex strengths `amount` (M,) found around the fold
+    vertices `sites`; `strength` is the largest."""
 
     t: float
-    strength: float
+    amount: FloatArray
     sites: IntArray
+
+    @property
+    def strength(self) -> float:
+        return float(self.amount.max())
 
 
 def _bump(x: FloatArray) -> FloatArray:
@@ -100,20 +106,59 @@ def smooth(frame: FloatArray, amount: FloatArray) -> FloatArray:
     return out
 
 
-def _ladder(frame: FloatArray, base: FloatArray) -> tuple[FloatArray, float, IntArray]:
-    """Smallest rung that makes `frame` simple on top of `base` amounts: (repaired frame,
-    strength, sites); the strength is inf if no rung does."""
+def _clusters(sites: IntArray, m: int) -> list[IntArray]:
+    """Fold vertices split into runs (cyclic) with gaps of more than CLUSTER_GAP between."""
+    sites = np.unique(sites % m)
+    gaps = (np.roll(sites, -1) - sites) % m
+    cut = np.flatnonzero(gaps > CLUSTER_GAP)
+    if len(cut) == 0:
+        return [sites]
+    sites = np.roll(sites, -(int(cut[0]) + 1))  # start right after a gap
+    gaps = (np.roll(sites, -1) - sites) % m
+    return np.split(sites, np.flatnonzero(gaps[:-1] > CLUSTER_GAP) + 1)
+
+
+def _ladder(frame: FloatArray) -> tuple[FloatArray, FloatArray, IntArray, bool]:
+    """The least repair found that makes `frame` simple: (repaired frame, per-vertex
+    amounts, fold vertices, success). Each cluster of fold vertices climbs its own ladder,
+    and only while crossings remain within its reach, so an easy fold is not smoothed as
+    hard as the hardest one."""
     m = len(frame)
     sites = _fold_sites(frame)
     if len(sites) == 0:  # GEOS saw a touch our candidate test did not: repair everywhere
         sites = np.arange(m)
-    strength = FIRST_STRENGTH
-    for _ in range(RUNGS):
-        repaired = smooth(frame, np.maximum(base, _mask(m, sites, strength)))
+    groups = _clusters(sites, m)
+    strength = [FIRST_STRENGTH] * len(groups)
+    top = FIRST_STRENGTH * GROWTH ** (RUNGS - 1)
+    amount = np.zeros(m)
+    repaired = frame
+    for _ in range(4 * RUNGS):
+        amount = np.zeros(m)
+        for group, s in zip(groups, strength, strict=True):
+            np.maximum(amount, _mask(m, group, s), out=amount)
+        repaired = smooth(frame, amount)
         if geometry.is_simple(repaired):
-            return repaired, strength, sites
-        strength *= GROWTH
-    return repaired, float("inf"), sites
+            return repaired, amount, sites, True
+        left = _fold_sites(repaired)
+        if len(left) == 0:
+            left = np.arange(m)
+        climbed = False
+        for k, group in enumerate(groups):
+            if strength[k] < top and _index_distance(m, group)[left].min() <= _radius(strength[k]):
+                strength[k] *= GROWTH
+                climbed = True
+        reached = np.zeros(m, dtype=bool)
+        for group, s in zip(groups, strength, strict=True):
+            reached |= _index_distance(m, group) <= _radius(s)
+        fresh = left[~reached[left]]
+        if len(fresh):
+            new = _clusters(fresh, m)
+            groups += new
+            strength += [FIRST_STRENGTH] * len(new)
+            sites = np.union1d(sites, fresh)
+        elif not climbed:
+            break
+    return repaired, amount, sites, False
 
 
 def _smoothstep(x: float) -> float:
@@ -176,11 +221,10 @@ class FoldRepair:
     def _need(self, t: float, frame: FloatArray) -> Need | None:
         if geometry.is_simple(frame):
             return None
-        _, strength, sites = _ladder(frame, np.zeros(len(frame)))
-        if not np.isfinite(strength):
+        _, amount, sites, resolved = _ladder(frame)
+        if not resolved:
             self.unresolved += 1
-            strength = FIRST_STRENGTH * GROWTH ** (RUNGS - 1)
-        return Need(float(t), SAFETY * strength, sites)
+        return Need(float(t), SAFETY * amount, sites)
 
     @property
     def crossing_probes(self) -> list[Need]:
@@ -190,7 +234,7 @@ class FoldRepair:
         need = self.needs[k]
         if need is None:
             return np.zeros(m)
-        return np.log1p(_mask(m, need.sites, need.strength) / FLOOR)
+        return np.log1p(need.amount / FLOOR)
 
     def amount(self, t: float, m: int) -> FloatArray:
         """(M,) strengths at time t: continuous in t, zero at t = 0 and 1 and wherever the
@@ -210,5 +254,5 @@ class FoldRepair:
         repaired = smooth(frame, self.amount(t, len(frame)))
         if 0.0 < t < 1.0 and not geometry.is_simple(repaired):
             self.fallbacks += 1
-            repaired, _, _ = _ladder(repaired, np.zeros(len(frame)))
+            repaired = _ladder(repaired)[0]
         return repaired
