@@ -7,18 +7,25 @@ falls off smoothly (in vertex index) around the fold and is zero elsewhere; curv
 removes small loops and folds first.
 
 How much, and where, is decided once per pair at probe times that depend on the pair
-only, never on the frames asked for: a grid k / PROBES, refined by bisection (REFINE times)
-where a fold begins or ends between two probes. At each probe whose raw frame crosses: the
-smallest strength on a geometric ladder that makes it simple, spread over a smooth bump in
-index around the fold's vertices; at a simple probe (and at t = 0 and 1): nothing. Between
-consecutive probes each probe's per-vertex amounts hold for half the interval and fade
-smoothly (smoothstep) over the other half, the larger winning, in log-strength (the look
-of a smoothing changes with the log of its strength, so a linear fade would jump). So the correction is a
-continuous function of t, zero at both ends, and the frame at a given t is the same however
-many frames are asked for. Where the blend leaves a frame at the half or quarter points of
-an interval crossing, that frame becomes a probe too. A frame that still crosses (a fold between
-probes) gets a further repair of its own, by the same ladder: the last resort, counted in
-`FoldRepair.fallbacks`.
+only, never on the frames asked for:
+
+* a grid k / PROBES, bisected (REFINE times) where a fold begins or ends between two
+  probes or its need changes more than JUMP-fold;
+* at each probe whose raw frame crosses, the least repair found: every cluster of fold
+  vertices climbs its own geometric ladder of strengths while crossings remain within its
+  reach, each spread over a smooth bump in index; at a simple probe (and at t = 0 and 1)
+  nothing;
+* between consecutive probes each probe's per-vertex amounts hold for three quarters of the
+  interval and fade smoothly over the last quarter, the larger winning, in log-strength
+  (the look of a smoothing changes with the log of its strength, so a linear fade would
+  jump);
+* where this blend leaves the frame at the half or quarter points of an interval next to a
+  fold crossing, that frame becomes a probe too (VERIFY levels).
+
+So the correction is a continuous function of t, zero at both ends, and the frame at a
+given t is the same however many frames are asked for. A frame that still crosses (a fold
+that lives between probes) gets a repair of its own by the same ladder: the last resort,
+counted in `FoldRepair.fallbacks`, and not continuous with its neighbours.
 """
 
 from __future__ import annotations
@@ -243,8 +250,8 @@ class FoldRepair:
         if self.needs[k] is None and self.needs[k + 1] is None:
             return np.zeros(m)
         x = float(np.clip((t - self.times[k]) / (self.times[k + 1] - self.times[k]), 0.0, 1.0))
-        # Each probe's level holds for half the interval and fades smoothly over the other
-        # half; the larger wins, so between two folding probes both are fully repaired.
+        # Each probe's level holds for three quarters of the interval and fades smoothly over
+        # the last; the larger wins, so between two folding probes both are fully repaired.
         keep = 1.0 - _smoothstep(4.0 * x - 3.0)
         rise = _smoothstep(4.0 * x)
         level = np.maximum(keep * self._level(k, m), rise * self._level(k + 1, m))
