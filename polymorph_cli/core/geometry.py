@@ -135,9 +135,10 @@ def _segments_meet(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -
     return proper | touch
 
 
-def crossing_edges(p: FloatArray, limit: int | None = None) -> IntArray:
+def crossing_edges(p: FloatArray, limit: int | None = None, among: IntArray | None = None) -> IntArray:
     """Pairs (i, j), i < j, of edges of the ring that meet although they are not neighbours,
-    plus neighbouring edges that fold back onto each other. Edge i joins vertex i to i + 1.
+    plus neighbouring edges that fold back onto each other. Edge i joins vertex i to i + 1;
+    with `among`, only pairs with at least one of those edges.
 
     Candidate pairs come from GEOS's STRtree (bounding boxes, ten times faster than its
     `intersects` predicate), the exact test from orientation signs here.
@@ -160,7 +161,15 @@ def crossing_edges(p: FloatArray, limit: int | None = None) -> IntArray:
         prev = (fold - 1) % n
         found.append(np.stack([np.minimum(prev, fold), np.maximum(prev, fold)], axis=1))
     segments = shapely.linestrings(np.stack([p, nxt], axis=1))
-    i, j = shapely.STRtree(segments).query(segments)
+    if among is None:
+        i, j = shapely.STRtree(segments).query(segments)
+    else:
+        among = np.unique(np.asarray(among, dtype=np.int64) % n)
+        k, j = shapely.STRtree(segments).query(segments[among])
+        i = among[k]
+        i, j = np.minimum(i, j), np.maximum(i, j)
+        if len(fold):
+            found[0] = found[0][np.isin(found[0], among).any(axis=1)]
     apart = (i < j) & (j - i != 1) & ~((i == 0) & (j == n - 1))
     i, j = i[apart], j[apart]
     hit = _segments_meet(p[i], nxt[i], p[j], nxt[j])

@@ -76,23 +76,9 @@ def _radius(strength: float) -> float:
     return 4.0 + 3.0 * np.sqrt(strength)
 
 
-def _index_distance(m: int, sites: IntArray) -> FloatArray:
-    """Cyclic distance in vertices from every vertex to the nearest site."""
-    sites = np.unique(sites % m)
-    idx = np.arange(m)
-    k = np.searchsorted(sites, idx)
-    left = sites[(k - 1) % len(sites)]
-    right = sites[k % len(sites)]
-    return np.minimum((idx - left) % m, (right - idx) % m).astype(np.float64)
-
-
-def _mask(m: int, sites: IntArray, strength: float) -> FloatArray:
-    return strength * _bump(_index_distance(m, sites) / _radius(strength))
-
-
-def _fold_sites(frame: FloatArray) -> IntArray:
-    """Vertices at the ends of crossing edges."""
-    pairs = geometry.crossing_edges(frame)
+def _fold_sites(frame: FloatArray, among: IntArray | None = None) -> IntArray:
+    """Vertices at the ends of crossing edges (of those crossings with an edge `among`)."""
+    pairs = geometry.crossing_edges(frame, among=among)
     if len(pairs) == 0:
         return np.zeros(0, dtype=np.int64)
     return np.unique(np.concatenate([pairs.ravel(), pairs.ravel() + 1]) % len(frame))
@@ -113,57 +99,74 @@ def smooth(frame: FloatArray, amount: FloatArray) -> FloatArray:
     return out
 
 
-def _clusters(sites: IntArray, m: int) -> list[IntArray]:
-    """Fold vertices split into runs (cyclic) with gaps of more than CLUSTER_GAP between."""
+def _clusters(sites: IntArray, m: int) -> tuple[IntArray, IntArray]:
+    """Fold vertices as cyclic runs (first vertex, length) with gaps of more than
+    CLUSTER_GAP between them."""
     sites = np.unique(sites % m)
     gaps = (np.roll(sites, -1) - sites) % m
-    cut = np.flatnonzero(gaps > CLUSTER_GAP)
-    if len(cut) == 0:
-        return [sites]
-    sites = np.roll(sites, -(int(cut[0]) + 1))  # start right after a gap
-    gaps = (np.roll(sites, -1) - sites) % m
-    return np.split(sites, np.flatnonzero(gaps[:-1] > CLUSTER_GAP) + 1)
+    if len(sites) == 1:
+        gaps = np.array([m])
+    ends = np.flatnonzero(gaps > CLUSTER_GAP)
+    if len(ends) == 0:  # fold vertices all round the ring
+        return np.array([0]), np.array([m])
+    first = sites[(ends + 1) % len(sites)]
+    last = sites[np.roll(ends, -1)]
+    return first, (last - first) % m + 1
+
+
+def _distance_to_runs(points: IntArray, first: IntArray, length: IntArray, m: int) -> FloatArray:
+    """(P, C) cyclic distance in vertices from each point to each run (0 inside it)."""
+    offset = (points[:, None] - first[None, :]) % m  # 0 .. m-1 past the run's start
+    after = offset - (length[None, :] - 1)
+    inside = after <= 0
+    return np.where(inside, 0, np.minimum(after, m - offset)).astype(np.float64)
+
+
+def _run_masks(m: int, first: IntArray, length: IntArray, strength: FloatArray) -> FloatArray:
+    """(M,) largest of every run's bump, each over a window of its own reach."""
+    amount = np.zeros(m)
+    for f, n, s in zip(first.tolist(), length.tolist(), strength.tolist(), strict=True):
+        reach = int(np.ceil(_radius(s)))
+        idx = np.arange(f - reach, f + n + reach) % m if n + 2 * reach < m else np.arange(m)
+        d = _distance_to_runs(idx, np.array([f]), np.array([n]), m)[:, 0]
+        np.maximum.at(amount, idx, s * _bump(d / _radius(s)))
+    return amount
 
 
 def _ladder(frame: FloatArray) -> tuple[FloatArray, FloatArray, IntArray, bool]:
     """The least repair found that makes `frame` simple: (repaired frame, per-vertex
-    amounts, fold vertices, success). Each cluster of fold vertices climbs its own ladder,
-    and only while crossings remain within its reach, so an easy fold is not smoothed as
-    hard as the hardest one."""
+    amounts, fold vertices, success). Each run of fold vertices climbs its own ladder, and
+    only while crossings remain within its reach, so an easy fold is not smoothed as hard as
+    the hardest one."""
     m = len(frame)
     sites = _fold_sites(frame)
     if len(sites) == 0:  # GEOS saw a touch our candidate test did not: repair everywhere
         sites = np.arange(m)
-    groups = _clusters(sites, m)
-    strength = [FIRST_STRENGTH] * len(groups)
+    first, length = _clusters(sites, m)
+    strength = np.full(len(first), FIRST_STRENGTH)
     top = FIRST_STRENGTH * GROWTH ** (RUNGS - 1)
     amount = np.zeros(m)
     repaired = frame
-    for _ in range(4 * RUNGS):
-        amount = np.zeros(m)
-        for group, s in zip(groups, strength, strict=True):
-            np.maximum(amount, _mask(m, group, s), out=amount)
+    for _ in range(2 * RUNGS):
+        amount = _run_masks(m, first, length, strength)
         repaired = smooth(frame, amount)
         if geometry.is_simple(repaired):
             return repaired, amount, sites, True
-        left = _fold_sites(repaired)
+        # Edges nothing moved cross only where they crossed before, inside some reach.
+        moved = np.flatnonzero((amount > 0) | (np.roll(amount, -1) > 0))
+        left = _fold_sites(repaired, moved)
         if len(left) == 0:
             left = np.arange(m)
-        climbed = False
-        for k, group in enumerate(groups):
-            if strength[k] < top and _index_distance(m, group)[left].min() <= _radius(strength[k]):
-                strength[k] *= GROWTH
-                climbed = True
-        reached = np.zeros(m, dtype=bool)
-        for group, s in zip(groups, strength, strict=True):
-            reached |= _index_distance(m, group) <= _radius(s)
-        fresh = left[~reached[left]]
+        reach = _distance_to_runs(left, first, length, m) <= np.array([_radius(x) for x in strength])
+        climb = reach.any(axis=0) & (strength < top)
+        strength[climb] *= GROWTH
+        fresh = left[~reach.any(axis=1)]
         if len(fresh):
-            new = _clusters(fresh, m)
-            groups += new
-            strength += [FIRST_STRENGTH] * len(new)
+            f2, n2 = _clusters(fresh, m)
+            first, length = np.concatenate([first, f2]), np.concatenate([length, n2])
+            strength = np.concatenate([strength, np.full(len(f2), FIRST_STRENGTH)])
             sites = np.union1d(sites, fresh)
-        elif not climbed:
+        elif not climb.any():
             break
     return repaired, amount, sites, False
 
