@@ -24,9 +24,9 @@ SAMPLES = Path(__file__).resolve().parent.parent / "samples"
 
 
 def partial(it, order, t: float, k: int) -> np.ndarray:
-    polar = ((1 - t) * it.a + t * it.b) * it.unit * np.exp(1j * t * it.omega)
-    v0 = it.a * it.unit
-    v1 = it.b * it.unit * np.exp(1j * it.omega)
+    polar = ((1 - t) * it.A + t * it.B) * np.exp(1j * t * it.omega)
+    v0 = it.A
+    v1 = it.B * np.exp(1j * it.omega)
     lin = (1 - t) * v0 + t * v1
     z = it.centroid(t) + polar[:, :k].sum(axis=1) + lin[:, k:].sum(axis=1)
     return np.stack([z.real, z.imag], axis=1)[order]
@@ -43,7 +43,7 @@ def main() -> None:
             continue
         src, tgt = pr.source_index, pr.target_index
         dup = (np.roll(src, 1) == src) | (np.roll(src, -1) == src) | (np.roll(tgt, 1) == tgt) | (np.roll(tgt, -1) == tgt)
-        levels = pr.interpolator.a.shape[1]
+        levels = pr.interpolator.depth + 1
         first_levels, dup_share = [], []
         for i in bad:
             t = float(times[i])

@@ -125,7 +125,7 @@ def _within_box(a: FloatArray, b: FloatArray, c: FloatArray) -> np.ndarray:
     return np.all((lo <= c) & (c <= hi), axis=1)
 
 
-def _segments_meet(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> np.ndarray:
+def segments_meet(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> np.ndarray:
     """Vectorised closed-segment test: does ab meet cd (touching counts)?"""
     o1, o2 = _orient(a, b, c), _orient(a, b, d)
     o3, o4 = _orient(c, d, a), _orient(c, d, b)
@@ -135,10 +135,21 @@ def _segments_meet(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -
     return proper | touch
 
 
-def crossing_edges(p: FloatArray, limit: int | None = None, among: IntArray | None = None) -> IntArray:
+def fold_backs(p: FloatArray) -> IntArray:
+    """Pairs of neighbouring edges (i - 1, i) that are collinear and point back at each other:
+    they meet beyond their shared vertex."""
+    e_out = np.roll(p, -1, axis=0) - p
+    e_in = p - np.roll(p, 1, axis=0)
+    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
+    dot = (e_in * e_out).sum(axis=1)
+    fold = np.flatnonzero((cross == 0) & (dot < 0))
+    prev = (fold - 1) % len(p)
+    return np.stack([np.minimum(prev, fold), np.maximum(prev, fold)], axis=1)
+
+
+def crossing_edges(p: FloatArray, limit: int | None = None) -> IntArray:
     """Pairs (i, j), i < j, of edges of the ring that meet although they are not neighbours,
-    plus neighbouring edges that fold back onto each other. Edge i joins vertex i to i + 1;
-    with `among`, only pairs with at least one of those edges.
+    plus neighbouring edges that fold back onto each other. Edge i joins vertex i to i + 1.
 
     Candidate pairs come from GEOS's STRtree (bounding boxes, ten times faster than its
     `intersects` predicate), the exact test from orientation signs here.
@@ -149,30 +160,12 @@ def crossing_edges(p: FloatArray, limit: int | None = None, among: IntArray | No
     if n < 3:
         return np.zeros((0, 2), dtype=np.int64)
     nxt = np.roll(p, -1, axis=0)
-    found = []
-    # Neighbouring edges only meet beyond their shared vertex if they are collinear and
-    # point back at each other.
-    e_out = nxt - p
-    e_in = p - np.roll(p, 1, axis=0)
-    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-    dot = (e_in * e_out).sum(axis=1)
-    fold = np.flatnonzero((cross == 0) & (dot < 0))
-    if len(fold):
-        prev = (fold - 1) % n
-        found.append(np.stack([np.minimum(prev, fold), np.maximum(prev, fold)], axis=1))
+    found = [fold_backs(p)]
     segments = shapely.linestrings(np.stack([p, nxt], axis=1))
-    if among is None:
-        i, j = shapely.STRtree(segments).query(segments)
-    else:
-        among = np.unique(np.asarray(among, dtype=np.int64) % n)
-        k, j = shapely.STRtree(segments).query(segments[among])
-        i = among[k]
-        i, j = np.minimum(i, j), np.maximum(i, j)
-        if len(fold):
-            found[0] = found[0][np.isin(found[0], among).any(axis=1)]
+    i, j = shapely.STRtree(segments).query(segments)
     apart = (i < j) & (j - i != 1) & ~((i == 0) & (j == n - 1))
     i, j = i[apart], j[apart]
-    hit = _segments_meet(p[i], nxt[i], p[j], nxt[j])
+    hit = segments_meet(p[i], nxt[i], p[j], nxt[j])
     found.append(np.stack([i[hit], j[hit]], axis=1).astype(np.int64))
     out = np.unique(np.concatenate(found), axis=0)
     return out[:limit] if limit is not None else out

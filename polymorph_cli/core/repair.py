@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..types import FloatArray, IntArray
+from ..types import BoolArray, FloatArray, IntArray
 from . import geometry
 from .evolution import implicit_step
 
@@ -76,12 +76,49 @@ def _radius(strength: float) -> float:
     return 4.0 + 3.0 * np.sqrt(strength)
 
 
-def _fold_sites(frame: FloatArray, among: IntArray | None = None) -> IntArray:
-    """Vertices at the ends of crossing edges (of those crossings with an edge `among`)."""
-    pairs = geometry.crossing_edges(frame, among=among)
+def _fold_sites(frame: FloatArray) -> IntArray:
+    """Vertices at the ends of crossing edges."""
+    return _ends(geometry.crossing_edges(frame), len(frame))
+
+
+def _ends(pairs: IntArray, m: int) -> IntArray:
     if len(pairs) == 0:
         return np.zeros(0, dtype=np.int64)
-    return np.unique(np.concatenate([pairs.ravel(), pairs.ravel() + 1]) % len(frame))
+    return np.unique(np.concatenate([pairs.ravel(), pairs.ravel() + 1]) % m)
+
+
+class _Crossings:
+    """Crossings of repaired versions of one frame: the frame's own edges go into one STRtree
+    once; each repair tests only the edges it moved, against the unmoved edges in that tree
+    and against each other."""
+
+    def __init__(self, frame: FloatArray) -> None:
+        import shapely
+
+        self.frame = frame
+        self.tree = shapely.STRtree(shapely.linestrings(np.stack([frame, np.roll(frame, -1, axis=0)], axis=1)))
+
+    def sites(self, repaired: FloatArray, moved_vertex: BoolArray) -> IntArray:
+        """Fold vertices of `repaired`, which equals the frame except at `moved_vertex`."""
+        import shapely
+
+        m = len(repaired)
+        nxt = np.roll(repaired, -1, axis=0)
+        moved = np.flatnonzero(moved_vertex | np.roll(moved_vertex, -1))  # edges with a moved end
+        if len(moved) == 0:
+            return np.zeros(0, dtype=np.int64)
+        mine = shapely.linestrings(np.stack([repaired[moved], nxt[moved]], axis=1))
+        k, j = self.tree.query(mine)  # against the frame's edges: valid where j did not move
+        still = ~np.isin(j, moved)
+        i, j = moved[k[still]], j[still]
+        k2, l2 = shapely.STRtree(mine).query(mine)
+        i, j = np.concatenate([i, moved[k2]]), np.concatenate([j, moved[l2]])
+        i, j = np.minimum(i, j), np.maximum(i, j)
+        apart = (i < j) & (j - i != 1) & ~((i == 0) & (j == m - 1))
+        i, j = i[apart], j[apart]
+        hit = geometry.segments_meet(repaired[i], nxt[i], repaired[j], nxt[j])
+        pairs = np.concatenate([np.stack([i[hit], j[hit]], axis=1), geometry.fold_backs(repaired)])
+        return _ends(pairs, m)
 
 
 def smooth(frame: FloatArray, amount: FloatArray) -> FloatArray:
@@ -144,6 +181,7 @@ def _ladder(frame: FloatArray) -> tuple[FloatArray, FloatArray, IntArray, bool]:
         sites = np.arange(m)
     first, length = _clusters(sites, m)
     strength = np.full(len(first), FIRST_STRENGTH)
+    crossings = _Crossings(frame)
     top = FIRST_STRENGTH * GROWTH ** (RUNGS - 1)
     amount = np.zeros(m)
     repaired = frame
@@ -153,8 +191,7 @@ def _ladder(frame: FloatArray) -> tuple[FloatArray, FloatArray, IntArray, bool]:
         if geometry.is_simple(repaired):
             return repaired, amount, sites, True
         # Edges nothing moved cross only where they crossed before, inside some reach.
-        moved = np.flatnonzero((amount > 0) | (np.roll(amount, -1) > 0))
-        left = _fold_sites(repaired, moved)
+        left = crossings.sites(repaired, np.any(repaired != frame, axis=1))
         if len(left) == 0:
             left = np.arange(m)
         reach = _distance_to_runs(left, first, length, m) <= np.array([_radius(x) for x in strength])
