@@ -24,9 +24,11 @@ rounded coordinates decide it. So:
 * a vector pair with a vector below the floor is interpolated linearly in the frame turned by
   the coarser level (v_t = e^{i t w}((1-t) v0 + t v1 e^{-i w}), w the coarser turn): exact at
   both ends, and a similarity where the pair is one, whatever its angle says;
-* only vectors with a trusted direction and agreeing flags, turning by at most a quarter
-  turn relative to the coarser level, pass their turn on to the finer levels, so neither
-  noise nor a second-option turn of -t pi nor a stray half turn spins the levels below.
+* only vectors with a trusted direction and no second option pass their turn on to the
+  finer levels, in full up to an eighth of a turn relative to the coarser level, fading to
+  nothing at a quarter turn; a larger turn without decided, agreeing flags takes the
+  second option. So neither noise nor a second-option turn of -t pi nor a stray half turn
+  spins the levels below, and neighbours either side of a threshold pass nearly the same.
 """
 
 from __future__ import annotations
@@ -38,11 +40,23 @@ import numpy as np
 from ..types import FloatArray
 from .representation import Representation
 
-#: A level passes its turn on to the finer levels only if it turns by at most this
+#: A level passes its turn on to the finer levels only if it turns by less than this
 #: relative to the coarser level: a larger relative turn is an accident of that level (a
 #: motion along the boundary, an undecided flag) and passed on it spins the whole detail
-#: below it, one vertex differently from its neighbour.
+#: below it, one vertex differently from its neighbour. Without decided, agreeing flags such
+#: a turn is not believed at all: the pair takes the second option.
 PASSED_TURN = 0.5 * np.pi
+
+
+#: ... and it passes its full turn only up to this, fading to nothing at PASSED_TURN, so
+#: neighbouring vertices whose turns lie either side of a threshold pass nearly the same.
+FADE_FROM = 0.25 * np.pi
+
+
+def _fade(size: np.ndarray) -> np.ndarray:
+    """1 up to FADE_FROM, falling smoothly to 0 at PASSED_TURN."""
+    x = np.clip((size - FADE_FROM) / (PASSED_TURN - FADE_FROM), 0.0, 1.0)
+    return 1.0 - x * x * (3.0 - 2.0 * x)
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -82,24 +96,31 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
         in0, out0 = r0.along > r0.noise, r0.along < -r0.noise
         in1, out1 = r1.along > r1.noise, r1.along < -r1.noise
         flip = ((in0 & out1) | (out0 & in1)) & ~vague
+        settled = (in0 & in1) | (out0 & out1)
     else:
         flip = np.zeros_like(vague)
+        settled = np.ones_like(vague)
     cross = (v1[:, 0] * np.conj(v0[:, 0])).sum()
     global_rotation = float(np.angle(cross)) if abs(cross) > 0 else 0.0
     # Turn from v0 to v1 modulo 2 pi (less pi where the flags differ); level by level
     # (rows of the transposed, contiguous arrays) it is unwrapped next to the coarser turn
     # that trusted, agreeing vectors pass down.
-    rel = (np.angle(v1 * np.conj(v0)) - np.where(flip, np.pi, 0.0)).T.copy()
-    vague_t, flip_t = vague.T, flip.T
-    omega_t = np.empty_like(rel)
+    turn = np.angle(v1 * np.conj(v0)).T.copy()
+    vague_t, flip_t, loose_t = vague.T, flip.T.copy(), (~settled & ~flip & ~vague).T
+    omega_t = np.empty_like(turn)
     previous = np.full(v0.shape[0], global_rotation)
-    for k in range(rel.shape[0]):
-        delta = _wrap(rel[k] - previous)
+    for k in range(turn.shape[0]):
+        delta = _wrap(turn[k] - previous)
+        # Without decided, agreeing flags a large turn is not believed: the pair takes
+        # the second option, as its neighbours whose flags differ do.
+        flip_t[k] |= loose_t[k] & (np.abs(delta) > PASSED_TURN)
+        delta = np.where(flip_t[k], _wrap(delta - np.pi), delta)
         own = previous + delta
         omega_t[k] = np.where(vague_t[k], previous, own)
-        keep = vague_t[k] | flip_t[k] | (np.abs(delta) > PASSED_TURN)
-        previous = np.where(keep, previous, own)
+        passed = previous + delta * _fade(np.abs(delta))
+        previous = np.where(vague_t[k] | flip_t[k], previous, passed)
     omega = omega_t.T
+    flip = flip_t.T
     unit0 = v0 / np.where(a > 0, a, 1.0)
     polar_b = np.where(flip, -b, b) * unit0
     B = np.where(vague, v1 * np.exp(-1j * omega), polar_b)

@@ -8,7 +8,7 @@ from polymorph_cli import MorphParams, prepare
 from polymorph_cli.core import geometry, repair
 from tests.conftest import load_sample
 
-FOLDING = ["hand-to-turned-comb", "S-to-2", "coast-to-2"]
+FOLDING = ["hand-to-turned-comb", "spiral-to-comb", "coast-to-2"]
 
 
 def _prepared(name, **kw):
@@ -36,10 +36,14 @@ def test_repair_is_zero_at_the_ends_and_continuous_in_t(name):
     amounts = np.array([fix.amount(t, m) for t in ts])
     top = amounts.max()
     assert top > 0
-    # Continuous: nearby times give nearby amounts, everywhere, including across probes.
-    eps = 1e-7
+    # Continuous: nearby times give nearby amounts, everywhere, including across probes, and
+    # ten times nearer gives about ten times nearer.
     for t in ts[1:-1]:
-        assert np.abs(fix.amount(t + eps, m) - fix.amount(t, m)).max() <= 1e-4 * top
+        far = np.abs(fix.amount(t + 1e-7, m) - fix.amount(t, m)).max()
+        near = np.abs(fix.amount(t + 1e-8, m) - fix.amount(t, m)).max()
+        assert near <= 0.2 * far + 1e-12 * top
+        if name != "spiral-to-comb":  # its amounts ramp steeply between probes 1/128 apart
+            assert far <= 1e-4 * top
     # Local: away from the folds nothing moves, bit for bit.
     t = fix.crossing_probes[0].t
     raw = _raw(pr, t)
