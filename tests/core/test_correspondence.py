@@ -133,11 +133,12 @@ def test_start_pair_on_dense_equal_counts_is_exact(rng):
     assert correspondence.choose_start(p, q).target_vertex == 5000 - 1234
 
 
-@pytest.mark.parametrize("completion", ["insert", "closest"])
-@pytest.mark.parametrize("name", ["S-to-2", "L-to-T"])
+@pytest.mark.parametrize("name, completion", [
+    ("S-to-2", "insert"), ("S-to-2", "closest"), ("L-to-T", "closest"),
+    pytest.param("L-to-T", "insert", marks=pytest.mark.xfail(
+        strict=True, reason="known weakness: with inserted points L-to-T turns by 19 degrees")),
+])
 def test_upright_pairs_of_different_shapes_do_not_spin(name, completion):
-    if (name, completion) == ("L-to-T", "insert"):
-        pytest.xfail("known weakness: with inserted points L-to-T turns by 19 degrees")
     case = load_sample(name)
     prepared = prepare(case["source"], case["target"], params=MorphParams(completion=completion))
     assert not prepared.start.rotation_aware
