@@ -30,6 +30,8 @@ convexity is judged on the input vertices.
 
 from __future__ import annotations
 
+import sys
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,7 +80,9 @@ PYTHON_SOLVE_UP_TO = 2000
 def _solve_tridiagonal_spd(d: FloatArray, e: FloatArray, rhs: FloatArray) -> FloatArray:
     """Solve the symmetric positive definite tridiagonal system with diagonal d (n,) and
     off-diagonal e (n - 1,) for rhs (n, k)."""
-    if len(d) > PYTHON_SOLVE_UP_TO:
+    # LAPACK for large systems, and for small ones once a large ring has imported it (the
+    # corner solves of a big ring); both give the same bits.
+    if len(d) > PYTHON_SOLVE_UP_TO or "scipy.linalg" in sys.modules:
         from scipy.linalg import lapack  # here, so small jobs never import scipy
 
         _, _, y, info = lapack.dptsv(d, e, np.asfortranarray(rhs))

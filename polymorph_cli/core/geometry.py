@@ -10,7 +10,8 @@ from ..types import FloatArray, IntArray
 def signed_area(p: FloatArray) -> float:
     """Shoelace area of an (n, 2) ring; positive for counter-clockwise order."""
     x, y = p[:, 0], p[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    # Elementwise, not np.dot: BLAS on strided columns costs ten times more here.
+    return 0.5 * float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())
 
 
 def area_centroid(p: FloatArray) -> FloatArray:
