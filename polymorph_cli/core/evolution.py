@@ -31,7 +31,6 @@ convexity is judged on the input vertices.
 from __future__ import annotations
 
 import sys
-
 from dataclasses import dataclass
 
 import numpy as np
