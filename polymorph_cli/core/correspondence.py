@@ -179,6 +179,14 @@ def _inserted(u: FloatArray, w: FloatArray) -> tuple[IntArray, IntArray, FloatAr
     real_q = np.concatenate([anchor_q, np.full(len(free_p), -1), free_q])
     order = np.lexsort((sq, sp))
     sp, sq, real_p, real_q = sp[order], sq[order], real_p[order], real_q[order]
+    # A free vertex of each side that the anchors map exactly onto each other: one pair.
+    same = np.flatnonzero((sp[1:] == sp[:-1]) & (sq[1:] == sq[:-1]))
+    if len(same):
+        real_p[same] = np.maximum(real_p[same], real_p[same + 1])
+        real_q[same] = np.maximum(real_q[same], real_q[same + 1])
+        keep = np.ones(len(sp), dtype=bool)
+        keep[same + 1] = False
+        sp, sq, real_p, real_q = sp[keep], sq[keep], real_p[keep], real_q[keep]
     ep, fp = _on_edges(u, sp, real_p)
     eq, fq = _on_edges(w, sq, real_q)
     return ep, eq, fp, fq

@@ -20,7 +20,8 @@ representation's noise floor (`Representation.noise`) carries no trustworthy dir
 rounded coordinates decide it. So:
 
 * a flag is decided only where the in/out component clears the floor; the second option is
-  taken only where both flags are decided and differ;
+  taken where both flags are decided and differ (and for a large turn without decided,
+  agreeing flags, below);
 * a vector pair with a vector below the floor is interpolated linearly in the frame turned by
   the coarser level (v_t = e^{i t w}((1-t) v0 + t v1 e^{-i w}), w the coarser turn): exact at
   both ends, and a similarity where the pair is one, whatever its angle says;

@@ -50,18 +50,20 @@ class Ring:
         inside = fraction > 0
         if not inside.any():
             return start
-        a = self.input_index[vertex[inside]]
-        b = self.input_index[(vertex[inside] + 1) % self.n]
-        lam = fraction[inside]
-        # The input edge ends at the later of the two in input order; repeated vertices
-        # before it have zero-length edges, so the point lies on the edge into it.
+        # Where each vertex's run of input copies begins, going round the input: vertex 0's
+        # at its trailing copies if the input repeats it at the end, else one past the end.
+        others = self.input_index[1:]
+        trailing = np.flatnonzero((self.from_input == 0) & (np.arange(n_input) > (others.max() if len(others) else 0)))
+        begins = self.input_index.copy()
+        begins[0] = trailing[0] if len(trailing) else n_input
+        v, lam = vertex[inside], fraction[inside]
+        # The input edge ends where the later of the two runs (in input order) begins.
         if self.reversed:
-            pos = (a - 1) % n_input + (1.0 - lam)
+            pos = (begins[v] - 1) % n_input + (1.0 - lam)
         else:
-            pos = (b - 1) % n_input + lam
+            pos = (begins[(v + 1) % self.n] - 1) % n_input + lam
         start[inside] = pos
         return start
-
 
 def make_ring(vertices: object, name: str = "polygon") -> Ring:
     """Validate an (n, 2) vertex list and orient it counter-clockwise.

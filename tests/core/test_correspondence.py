@@ -143,3 +143,13 @@ def test_upright_pairs_of_different_shapes_do_not_spin(name, completion):
     prepared = prepare(case["source"], case["target"], params=MorphParams(completion=completion))
     assert not prepared.start.rotation_aware
     assert abs(np.degrees(prepared.global_rotation)) < 10.0
+
+
+def test_free_vertices_mapped_onto_each_other_become_one_pair():
+    # Neither is the other's closest, yet the anchors map them exactly onto each other.
+    u = np.array([0, 3, 5, 9, 13, 16]) / 16
+    w = np.array([0, 1, 2, 4, 5, 7, 8]) / 8
+    ep, eq, fp, fq = correspondence._inserted(u, w)
+    pos = np.stack([ep + fp, eq + fq], axis=1)
+    assert len(np.unique(pos, axis=0)) == len(pos)
+    assert np.all(np.diff(ep + fp) > 0) and np.all(np.diff(eq + fq) > 0)

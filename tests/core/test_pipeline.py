@@ -217,3 +217,20 @@ def test_noisy_similar_pair_flags_agree():
 
     assert not (disagree(r0.noise, r1.noise) & trusted).any()
     assert disagree(0.0, 0.0).any()  # the paper's flags, decided by rounding
+
+
+@pytest.mark.parametrize("source", [
+    [[0, 0], [2, 0], [2, 2], [0, 2], [0, 0], [0, 0]],  # two trailing copies of vertex 0
+    [[0, 0], [0, 2], [2, 2], [2, 0], [0, 0], [0, 0]],  # the same, clockwise
+])
+def test_inserted_points_lie_on_real_input_edges(source):
+    target = [[0, 0], [1, 0], [2, 0], [2, 1], [2, 2], [1, 2], [0, 2], [0, 1]]
+    prepared = prepare(source, target)
+    inserted = prepared.source_index != np.floor(prepared.source_index)
+    assert inserted.any()
+    src = np.asarray(source, float)
+    # Never on the zero-length edge between two copies of a vertex: the ends move on.
+    base = np.floor(prepared.source_index[inserted]).astype(int)
+    assert np.all(np.abs(src[(base + 1) % len(src)] - src[base]).sum(axis=1) > 0)
+    diag = diameter_bound(src)
+    assert np.abs(prepared.frame(1e-9) - prepared.frame(0.0)).max() <= 1e-6 * diag
