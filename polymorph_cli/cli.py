@@ -581,8 +581,9 @@ def _report(prepared: Prepared, prep_s: float, frames_s: float) -> None:
     ]
     if prepared.params.corrections[1]:
         fix = prepared.repair
-        lines.append(f"fold repair: {len(fix.crossing_probes)} of {len(fix.times) - 2} probe frames fold; "
-                     f"{fix.fallbacks} frames needed a repair of their own, {fix.unresolved} probes unresolved")
+        lines.append(f"fold repair: probe frames folding {len(fix.crossing_probes)} of {len(fix.times) - 2}; "
+                     f"frames repaired on their own (last resort) {fix.fallbacks}; "
+                     f"probes left unresolved {fix.unresolved}")
     for line in lines:
         click.echo(line, err=True)
 
