@@ -323,8 +323,11 @@ def _refine_equal_counts(
     zp, zq = _as_complex(p), _as_complex(q)
     shifts = (j0 + np.arange(-window, window + 1)) % n
     shifts = np.unique(shifts)
-    idx = (shifts[:, None] + np.arange(n)[None, :]) % n
-    corr = (zq[idx] * np.conj(zp)[None, :]).sum(axis=1)
+    if len(shifts) * n <= 4_000_000:
+        idx = (shifts[:, None] + np.arange(n)[None, :]) % n
+        corr = (zq[idx] * np.conj(zp)[None, :]).sum(axis=1)
+    else:  # every shift by FFT: the direct sums would need len(shifts) * n memory
+        corr = np.fft.ifft(np.fft.fft(zq) * np.conj(np.fft.fft(zp)))[shifts]
     score = np.abs(corr) if rotation_aware else corr.real
     angle = np.angle(corr) if rotation_aware else np.zeros(len(shifts))
     return int(shifts[_pick(score, angle)])

@@ -153,3 +153,11 @@ def test_free_vertices_mapped_onto_each_other_become_one_pair():
     pos = np.stack([ep + fp, eq + fq], axis=1)
     assert len(np.unique(pos, axis=0)) == len(pos)
     assert np.all(np.diff(ep + fp) > 0) and np.all(np.diff(eq + fq) > 0)
+
+
+def test_equal_counts_refinement_of_a_large_ring_finds_the_shift(rng):
+    # 40,000 vertices: the shifts near the estimate are tested by FFT, not by direct sums
+    # that would need shifts x n memory.
+    p = star_polygon(rng, 40000, spread=0.3)
+    q = similarity(np.roll(p, 1234, axis=0), 135.0, 1.3)
+    assert correspondence._refine_equal_counts(p, q, 1234 + 30, True, window=80) == 1234
