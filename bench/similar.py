@@ -10,20 +10,17 @@ decimals; 21 frames of the default method and of the paper's plain method.
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from polymorph_cli import MorphParams, prepare
 from polymorph_cli.core.metrics import score
 
-
-def outline(n: int, seed: int = 3) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
-    k = np.arange(2, 80)
-    r = 1 + (0.3 * k[:, None] ** -1.1 * np.cos(k[:, None] * a + rng.uniform(0, 6.3, (len(k), 1)))).sum(0)
-    return 200 * np.stack([r * np.cos(a), r * np.sin(a)], axis=1) + [300, 200]
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "samples"))
+from make_samples import detailed_outline as outline  # noqa: E402  (the sample's shape)
 
 
 def turned(p: np.ndarray, degrees: float, scale: float) -> np.ndarray:

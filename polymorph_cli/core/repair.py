@@ -53,12 +53,11 @@ FLOOR = FIRST_STRENGTH / GROWTH**2  # log-strength blending is linear below this
 
 @dataclass(frozen=True)
 class Need:
-    """At probe time `t`, the per-vertex strengths `amount` (M,) found around the fold
-    vertices `sites`; `strength` is the largest."""
+    """At probe time `t`, the per-vertex strengths `amount` (M,) found around its folds;
+    `strength` is the largest."""
 
     t: float
     amount: FloatArray
-    sites: IntArray
 
     @property
     def strength(self) -> float:
@@ -95,7 +94,6 @@ class _Crossings:
     def __init__(self, frame: FloatArray) -> None:
         import shapely
 
-        self.frame = frame
         self.tree = shapely.STRtree(shapely.linestrings(np.stack([frame, np.roll(frame, -1, axis=0)], axis=1)))
 
     def sites(self, repaired: FloatArray, moved_vertex: BoolArray) -> IntArray:
@@ -170,9 +168,9 @@ def _run_masks(m: int, first: IntArray, length: IntArray, strength: FloatArray) 
     return amount
 
 
-def _ladder(frame: FloatArray) -> tuple[FloatArray, FloatArray, IntArray, bool]:
+def _ladder(frame: FloatArray) -> tuple[FloatArray, FloatArray, bool]:
     """The least repair found that makes `frame` simple: (repaired frame, per-vertex
-    amounts, fold vertices, success). Each run of fold vertices climbs its own ladder, and
+    amounts, success). Each run of fold vertices climbs its own ladder, and
     only while crossings remain within its reach, so an easy fold is not smoothed as hard as
     the hardest one."""
     m = len(frame)
@@ -189,7 +187,7 @@ def _ladder(frame: FloatArray) -> tuple[FloatArray, FloatArray, IntArray, bool]:
         amount = _run_masks(m, first, length, strength)
         repaired = smooth(frame, amount)
         if geometry.is_simple(repaired):
-            return repaired, amount, sites, True
+            return repaired, amount, True
         # Edges nothing moved cross only where they crossed before, inside some reach.
         left = crossings.sites(repaired, np.any(repaired != frame, axis=1))
         if len(left) == 0:
@@ -202,10 +200,9 @@ def _ladder(frame: FloatArray) -> tuple[FloatArray, FloatArray, IntArray, bool]:
             f2, n2 = _clusters(fresh, m)
             first, length = np.concatenate([first, f2]), np.concatenate([length, n2])
             strength = np.concatenate([strength, np.full(len(f2), FIRST_STRENGTH)])
-            sites = np.union1d(sites, fresh)
         elif not climb.any():
             break
-    return repaired, amount, sites, False
+    return repaired, amount, False
 
 
 def _smoothstep(x: float) -> float:
@@ -226,7 +223,6 @@ class FoldRepair:
     """
 
     def __init__(self, raw: Callable[[FloatArray], Iterable[FloatArray]]) -> None:
-        self._raw = raw
         self.unresolved = 0  # probes no rung could untangle
         self.fallbacks = 0  # frames that needed a repair of their own
         grid = np.arange(1, PROBES) / PROBES
@@ -268,10 +264,10 @@ class FoldRepair:
     def _need(self, t: float, frame: FloatArray) -> Need | None:
         if geometry.is_simple(frame):
             return None
-        _, amount, sites, resolved = _ladder(frame)
+        _, amount, resolved = _ladder(frame)
         if not resolved:
             self.unresolved += 1
-        return Need(float(t), SAFETY * amount, sites)
+        return Need(float(t), SAFETY * amount)
 
     @property
     def crossing_probes(self) -> list[Need]:
