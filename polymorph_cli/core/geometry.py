@@ -2,9 +2,65 @@
 
 from __future__ import annotations
 
+import functools
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..types import FloatArray, IntArray
+
+
+@dataclass(frozen=True, eq=False)
+class Layout:
+    """Several rings stored one after another in one (N, 2) array: a shape's frame.
+
+    sizes : vertices of each ring, in storage order.
+    parents : for each ring, the ring it is a hole of, or its own index for an outer ring.
+    """
+
+    sizes: tuple[int, ...]
+    parents: tuple[int, ...]
+
+    @classmethod
+    def single(cls, n: int) -> Layout:
+        return cls((n,), (0,))
+
+    @property
+    def total(self) -> int:
+        return int(sum(self.sizes))
+
+    @functools.cached_property
+    def starts(self) -> IntArray:
+        return np.concatenate([[0], np.cumsum(self.sizes)[:-1]]).astype(np.int64)
+
+    @functools.cached_property
+    def ring_of(self) -> IntArray:
+        """(N,) ring of each vertex."""
+        return np.repeat(np.arange(len(self.sizes)), self.sizes)
+
+    @functools.cached_property
+    def succ(self) -> IntArray:
+        """(N,) the next vertex round each vertex's ring."""
+        idx = np.arange(self.total) + 1
+        ends = self.starts + np.asarray(self.sizes) - 1
+        idx[ends] = self.starts
+        return idx
+
+    @functools.cached_property
+    def pred(self) -> IntArray:
+        """(N,) the previous vertex round each vertex's ring."""
+        out = np.empty(self.total, dtype=np.int64)
+        out[self.succ] = np.arange(self.total)
+        return out
+
+    def ring(self, p: FloatArray, r: int) -> FloatArray:
+        start = int(self.starts[r])
+        return p[start:start + self.sizes[r]]
+
+    def is_hole_of(self, hole: IntArray, outer: IntArray) -> np.ndarray:
+        """Elementwise: is ring `hole` a hole of ring `outer`?"""
+        parents = np.asarray(self.parents)
+        return (parents[hole] == outer) & (hole != outer)
 
 
 def signed_area(p: FloatArray) -> float:
@@ -136,35 +192,43 @@ def segments_meet(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) ->
     return proper | touch
 
 
-def fold_backs(p: FloatArray) -> IntArray:
+def fold_backs(p: FloatArray, layout: Layout | None = None) -> IntArray:
     """Pairs of neighbouring edges (i - 1, i) that are collinear and point back at each other:
-    they meet beyond their shared vertex."""
-    e_out = np.roll(p, -1, axis=0) - p
-    e_in = p - np.roll(p, 1, axis=0)
+    they meet beyond their shared vertex. Edge i joins vertex i to the next round its ring."""
+    layout = layout or Layout.single(len(p))
+    e_out = p[layout.succ] - p
+    e_in = p - p[layout.pred]
     cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
     dot = (e_in * e_out).sum(axis=1)
     fold = np.flatnonzero((cross == 0) & (dot < 0))
-    prev = (fold - 1) % len(p)
+    prev = layout.pred[fold]
     return np.stack([np.minimum(prev, fold), np.maximum(prev, fold)], axis=1)
 
 
-def crossing_edges(p: FloatArray, limit: int | None = None) -> IntArray:
-    """Pairs (i, j), i < j, of edges of the ring that meet although they are not neighbours,
-    plus neighbouring edges that fold back onto each other. Edge i joins vertex i to i + 1.
+def neighbours(i: IntArray, j: IntArray, layout: Layout) -> np.ndarray:
+    """Elementwise: do edges i and j share a vertex (or are they one edge)?"""
+    return (i == j) | (layout.succ[i] == j) | (layout.succ[j] == i)
+
+
+def crossing_edges(p: FloatArray, limit: int | None = None, layout: Layout | None = None) -> IntArray:
+    """Pairs (i, j), i < j, of edges that meet although they are not neighbours, plus
+    neighbouring edges that fold back onto each other. Edge i joins vertex i to the next
+    round its ring (`layout`: one ring by default); edges of different rings never share a
+    vertex, so any meeting between rings counts.
 
     Candidate pairs come from GEOS's STRtree (bounding boxes, ten times faster than its
     `intersects` predicate), the exact test from orientation signs here.
     """
     import shapely  # GEOS; imported here so commands that never test simplicity start fast
 
-    n = len(p)
-    if n < 3:
+    layout = layout or Layout.single(len(p))
+    if len(p) < 3:
         return np.zeros((0, 2), dtype=np.int64)
-    nxt = np.roll(p, -1, axis=0)
-    found = [fold_backs(p)]
+    nxt = p[layout.succ]
+    found = [fold_backs(p, layout)]
     segments = shapely.linestrings(np.stack([p, nxt], axis=1))
     i, j = shapely.STRtree(segments).query(segments)
-    apart = (i < j) & (j - i != 1) & ~((i == 0) & (j == n - 1))
+    apart = (i < j) & ~neighbours(i, j, layout)
     i, j = i[apart], j[apart]
     hit = segments_meet(p[i], nxt[i], p[j], nxt[j])
     found.append(np.stack([i[hit], j[hit]], axis=1).astype(np.int64))
@@ -172,13 +236,21 @@ def crossing_edges(p: FloatArray, limit: int | None = None) -> IntArray:
     return out[:limit] if limit is not None else out
 
 
-def is_simple(p: FloatArray) -> bool:
-    """Whether the (n, 2) ring has no two edges meeting beyond their shared vertices (GEOS)."""
+def is_simple(p: FloatArray, layout: Layout | None = None) -> bool:
+    """Whether no two edges meet beyond the vertices they share (GEOS): the (n, 2) ring is
+    simple, or, with a `layout` of several rings, every ring is and no two rings meet."""
     import shapely
 
-    if len(p) < 3:
+    if layout is None or len(layout.sizes) == 1:
+        if len(p) < 3:
+            return False
+        return bool(shapely.is_simple(shapely.linearrings(p)))
+    if min(layout.sizes) < 3:
         return False
-    return bool(shapely.is_simple(shapely.linearrings(p)))
+    closed = [np.concatenate([ring, ring[:1]]) for ring in (layout.ring(p, r) for r in range(len(layout.sizes)))]
+    # A MultiLineString is simple when its closed members (which have no boundary) neither
+    # cross themselves nor meet each other at all.
+    return bool(shapely.is_simple(shapely.multilinestrings([shapely.linestrings(c) for c in closed])))
 
 
 def drop_repeats(p: FloatArray, tol: float = 0.0) -> FloatArray:

@@ -65,8 +65,8 @@ class Prepared:
 
     @functools.cached_property
     def repair(self) -> FoldRepair:
-        """The pair's fold repair (probes its raw frames on first use)."""
-        return FoldRepair(self._raw_frames)
+        """The pair's fold repair (probes its uncorrected frames on first use)."""
+        return FoldRepair(self.raw_frames)
 
     def frame(self, t: float) -> FloatArray:
         """(M, 2) intermediate polygon at time t in [0, 1]."""
@@ -74,23 +74,24 @@ class Prepared:
 
     def frames(self, times: Sequence[float] | FloatArray) -> FloatArray:
         """(F, M, 2) intermediate polygons."""
-        times = np.asarray(times, dtype=np.float64).reshape(-1)
-        out = np.empty((len(times), len(self._output_order), 2))
-        for k, frame in enumerate(self.iter_frames(times)):
-            out[k] = frame
-        return out
+        return _stack(self.iter_frames(times), times, len(self._output_order))
 
     def iter_frames(self, times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
         """The frames one by one (for progress reporting); the ends are the input points bit
         for bit."""
-        times = np.asarray(times, dtype=np.float64).reshape(-1)
-        inner = (times > 0.0) & (times < 1.0)
-        raw = iter(self._raw_frames(times[inner]))
-        for t, is_inner in zip(times, inner, strict=True):
-            if is_inner:
-                yield self._finish(next(raw), float(t))
-            else:
-                yield self.ends[0 if t <= 0.0 else 1].copy()
+        untangle = self.params.corrections[1]
+        return _with_ends(self.raw_frames, self.repair if untangle else None, self.ends, times)
+
+    def raw_frames(self, times: FloatArray) -> Iterator[FloatArray]:
+        """The method's frames with the area schedule, before the fold repair (a uniform
+        scaling cannot make a frame cross, and the repair sees what it must fix)."""
+        area = self.params.corrections[0]
+        a0, a1 = self._end_areas
+        sign = 1.0 if a0 > 0 else -1.0
+        for t, frame in zip(times, self._raw_frames(times), strict=True):
+            if area == "linear":
+                frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
+            yield frame
 
     def _raw_frames(self, times: FloatArray) -> Iterator[FloatArray]:
         """The method's frames before the corrections, in output order; evenly spaced times
@@ -108,17 +109,27 @@ class Prepared:
                 polys = (reconstruct(self.interpolator, float(t)) for t in times)
             yield from (poly[self._output_order] for poly in polys)
 
-    def _finish(self, frame: FloatArray, t: float) -> FloatArray:
-        """The corrections: fold repair, then the area schedule (a uniform scaling, which
-        cannot make a frame cross)."""
-        area, untangle = self.params.corrections
-        if untangle:
-            frame = self.repair(frame, t)
-        if area == "linear":
-            a0, a1 = self._end_areas
-            sign = 1.0 if a0 > 0 else -1.0
-            frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
-        return frame
+
+def _stack(frames: Iterator[FloatArray], times: Sequence[float] | FloatArray, n: int) -> FloatArray:
+    out = np.empty((len(np.asarray(times).reshape(-1)), n, 2))
+    for k, frame in enumerate(frames):
+        out[k] = frame
+    return out
+
+
+def _with_ends(raw: Callable[[FloatArray], Iterator[FloatArray]], repair: FoldRepair | None,
+               ends: tuple[FloatArray, FloatArray], times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
+    """Frames at `times`: the ends bit for bit at t <= 0 and t >= 1, the raw frames repaired
+    in between."""
+    times = np.asarray(times, dtype=np.float64).reshape(-1)
+    inner = (times > 0.0) & (times < 1.0)
+    frames = iter(raw(times[inner]))
+    for t, is_inner in zip(times, inner, strict=True):
+        if is_inner:
+            frame = next(frames)
+            yield repair(frame, float(t)) if repair is not None else frame
+        else:
+            yield ends[0 if t <= 0.0 else 1].copy()
 
 
 def _ring_pairs(pairs: object, source: Ring, target: Ring) -> IntArray:

@@ -37,6 +37,7 @@ import numpy as np
 
 from ..types import BoolArray, FloatArray, IntArray
 from . import geometry
+from .geometry import Layout
 from .evolution import implicit_step
 
 PROBES = 16  # probe times k / PROBES
@@ -75,15 +76,23 @@ def _radius(strength: float) -> float:
     return 4.0 + 3.0 * np.sqrt(strength)
 
 
-def _fold_sites(frame: FloatArray) -> IntArray:
-    """Vertices at the ends of crossing edges."""
-    return _ends(geometry.crossing_edges(frame), len(frame))
-
-
-def _ends(pairs: IntArray, m: int) -> IntArray:
+def _ends(pairs: IntArray, layout: Layout) -> IntArray:
+    """The vertices of crossing edge pairs that the repair moves: both edges' ends, except
+    that where a hole meets its own part's outer ring only the hole moves (the flow pulls
+    each ring in on itself, so moving the outer ring would push it into the hole)."""
     if len(pairs) == 0:
         return np.zeros(0, dtype=np.int64)
-    return np.unique(np.concatenate([pairs.ravel(), pairs.ravel() + 1]) % m)
+    i, j = pairs[:, 0], pairs[:, 1]
+    ring_i, ring_j = layout.ring_of[i], layout.ring_of[j]
+    keep_i = ~layout.is_hole_of(ring_j, ring_i)
+    keep_j = ~layout.is_hole_of(ring_i, ring_j)
+    edges = np.concatenate([i[keep_i], j[keep_j]])
+    return np.unique(np.concatenate([edges, layout.succ[edges]]))
+
+
+def _fold_sites(frame: FloatArray, layout: Layout) -> IntArray:
+    """Vertices at the ends of crossing edges."""
+    return _ends(geometry.crossing_edges(frame, layout=layout), layout)
 
 
 class _Crossings:
@@ -91,18 +100,19 @@ class _Crossings:
     once; each repair tests only the edges it moved, against the unmoved edges in that tree
     and against each other."""
 
-    def __init__(self, frame: FloatArray) -> None:
+    def __init__(self, frame: FloatArray, layout: Layout) -> None:
         import shapely
 
-        self.tree = shapely.STRtree(shapely.linestrings(np.stack([frame, np.roll(frame, -1, axis=0)], axis=1)))
+        self.layout = layout
+        self.tree = shapely.STRtree(shapely.linestrings(np.stack([frame, frame[layout.succ]], axis=1)))
 
     def sites(self, repaired: FloatArray, moved_vertex: BoolArray) -> IntArray:
         """Fold vertices of `repaired`, which equals the frame except at `moved_vertex`."""
         import shapely
 
-        m = len(repaired)
-        nxt = np.roll(repaired, -1, axis=0)
-        moved = np.flatnonzero(moved_vertex | np.roll(moved_vertex, -1))  # edges with a moved end
+        layout = self.layout
+        nxt = repaired[layout.succ]
+        moved = np.flatnonzero(moved_vertex | moved_vertex[layout.succ])  # edges with a moved end
         if len(moved) == 0:
             return np.zeros(0, dtype=np.int64)
         mine = shapely.linestrings(np.stack([repaired[moved], nxt[moved]], axis=1))
@@ -112,94 +122,138 @@ class _Crossings:
         k2, l2 = shapely.STRtree(mine).query(mine)
         i, j = np.concatenate([i, moved[k2]]), np.concatenate([j, moved[l2]])
         i, j = np.minimum(i, j), np.maximum(i, j)
-        apart = (i < j) & (j - i != 1) & ~((i == 0) & (j == m - 1))
+        apart = (i < j) & ~geometry.neighbours(i, j, layout)
         i, j = i[apart], j[apart]
         hit = geometry.segments_meet(repaired[i], nxt[i], repaired[j], nxt[j])
-        pairs = np.concatenate([np.stack([i[hit], j[hit]], axis=1), geometry.fold_backs(repaired)])
-        return _ends(pairs, m)
+        pairs = np.concatenate([np.stack([i[hit], j[hit]], axis=1), geometry.fold_backs(repaired, layout)])
+        return _ends(pairs, layout)
 
 
-def smooth(frame: FloatArray, amount: FloatArray) -> FloatArray:
-    """The frame after one masked implicit curvature-flow step: vertex amounts (M,) in
-    squared mean edges; vertices away from every weighted edge are returned bit for bit."""
-    tau_edge = 0.5 * (amount + np.roll(amount, -1))
-    moving = (tau_edge > 0) | (np.roll(tau_edge, 1) > 0)
-    if not moving.any():
-        return frame
-    lengths = geometry.edge_lengths(frame)
-    mean = float(lengths.mean())
-    stepped = implicit_step(frame, tau_edge * mean * mean, np.maximum(lengths, 1e-9 * mean))
-    out = frame.copy()
-    out[moving] = stepped[moving]
+def smooth(frame: FloatArray, amount: FloatArray, layout: Layout | None = None) -> FloatArray:
+    """The frame after one masked implicit curvature-flow step of each ring: vertex amounts
+    (N,) in squared mean edges of their ring; vertices away from every weighted edge are
+    returned bit for bit."""
+    layout = layout or Layout.single(len(frame))
+    out = frame
+    for r in range(len(layout.sizes)):
+        start, stop = int(layout.starts[r]), int(layout.starts[r]) + layout.sizes[r]
+        ring_amount = amount[start:stop]
+        if not ring_amount.any():
+            continue
+        ring = frame[start:stop]
+        tau_edge = 0.5 * (ring_amount + np.roll(ring_amount, -1))
+        moving = (tau_edge > 0) | (np.roll(tau_edge, 1) > 0)
+        lengths = geometry.edge_lengths(ring)
+        mean = float(lengths.mean())
+        if not mean > 0:  # a ring shrunk to a point has nothing to smooth
+            continue
+        stepped = implicit_step(ring, tau_edge * mean * mean, np.maximum(lengths, 1e-9 * mean))
+        if out is frame:
+            out = frame.copy()
+        out[start:stop][moving] = stepped[moving]
     return out
 
 
-def _clusters(sites: IntArray, m: int) -> tuple[IntArray, IntArray]:
-    """Fold vertices as cyclic runs (first vertex, length) with gaps of more than
-    CLUSTER_GAP between them."""
-    sites = np.unique(sites % m)
-    gaps = (np.roll(sites, -1) - sites) % m
-    if len(sites) == 1:
-        gaps = np.array([m])
-    ends = np.flatnonzero(gaps > CLUSTER_GAP)
-    if len(ends) == 0:  # fold vertices all round the ring
-        return np.array([0]), np.array([m])
-    first = sites[(ends + 1) % len(sites)]
-    last = sites[np.roll(ends, -1)]
-    return first, (last - first) % m + 1
+@dataclass(frozen=True)
+class _Runs:
+    """Runs of consecutive fold vertices: ring, first vertex (index within its ring) and
+    length of each."""
+
+    ring: IntArray
+    first: IntArray
+    length: IntArray
+
+    def __len__(self) -> int:
+        return len(self.ring)
+
+    def __add__(self, other: _Runs) -> _Runs:
+        return _Runs(*(np.concatenate([a, b]) for a, b in
+                       zip((self.ring, self.first, self.length), (other.ring, other.first, other.length),
+                           strict=True)))
 
 
-def _distance_to_runs(points: IntArray, first: IntArray, length: IntArray, m: int) -> FloatArray:
-    """(P, C) cyclic distance in vertices from each point to each run (0 inside it)."""
-    offset = (points[:, None] - first[None, :]) % m  # 0 .. m-1 past the run's start
-    after = offset - (length[None, :] - 1)
-    inside = after <= 0
-    return np.where(inside, 0, np.minimum(after, m - offset)).astype(np.float64)
+def _clusters(sites: IntArray, layout: Layout) -> _Runs:
+    """Fold vertices as cyclic runs in their rings with gaps of more than CLUSTER_GAP
+    between them."""
+    sites = np.unique(sites)
+    rings, firsts, lengths = [], [], []
+    for r in np.unique(layout.ring_of[sites]).tolist():
+        m = layout.sizes[r]
+        local = sites[layout.ring_of[sites] == r] - layout.starts[r]
+        gaps = (np.roll(local, -1) - local) % m
+        if len(local) == 1:
+            gaps = np.array([m])
+        ends = np.flatnonzero(gaps > CLUSTER_GAP)
+        if len(ends) == 0:  # fold vertices all round the ring
+            first, length = np.array([0]), np.array([m])
+        else:
+            first = local[(ends + 1) % len(local)]
+            last = local[np.roll(ends, -1)]
+            first, length = first, (last - first) % m + 1
+        rings.append(np.full(len(first), r))
+        firsts.append(first)
+        lengths.append(length)
+    return _Runs(*(np.concatenate(x).astype(np.int64) for x in (rings, firsts, lengths)))
 
 
-def _run_masks(m: int, first: IntArray, length: IntArray, strength: FloatArray) -> FloatArray:
-    """(M,) largest of every run's bump, each over a window of its own reach."""
-    amount = np.zeros(m)
-    for f, n, s in zip(first.tolist(), length.tolist(), strength.tolist(), strict=True):
+def _distance_to_runs(points: IntArray, runs: _Runs, layout: Layout) -> FloatArray:
+    """(P, C) cyclic distance in vertices from each point to each run (0 inside it, inf on
+    another ring)."""
+    sizes = np.asarray(layout.sizes)[runs.ring][None, :]
+    local = (points - layout.starts[layout.ring_of[points]])[:, None]
+    offset = (local - runs.first[None, :]) % sizes  # 0 .. m-1 past the run's start
+    after = offset - (runs.length[None, :] - 1)
+    d = np.where(after <= 0, 0, np.minimum(after, sizes - offset)).astype(np.float64)
+    return np.where(layout.ring_of[points][:, None] == runs.ring[None, :], d, np.inf)
+
+
+def _run_masks(layout: Layout, runs: _Runs, strength: FloatArray) -> FloatArray:
+    """(N,) largest of every run's bump, each over a window of its own reach."""
+    amount = np.zeros(layout.total)
+    for r, f, n, s in zip(runs.ring.tolist(), runs.first.tolist(), runs.length.tolist(), strength.tolist(),
+                          strict=True):
+        m = layout.sizes[r]
         reach = int(np.ceil(_radius(s)))
-        idx = np.arange(f - reach, f + n + reach) % m if n + 2 * reach < m else np.arange(m)
-        d = _distance_to_runs(idx, np.array([f]), np.array([n]), m)[:, 0]
-        np.maximum.at(amount, idx, s * _bump(d / _radius(s)))
+        local = np.arange(f - reach, f + n + reach) % m if n + 2 * reach < m else np.arange(m)
+        offset = (local - f) % m
+        after = offset - (n - 1)
+        d = np.where(after <= 0, 0, np.minimum(after, m - offset)).astype(np.float64)
+        np.maximum.at(amount, local + layout.starts[r], s * _bump(d / _radius(s)))
     return amount
 
 
-def _ladder(frame: FloatArray) -> tuple[FloatArray, FloatArray, bool]:
+def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, bool]:
     """The least repair found that makes `frame` simple: (repaired frame, per-vertex
     amounts, success). Each run of fold vertices climbs its own ladder, and
     only while crossings remain within its reach, so an easy fold is not smoothed as hard as
     the hardest one."""
-    m = len(frame)
-    sites = _fold_sites(frame)
+    n = layout.total
+    sites = _fold_sites(frame, layout)
     if len(sites) == 0:  # GEOS saw a touch our candidate test did not: repair everywhere
-        sites = np.arange(m)
-    first, length = _clusters(sites, m)
-    strength = np.full(len(first), FIRST_STRENGTH)
-    crossings = _Crossings(frame)
+        sites = np.arange(n)
+    runs = _clusters(sites, layout)
+    strength = np.full(len(runs), FIRST_STRENGTH)
+    crossings = _Crossings(frame, layout)
     top = FIRST_STRENGTH * GROWTH ** (RUNGS - 1)
-    amount = np.zeros(m)
+    amount = np.zeros(n)
     repaired = frame
     for _ in range(2 * RUNGS):
-        amount = _run_masks(m, first, length, strength)
-        repaired = smooth(frame, amount)
-        if geometry.is_simple(repaired):
+        amount = _run_masks(layout, runs, strength)
+        repaired = smooth(frame, amount, layout)
+        if geometry.is_simple(repaired, layout):
             return repaired, amount, True
         # Edges nothing moved cross only where they crossed before, inside some reach.
         left = crossings.sites(repaired, np.any(repaired != frame, axis=1))
         if len(left) == 0:
-            left = np.arange(m)
-        reach = _distance_to_runs(left, first, length, m) <= np.array([_radius(x) for x in strength])
+            left = np.arange(n)
+        reach = _distance_to_runs(left, runs, layout) <= np.array([_radius(x) for x in strength])
         climb = reach.any(axis=0) & (strength < top)
         strength[climb] *= GROWTH
         fresh = left[~reach.any(axis=1)]
         if len(fresh):
-            f2, n2 = _clusters(fresh, m)
-            first, length = np.concatenate([first, f2]), np.concatenate([length, n2])
-            strength = np.concatenate([strength, np.full(len(f2), FIRST_STRENGTH)])
+            more = _clusters(fresh, layout)
+            runs = runs + more
+            strength = np.concatenate([strength, np.full(len(more), FIRST_STRENGTH)])
         elif not climb.any():
             break
     return repaired, amount, False
@@ -219,10 +273,12 @@ def _differ(a: Need | None, b: Need | None) -> bool:
 class FoldRepair:
     """Needs found at the probe times of one pair's raw frames, and the repair they imply.
 
-    raw : callable, (F,) times -> iterable of F raw (M, 2) frames.
+    raw : callable, (F,) times -> iterable of F raw (N, 2) frames.
+    layout : the rings of a frame (one ring by default).
     """
 
-    def __init__(self, raw: Callable[[FloatArray], Iterable[FloatArray]]) -> None:
+    def __init__(self, raw: Callable[[FloatArray], Iterable[FloatArray]], layout: Layout | None = None) -> None:
+        self.layout = layout
         self.unresolved = 0  # probes no rung could untangle
         self.fallbacks = 0  # frames that needed a repair of their own
         grid = np.arange(1, PROBES) / PROBES
@@ -247,7 +303,7 @@ class FoldRepair:
             lo, hi, depth = todo.pop()
             mid = 0.5 * (lo + hi)
             frame = next(iter(raw(np.array([mid]))))
-            if not geometry.is_simple(smooth(frame, self.amount(mid, len(frame)))):
+            if not geometry.is_simple(smooth(frame, self.amount(mid, len(frame)), self._layout(frame)), self._layout(frame)):
                 found[mid] = self._need(mid, frame)
                 self._settle(found)
             if depth + 1 < VERIFY:
@@ -261,10 +317,14 @@ class FoldRepair:
         t = self.times.tolist()
         return list(zip(t[:-1], t[1:], self.needs[:-1], self.needs[1:], strict=True))
 
+    def _layout(self, frame: FloatArray) -> Layout:
+        return self.layout or Layout.single(len(frame))
+
     def _need(self, t: float, frame: FloatArray) -> Need | None:
-        if geometry.is_simple(frame):
+        layout = self._layout(frame)
+        if geometry.is_simple(frame, layout):
             return None
-        _, amount, resolved = _ladder(frame)
+        _, amount, resolved = _ladder(frame, layout)
         if not resolved:
             self.unresolved += 1
         return Need(float(t), SAFETY * amount)
@@ -280,7 +340,7 @@ class FoldRepair:
         return np.log1p(need.amount / FLOOR)
 
     def amount(self, t: float, m: int) -> FloatArray:
-        """(M,) strengths at time t: continuous in t, zero at t = 0 and 1 and wherever the
+        """(N,) strengths at time t: continuous in t, zero at t = 0 and 1 and wherever the
         probes either side are simple."""
         k = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2))
         if self.needs[k] is None and self.needs[k + 1] is None:
@@ -294,8 +354,9 @@ class FoldRepair:
         return FLOOR * np.expm1(level)
 
     def __call__(self, frame: FloatArray, t: float) -> FloatArray:
-        repaired = smooth(frame, self.amount(t, len(frame)))
-        if 0.0 < t < 1.0 and not geometry.is_simple(repaired):
+        layout = self._layout(frame)
+        repaired = smooth(frame, self.amount(t, len(frame)), layout)
+        if 0.0 < t < 1.0 and not geometry.is_simple(repaired, layout):
             self.fallbacks += 1
-            repaired = _ladder(repaired)[0]
+            repaired = _ladder(repaired, layout)[0]
         return repaired

@@ -17,7 +17,7 @@ def _prepared(name, **kw):
 
 
 def _raw(prepared, t):
-    return next(iter(prepared._raw_frames(np.array([t]))))
+    return next(iter(prepared.raw_frames(np.array([t]))))
 
 
 def test_smooth_with_no_amount_is_the_identity():

@@ -1,0 +1,178 @@
+"""Which ring of the source becomes which ring of the target.
+
+Parts are matched to parts, and holes to holes inside matched parts, by the assignment of
+least total cost (scipy's `linear_sum_assignment`), as many pairs as the smaller side has.
+Both shapes are first placed in a frame of their own (bounding-box centre at the origin,
+diagonal 1), so a shape and its moved or scaled copy match ring for ring. The cost of
+matching ring a with ring b, both in those frames, is
+
+    |centroid_a - centroid_b| + |sqrt(area_a) - sqrt(area_b)| + (1 - overlap)
+
+with overlap the intersection over union of the two filled rings. A ring without a partner
+grows from, or shrinks to, a point (see core.shape_pipeline).
+
+Pairs given by hand (rings named directly, or bound by a vertex pair) are kept; a hole
+pair binds the parts around the holes too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import CorrespondenceError
+from ..types import FloatArray
+from . import geometry
+from .shape import Shape
+
+FORCED = -1e9  # the cost of a pair given by hand: every assignment of least cost keeps it
+
+
+@dataclass(frozen=True)
+class RingMatch:
+    """A source ring and a target ring (either None: the ring appears or vanishes)."""
+
+    source: int | None
+    target: int | None
+    cost: float | None = None
+
+
+@dataclass(frozen=True)
+class _Frame:
+    centre: FloatArray
+    scale: float
+
+    @classmethod
+    def of(cls, shape: Shape) -> _Frame:
+        pts = np.concatenate(shape.rings)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        return cls(0.5 * (lo + hi), float(np.hypot(*(hi - lo))) or 1.0)
+
+    def __call__(self, p: FloatArray) -> FloatArray:
+        return (p - self.centre) / self.scale
+
+    def back(self, p: FloatArray) -> FloatArray:
+        return p * self.scale + self.centre
+
+
+def _features(shape: Shape, frame: _Frame, rings: Sequence[int]) -> tuple[FloatArray, FloatArray, list]:
+    import shapely
+
+    placed = [frame(shape.rings[r]) for r in rings]
+    centroids = np.array([geometry.area_centroid(p) for p in placed]).reshape(-1, 2)
+    sizes = np.array([np.sqrt(abs(geometry.signed_area(p - p.mean(axis=0)))) for p in placed])
+    polygons = [shapely.make_valid(shapely.Polygon(p)) for p in placed]
+    return centroids, sizes, polygons
+
+
+def ring_costs(source: Shape, target: Shape, src: Sequence[int], tgt: Sequence[int]) -> FloatArray:
+    """(len(src), len(tgt)) matching costs (see the module docstring)."""
+    import shapely
+
+    c_a, s_a, poly_a = _features(source, _Frame.of(source), src)
+    c_b, s_b, poly_b = _features(target, _Frame.of(target), tgt)
+    cost = np.hypot(*(c_a[:, None, :] - c_b[None, :, :]).transpose(2, 0, 1)) + np.abs(s_a[:, None] - s_b[None, :])
+    overlap = np.zeros_like(cost)
+    if len(poly_a) and len(poly_b):
+        # Only pairs whose boxes meet can overlap.
+        i, j = shapely.STRtree(poly_b).query(poly_a)
+        if len(i):
+            a, b = np.asarray(poly_a)[i], np.asarray(poly_b)[j]
+            union = shapely.area(shapely.union(a, b))
+            overlap[i, j] = np.where(union > 0, shapely.area(shapely.intersection(a, b)) / np.where(union > 0, union, 1), 0)
+    return cost + (1.0 - overlap)
+
+
+def _assign(cost: FloatArray) -> list[tuple[int, int]]:
+    from scipy.optimize import linear_sum_assignment
+
+    if cost.size == 0:
+        return []
+    rows, cols = linear_sum_assignment(cost)
+    return sorted(zip(rows.tolist(), cols.tolist(), strict=True))
+
+
+def match(source: Shape, target: Shape, forced: Sequence[tuple[int, int]] = ()) -> list[RingMatch]:
+    """Every ring of both shapes in one RingMatch: parts first, then holes part by part, in
+    source order, then rings that appear, in target order.
+
+    forced : (source ring, target ring) pairs given by hand.
+    """
+    forced = _check_forced(source, target, forced)
+    forced_parts = {(source.outer_of(a), target.outer_of(b)) for a, b in forced}
+    for a, b in forced_parts:
+        clash = [(x, y) for x, y in forced_parts if (x == a) != (y == b)]
+        if clash:
+            raise CorrespondenceError(
+                f"the given pairs bind source {source.describe_ring(a)} to target {target.describe_ring(b)}"
+                f" and source {source.describe_ring(clash[0][0])} to target {target.describe_ring(clash[0][1])}:"
+                " a part can match one part only")
+    outers_a = [r for r in range(len(source.rings)) if not source.hole[r]]
+    outers_b = [r for r in range(len(target.rings)) if not target.hole[r]]
+    matches: list[RingMatch] = []
+    part_pairs = _matched(source, target, outers_a, outers_b, forced_parts)
+    for a, b, c in part_pairs:
+        matches.append(RingMatch(a, b, c))
+    for a, b, _ in part_pairs:
+        holes_a, holes_b = source.holes_of(a), target.holes_of(b)
+        hole_forced = {(x, y) for x, y in forced if x in holes_a or y in holes_b}
+        for x, y in hole_forced:
+            if x not in holes_a or y not in holes_b:
+                raise CorrespondenceError(
+                    f"the given pairs bind source {source.describe_ring(x)} to target {target.describe_ring(y)},"
+                    " which are not holes of matched parts")
+        for x, y, c in _matched(source, target, holes_a, holes_b, hole_forced):
+            matches.append(RingMatch(x, y, c))
+        matches += [RingMatch(x, None) for x in holes_a if x not in {m.source for m in matches}]
+        matches += [RingMatch(None, y) for y in holes_b if y not in {m.target for m in matches}]
+    seen_a = {m.source for m in matches}
+    seen_b = {m.target for m in matches}
+    for r in range(len(source.rings)):  # parts without a partner, with their holes
+        if r not in seen_a:
+            matches.append(RingMatch(r, None))
+    for r in range(len(target.rings)):
+        if r not in seen_b:
+            matches.append(RingMatch(None, r))
+    return matches
+
+
+def _matched(source: Shape, target: Shape, rings_a: list[int], rings_b: list[int],
+             forced: set[tuple[int, int]]) -> list[tuple[int, int, float]]:
+    """(source ring, target ring, cost) of the least-cost assignment between two ring lists."""
+    if not rings_a or not rings_b:
+        return []
+    cost = ring_costs(source, target, rings_a, rings_b)
+    biased = cost.copy()
+    for a, b in forced:
+        if a in rings_a and b in rings_b:
+            biased[rings_a.index(a), rings_b.index(b)] = FORCED
+    return [(rings_a[i], rings_b[j], float(cost[i, j])) for i, j in _assign(biased)]
+
+
+def _check_forced(source: Shape, target: Shape, forced: Sequence[tuple[int, int]]) -> list[tuple[int, int]]:
+    out: list[tuple[int, int]] = []
+    for a, b in forced:
+        for r, shape, what in ((a, source, "source"), (b, target, "target")):
+            if not 0 <= r < len(shape.rings):
+                raise CorrespondenceError(f"{what} ring {r} does not exist ({what} has {len(shape.rings)} rings)")
+        if source.hole[a] != target.hole[b]:
+            raise CorrespondenceError(
+                f"source {source.describe_ring(a)} and target {target.describe_ring(b)}: a hole can only"
+                " match a hole, and an outer ring an outer ring")
+        for other_a, other_b in out:
+            if (other_a == a) != (other_b == b):
+                raise CorrespondenceError(
+                    f"source ring {a} and target ring {b}: each ring can be paired with one ring only"
+                    f" (also paired: {other_a} with {other_b})")
+        if (a, b) not in out:
+            out.append((a, b))
+    return out
+
+
+def vanishing_point(source: Shape, target: Shape, point: FloatArray, forward: bool) -> FloatArray:
+    """Where a point of one shape sits in the other, through both shapes' frames: the place
+    a ring without a partner grows from or shrinks to."""
+    fa, fb = _Frame.of(source), _Frame.of(target)
+    return fb.back(fa(point)) if forward else fa.back(fb(point))

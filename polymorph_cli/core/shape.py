@@ -1,0 +1,255 @@
+"""Shapes of several rings: parts, each an outer ring with holes, as icon, font and map files
+hold them, and their normalisation to a valid set of parts.
+
+A shape's rings are stored part by part, each part's outer ring first and then its holes.
+Vertices are numbered through the rings in that order (`Shape.locate`), so vertex pairs
+can name any ring; a single ring is the one-part shape.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import PolygonError
+from ..types import FloatArray, IntArray
+from . import geometry
+from .geometry import Layout
+from .ring import make_ring
+
+FILL_RULES = ("nonzero", "evenodd")
+#: Consecutive points of a drawn area closer than this (relative to the shape's bounding
+#: box diagonal) are one point: files write closing points a rounding step from the first.
+MERGE_RELATIVE = 1e-4
+#: ... but never more than this fraction of the ring's median edge (a fine ring keeps its
+#: vertices).
+MERGE_EDGE = 0.05
+
+
+@dataclass(frozen=True)
+class Shape:
+    """Rings (each (n, 2), as given: either orientation, a closing repeat allowed), the part
+    each belongs to and whether it is a hole; `notes` says what normalisation did."""
+
+    rings: tuple[FloatArray, ...]
+    part: tuple[int, ...]
+    hole: tuple[bool, ...]
+    notes: tuple[str, ...] = field(default=(), compare=False)
+
+    @property
+    def parts(self) -> int:
+        return max(self.part) + 1
+
+    @functools.cached_property
+    def offsets(self) -> IntArray:
+        """First vertex number of each ring."""
+        return np.concatenate([[0], np.cumsum([len(r) for r in self.rings])]).astype(np.int64)
+
+    @property
+    def vertex_count(self) -> int:
+        return int(self.offsets[-1])
+
+    def locate(self, vertex: int) -> tuple[int, int]:
+        """(ring, index in that ring) of vertex number `vertex`."""
+        ring = int(np.searchsorted(self.offsets, vertex, side="right") - 1)
+        return ring, int(vertex - self.offsets[ring])
+
+    def outer_of(self, ring: int) -> int:
+        """The outer ring of `ring`'s part."""
+        return self.part.index(self.part[ring])
+
+    def holes_of(self, outer: int) -> list[int]:
+        return [r for r in range(len(self.rings)) if self.part[r] == self.part[outer] and self.hole[r]]
+
+    def layout(self) -> Layout:
+        return Layout(tuple(len(r) for r in self.rings), tuple(self.outer_of(r) for r in range(len(self.rings))))
+
+    def describe_ring(self, ring: int) -> str:
+        kind = f"hole {self.holes_of(self.outer_of(ring)).index(ring)} of part" if self.hole[ring] else "part"
+        return f"ring {ring} ({kind} {self.part[ring]}, {len(self.rings[ring])} vertices)"
+
+
+def single(vertices: object) -> Shape:
+    """The one-ring shape (not validated here: the ring pipeline does that)."""
+    return Shape((np.asarray(vertices, dtype=np.float64),), (0,), (False,))
+
+
+def from_parts(parts: Sequence[Sequence[object]], name: str = "shape") -> Shape:
+    """A shape given as data (JSON, GeoJSON): parts, each [outer ring, hole, ...]. Rings
+    are kept exactly as given, and must form a valid shape: every ring simple, holes inside
+    their part, no two rings crossing (PolygonError naming the first problem)."""
+    import shapely
+
+    rings, part, hole = [], [], []
+    polygons = []
+    for p, rings_of_part in enumerate(parts):
+        if len(rings_of_part) == 0:
+            raise PolygonError(f"{name}: part {p} has no rings")
+        checked = []
+        for h, ring in enumerate(rings_of_part):
+            where = f"{name}: part {p}" + (f" hole {h - 1}" if h else "")
+            checked.append(make_ring(ring, where).points)
+            rings.append(np.asarray(ring, dtype=np.float64))
+            part.append(p)
+            hole.append(h > 0)
+        polygons.append(shapely.Polygon(checked[0], checked[1:]))
+    if len(rings) > 1:
+        geometry_ = shapely.MultiPolygon(polygons) if len(polygons) > 1 else polygons[0]
+        if not shapely.is_valid(geometry_):
+            reason = shapely.is_valid_reason(geometry_)
+            raise PolygonError(f"{name}: rings do not form a valid shape: {reason}")
+    return Shape(tuple(rings), tuple(part), tuple(hole))
+
+
+def from_areas(areas: Sequence[tuple[Sequence[FloatArray], str]], name: str = "shape") -> Shape:
+    """The area a renderer fills: every (sub-paths, fill rule) area filled by its rule, the
+    union of all of them, as valid parts with holes.
+
+    Sub-paths are closed implicitly; consecutive points closer than the merge tolerance
+    are merged. Where no two rings meet, the rings are kept as given (their nesting and the
+    fill rules decide which bound the area, and which of those are holes); otherwise the
+    area is rebuilt from the faces of the arrangement (GEOS).
+    """
+    for _, rule in areas:
+        if rule not in FILL_RULES:
+            raise PolygonError(f"{name}: unknown fill rule {rule!r}; choose one of {', '.join(FILL_RULES)}")
+    pts = [np.asarray(r, dtype=np.float64) for rs, _ in areas for r in rs]
+    if not pts:
+        raise PolygonError(f"{name}: no rings")
+    everything = np.concatenate(pts)
+    if not np.isfinite(everything).all():
+        raise PolygonError(f"{name}: a coordinate is not finite")
+    diagonal = geometry.diameter_bound(everything)
+    notes: list[str] = []
+    rings: list[FloatArray] = []
+    owner: list[int] = []
+    merged = 0
+    for a, (subpaths, _) in enumerate(areas):
+        for ring in subpaths:
+            kept = _merge_close(np.asarray(ring, dtype=np.float64), diagonal)
+            merged += len(ring) - len(kept)
+            if len(kept) >= 3 and abs(geometry.signed_area(kept - kept.mean(axis=0))) > 1e-12 * diagonal**2:
+                rings.append(kept)
+                owner.append(a)
+    if merged:
+        notes.append(f"{name}: merged {merged} point{'s' if merged != 1 else ''} closer than "
+                     f"{MERGE_RELATIVE:g} of the shape's size to their neighbour")
+    if not rings:
+        raise PolygonError(f"{name}: no area: every sub-path has fewer than 3 distinct points or no area")
+    rules = [rule for _, rule in areas]
+    shape = _nested(rings, owner, rules)
+    if shape is None:
+        notes.append(f"{name}: sub-paths cross or touch; the filled area was rebuilt from its faces")
+        shape = _rebuilt(rings, owner, rules, name)
+    return Shape(shape.rings, shape.part, shape.hole, tuple(notes))
+
+
+def _merge_close(ring: FloatArray, diagonal: float) -> FloatArray:
+    """The ring without points within the merge tolerance of the point kept before them
+    (the closing point counts as a neighbour of the first)."""
+    if len(ring) >= 2 and np.array_equal(ring[0], ring[-1]):
+        ring = ring[:-1]
+    if len(ring) < 2:
+        return ring
+    edges = geometry.edge_lengths(ring)
+    tol = min(MERGE_RELATIVE * diagonal, MERGE_EDGE * float(np.median(edges)))
+    keep = [0]
+    for k in range(1, len(ring)):
+        if np.hypot(*(ring[k] - ring[keep[-1]])) > tol:
+            keep.append(k)
+    while len(keep) > 1 and np.hypot(*(ring[keep[-1]] - ring[0])) <= tol:
+        keep.pop()
+    return ring[keep]
+
+
+def _filled(winding: IntArray, rule: str) -> np.ndarray:
+    return (winding % 2 == 1) if rule == "evenodd" else (winding != 0)
+
+
+def _nested(rings: list[FloatArray], owner: list[int], rules: list[str]) -> Shape | None:
+    """The shape if no two rings meet (None otherwise): ring i bounds the area where the
+    regions just inside and just outside it differ in being filled."""
+    import shapely
+
+    closed = [shapely.linestrings(np.concatenate([r, r[:1]])) for r in rings]
+    if not shapely.is_simple(shapely.multilinestrings(closed)):
+        return None
+    count = len(rings)
+    sign = np.array([1 if geometry.signed_area(r - r.mean(axis=0)) > 0 else -1 for r in rings])
+    firsts = np.array([r[0] for r in rings])
+    # inside[i, j]: ring i lies inside ring j (boundaries are disjoint, so one vertex tells).
+    inside = np.zeros((count, count), dtype=bool)
+    for j, ring in enumerate(rings):
+        inside[:, j] = shapely.contains_xy(shapely.Polygon(ring), firsts[:, 0], firsts[:, 1])
+    np.fill_diagonal(inside, False)
+    areas = np.arange(len(rules))
+    owners = np.array(owner)
+    # winding[i, a]: winding number of area a just outside ring i.
+    outside_winding = (inside[:, :, None] * (sign[None, :, None] * (owners[None, :, None] == areas[None, None, :]))).sum(axis=1)
+    inside_winding = outside_winding + sign[:, None] * (owners[:, None] == areas[None, :])
+    fill_in = np.zeros(count, dtype=bool)
+    fill_out = np.zeros(count, dtype=bool)
+    for a, rule in enumerate(rules):
+        fill_in |= _filled(inside_winding[:, a], rule)
+        fill_out |= _filled(outside_winding[:, a], rule)
+    bounding = np.flatnonzero(fill_in != fill_out)
+    outers = [int(i) for i in bounding if fill_in[i]]
+    depth = inside.sum(axis=1)
+    out_rings, part, hole = [], [], []
+    for p, o in enumerate(outers):
+        out_rings.append(rings[o])
+        part.append(p)
+        hole.append(False)
+        for h in bounding.tolist():
+            if fill_in[h] or not inside[h, o]:
+                continue
+            # The hole's own part is the innermost bounding outer ring around it.
+            around = [k for k in outers if inside[h, k]]
+            if max(around, key=lambda k: depth[k]) == o:
+                out_rings.append(rings[h])
+                part.append(p)
+                hole.append(True)
+    return Shape(tuple(out_rings), tuple(part), tuple(hole))
+
+
+def winding_numbers(points: FloatArray, ring: FloatArray) -> IntArray:
+    """(P,) winding number of the closed ring around each point (points on it: either side)."""
+    a = ring[None, :, :]
+    b = np.roll(ring, -1, axis=0)[None, :, :]
+    x, y = points[:, None, 0], points[:, None, 1]
+    cross = (b[..., 0] - a[..., 0]) * (y - a[..., 1]) - (x - a[..., 0]) * (b[..., 1] - a[..., 1])
+    up = (a[..., 1] <= y) & (b[..., 1] > y) & (cross > 0)
+    down = (a[..., 1] > y) & (b[..., 1] <= y) & (cross < 0)
+    return (up.sum(axis=1) - down.sum(axis=1)).astype(np.int64)
+
+
+def _rebuilt(rings: list[FloatArray], owner: list[int], rules: list[str], name: str) -> Shape:
+    """The filled area from the faces of the noded arrangement of every ring: a face is
+    filled when some area's rule fills a point inside it."""
+    import shapely
+
+    lines = shapely.unary_union([shapely.linestrings(np.concatenate([r, r[:1]])) for r in rings])
+    faces = list(shapely.get_parts(shapely.polygonize(shapely.get_parts(lines))))
+    if not faces:
+        raise PolygonError(f"{name}: no area")
+    probes = np.array([shapely.get_coordinates(shapely.point_on_surface(f))[0] for f in faces])
+    filled = np.zeros(len(faces), dtype=bool)
+    for a, rule in enumerate(rules):
+        winding = sum((winding_numbers(probes, r) for r, o in zip(rings, owner, strict=True) if o == a),
+                      np.zeros(len(faces), dtype=np.int64))
+        filled |= _filled(winding, rule)
+    area = shapely.unary_union([f for f, keep in zip(faces, filled, strict=True) if keep])
+    polygons = [g for g in shapely.get_parts(area) if isinstance(g, shapely.Polygon) and g.area > 0]
+    if not polygons:
+        raise PolygonError(f"{name}: the fill rule leaves no area")
+    out_rings, part, hole = [], [], []
+    for p, polygon in enumerate(polygons):
+        for h, ring in enumerate([polygon.exterior, *polygon.interiors]):
+            coords = np.asarray(ring.coords)[:-1]
+            out_rings.append(coords)
+            part.append(p)
+            hole.append(h > 0)
+    return Shape(tuple(out_rings), tuple(part), tuple(hole))
