@@ -18,6 +18,7 @@ from .types import AREAS, COMPLETIONS, METHODS, SCHEMES, MorphParams
 
 if TYPE_CHECKING:  # the core, the cache and the renderers are imported by the commands using them
     from .core.pipeline import Prepared
+    from .core.shape_pipeline import PreparedShape
     from .io import render
 
 FORMATS = ("json", "svg", "smil", "gif", "apng", "webp", "sheet")
@@ -28,7 +29,7 @@ MAX_FRAMES = 100_000  # a hard cap whatever the memory; more is never a sensible
 MAX_SIDE = 8192  # raster width or height in pixels (supersampled 4x while drawing)
 
 
-def parse_pairs(text: str | None) -> list[list[int]] | None:
+def parse_pairs(text: str | None, hint: str = "--pairs") -> list[list[int]] | None:
     """"0:0,12:40" -> [[0, 0], [12, 40]]."""
     if text is None or not text.strip():
         return None
@@ -41,7 +42,7 @@ def parse_pairs(text: str | None) -> list[list[int]] | None:
             pairs.append([int(left), int(right)])
         except ValueError:
             raise click.BadParameter(
-                f"{item.strip()!r} is not SOURCE:TARGET (e.g. \"0:0,12:40\")", param_hint="--pairs"
+                f"{item.strip()!r} is not SOURCE:TARGET (e.g. \"0:0,12:40\")", param_hint=hint
             ) from None
     return pairs
 
@@ -183,8 +184,11 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 
 @main.command()
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--pairs", help='Correspondence as SOURCE:TARGET vertex indices, e.g. "0:0,12:40". '
-              "Overrides the case file's and the SVG labels. Default: automatic.")
+@click.option("--pairs", help='Correspondence as SOURCE:TARGET vertex indices, e.g. "0:0,12:40", '
+              "numbered through all rings of a shape (-v lists them). Overrides the case file's and the "
+              "SVG labels; a pair also matches the rings it touches. Default: automatic.")
+@click.option("--match", "ring_match", help='Ring matching by hand as SOURCE:TARGET ring numbers (as -v '
+              'lists them), e.g. "0:0,2:1"; the other rings are matched automatically.')
 @click.option("--frames", "frame_count", type=int, default=21, show_default=True,
               help="Number of frames, t evenly spaced from 0 to 1 inclusive (>= 2).")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="json", show_default=True,
@@ -225,8 +229,9 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
               show_default=True, help="Most stored levels per representation.")
 @click.option("--in-out/--no-in-out", default=DEFAULTS.use_in_out, show_default=True,
               help="The paper's in/out heuristic for vector pairs.")
-@click.option("--source-id", help="SVG source: id of the element to morph (default: the only closed shape).")
-@click.option("--target-id", help="SVG target: id of the element to morph (default: the only closed shape).")
+@click.option("--source-id", help="SVG source: id of the element or group to morph (default: every filled "
+              "element); GeoJSON: a feature's id or name (default: every feature).")
+@click.option("--target-id", help="As --source-id, for the target.")
 @click.option("--tolerance", type=float, default=0.1, show_default=True, callback=_finite,
               help="SVG curves: largest distance (user units) between a curve and its polygon.")
 @click.option("--cache-dir", type=click.Path(path_type=Path), default=None,
@@ -234,19 +239,22 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 @click.option("--no-cache", is_flag=True, help="Neither read nor write the representation cache.")
 @click.option("-v", "--verbose", is_flag=True, help="Report the correspondence, depths and timings on stderr.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress or messages on stderr.")
-def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: str,
+def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, frame_count: int, fmt: str,
           output: Path | None, precision: int | str, ease: str, duration: float, fps: float,
           loop: bool, pingpong: bool, size: str, fill: str, stroke: str, background: str,
           method: str, area: str, untangle: bool, completion: str,
           scheme: str, max_levels: int, in_out: bool, source_id: str | None,
           target_id: str | None, tolerance: float, cache_dir: Path | None, no_cache: bool,
           verbose: bool, quiet: bool) -> None:
-    """Morph a source polygon into a target polygon.
+    """Morph a source shape into a target shape.
 
     INPUTS is a JSON case file (source, target, optional correspondence), or a source
-    and a target shape file: JSON polygon or SVG, mixed freely. In SVG, elements with a
-    data-polymorph-label="NAME" attribute mark the nearest vertex; labels present in both
-    files become correspondence pairs.
+    and a target shape file: JSON polygon or shape, SVG or GeoJSON, mixed freely. A shape
+    may have several parts and holes: each ring is matched to a ring of the other shape
+    (or grows from or shrinks to a point) and morphed with it. In SVG, the filled area of
+    all filled elements is the shape (or of the element or group --source-id/--target-id
+    names); elements with a data-polymorph-label="NAME" attribute mark the nearest vertex,
+    and labels present in both files become correspondence pairs.
     """
     if frame_count < 2:
         raise click.BadParameter(f"must be at least 2, got {frame_count}", param_hint="--frames")
@@ -256,6 +264,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
         raise click.BadParameter("'exact' is for --format json; give a number of decimals",
                                  param_hint="--precision")
     user_pairs = parse_pairs(pairs)
+    ring_pairs = [(a, b) for a, b in parse_pairs(ring_match, "--match") or []]
     pixels = _size(size)
     if len(inputs) not in (1, 2):
         raise click.UsageError("give one case file or a source and a target shape file")
@@ -264,7 +273,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
                          max_levels=max_levels, use_in_out=in_out)
     warn = (lambda m: None) if quiet else (lambda m: click.echo(f"warning: {m}", err=True))
     from . import cache
-    from .core.pipeline import prepare
+    from .core.shape_pipeline import prepare_shape
     from .io import inputs as inputs_io
     from .io import render
 
@@ -272,8 +281,12 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
         loaded = inputs_io.load(inputs, source_id, target_id, tolerance)
         for warning in loaded.warnings:
             warn(warning)
+        if verbose:
+            for note in loaded.notes:
+                click.echo(note, err=True)
         _check_memory(frame_count * (2 if pingpong and fmt in ANIMATED else 1),
-                      max(len(loaded.source), len(loaded.target)), fmt, pixels, ", ".join(map(str, inputs)))
+                      max(loaded.source.vertex_count, loaded.target.vertex_count), fmt, pixels,
+                      ", ".join(map(str, inputs)))
         if user_pairs is not None:
             jsonio.check_index_size(user_pairs, "--pairs")
         use_pairs = user_pairs if user_pairs is not None else loaded.pairs
@@ -282,22 +295,30 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
             store.preload(rep, points, key)
         represent_fn = store.represent
         started = time.perf_counter()
-        prepared = prepare(loaded.source, loaded.target, use_pairs, params, names=loaded.names,
-                           represent_fn=represent_fn)
+        prepared = prepare_shape(loaded.source, loaded.target, use_pairs, params, ring_pairs=ring_pairs,
+                                 names=loaded.names, represent_fn=represent_fn)
+        one_ring = len(loaded.source.rings) == 1 and len(loaded.target.rings) == 1
+        sizes = None if one_ring else prepared.layout.sizes
         prepared_at = time.perf_counter()
         times = _ease(np.linspace(0.0, 1.0, frame_count), ease)
         frames = _frames_with_progress(prepared, times, quiet)
         done = time.perf_counter()
         if verbose:
-            _report(prepared, prepared_at - started, done - prepared_at)
+            for k, ring in enumerate(prepared.pairs):
+                if not one_ring:
+                    click.echo(f"ring pair {k}:", err=True)
+                _report(ring, prepared_at - started, done - prepared_at, prepared if k == 0 else None)
             where = store.directory or "memory (--no-cache)"
             click.echo(f"cache: {store.hits} hits, {store.misses} misses in {where}", err=True)
+        if verbose and not one_ring:
+            _report_matching(prepared)
         style = render.Style(fill=fill, stroke=stroke, background=background, y_down=loaded.y_down)
         stem = inputs[0].stem
         if fmt in ANIMATED and pingpong:
             frames = np.concatenate([frames, frames[-2:0:-1]])
         if fmt == "json":
-            text = jsonio.frames_document(times, frames, precision, _metadata(prepared, use_pairs))
+            meta = _metadata(prepared.pairs[0], use_pairs) if one_ring else _shape_metadata(prepared, use_pairs)
+            text = jsonio.frames_document(times, frames, precision, meta, sizes)
             if output is None or str(output) == "-":
                 _to_stdout(text)
                 return
@@ -308,27 +329,27 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, frame_count: int, fmt: st
 
             output = output or Path(f"{stem}-frames")
             digits = max(3, len(str(frame_count - 1)))
-            svgs = frame_svgs(frames, precision=precision, fill=fill, stroke=stroke, y_down=loaded.y_down)
+            svgs = frame_svgs(frames, precision=precision, fill=fill, stroke=stroke, y_down=loaded.y_down,
+                              sizes=sizes)
             atomic.write_files(output, ((f"frame-{k:0{digits}d}.svg", svg) for k, svg in enumerate(svgs)))
         elif fmt == "smil":
             output = output or Path(f"{stem}-morph.svg")
             _not_an_input(output, inputs)
-            atomic.write_text(output, render.smil_svg(frames, duration, loop, precision, style))
+            atomic.write_text(output, render.smil_svg(frames, duration, loop, precision, style, sizes))
         elif fmt == "sheet":
             output = output or Path(f"{stem}-sheet.svg")
             _not_an_input(output, inputs)
             _not_an_input(output.with_suffix(".png"), inputs)
-            src = np.asarray(loaded.source, float)
-            tgt = np.asarray(loaded.target, float)
+            src, tgt = prepared.ends
             picks = frames[np.linspace(1, len(frames) - 2, min(5, len(frames) - 2)).round().astype(int)] \
                 if len(frames) > 2 else frames
-            png = render.sheet_png(src, tgt, picks, style)
-            svg_text = render.sheet_svg(src, tgt, picks, precision, style)
+            png = render.sheet_png(src, tgt, picks, style, sizes=sizes)
+            svg_text = render.sheet_svg(src, tgt, picks, precision, style, sizes)
             atomic.write_all([(output.with_suffix(".png"), png), (output, svg_text.encode("utf-8"))])
         else:
             output = output or Path(f"{stem}.{'png' if fmt == 'apng' else fmt}")
             _not_an_input(output, inputs)
-            images = _raster_with_progress(frames, pixels, style, quiet)
+            images = _raster_with_progress(frames, pixels, style, quiet, sizes)
             atomic.write_bytes(output, render.encode_animation(images, fmt, fps, loop))
         _say(quiet, f"wrote {output}")
     except PolymorphError as exc:
@@ -370,20 +391,20 @@ def _to_stdout(text: str) -> None:
 
 
 def _raster_with_progress(frames: np.ndarray, pixels: tuple[int, int | None],
-                          style: render.Style, quiet: bool) -> list:
+                          style: render.Style, quiet: bool, sizes: tuple[int, ...] | None) -> list:
     from .io import render
 
     if quiet or not sys.stderr.isatty():
-        return render.raster_frames(frames, pixels, style)
+        return render.raster_frames(frames, pixels, style, sizes=sizes)
     with click.progressbar(length=len(frames), label="drawing", file=sys.stderr) as bar:
-        return render.raster_frames(frames, pixels, style, progress=lambda: bar.update(1))
+        return render.raster_frames(frames, pixels, style, progress=lambda: bar.update(1), sizes=sizes)
 
 
 @main.command("prepare")
 @click.argument("shape", type=click.Path(path_type=Path))
 @click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
               help="The .rep file [default: SHAPE with suffix .rep].")
-@click.option("--id", "element_id", help="SVG: id of the element (default: the only closed shape).")
+@click.option("--id", "element_id", help="SVG: id of the element or group; GeoJSON: feature id or name.")
 @click.option("--tolerance", type=float, default=0.1, show_default=True, callback=_finite, help="SVG curve flattening tolerance.")
 @click.option("--scheme", type=click.Choice(SCHEMES), default=DEFAULTS.scheme, show_default=True,
               help="Evolution scheme.")
@@ -399,14 +420,15 @@ def prepare_command(shape: Path, output: Path | None, element_id: str | None, to
 
     params = MorphParams(scheme=scheme, max_levels=max_levels)  # type: ignore[arg-type]
     output = output or shape.with_suffix(".rep")
-    try:
-        if shape.suffix.lower() in (".svg", ".svgz"):
-            from .io.svgin import read_svg
+    from .io.inputs import load_shape
 
-            vertices = read_svg(shape, element_id, tolerance).vertices
-        else:
-            vertices = np.asarray(jsonio.read_polygon(shape), dtype=np.float64)
-        rep = cache.write_rep(output, vertices, params, name=str(shape))
+    try:
+        found = load_shape(shape, element_id, tolerance).shape
+        if len(found.rings) != 1:
+            raise PolymorphError(
+                f"{shape}: a .rep file holds one ring, and this shape has {len(found.rings)}; morph the "
+                "file itself (the cache keeps every ring's representation)")
+        rep = cache.write_rep(output, found.rings[0], params, name=str(shape))
     except PolymorphError as exc:
         raise click.ClickException(str(exc)) from None
     _say(quiet, f"wrote {output} (depth {rep.depth}, {rep.steps} steps)")
@@ -452,6 +474,11 @@ def score(frames_file: Path, case_file: Path | None, as_json: bool) -> None:
     try:
         times, frames, doc = jsonio.read_frames(frames_file)
         kwargs: dict = {}
+        if "ring_sizes" in doc:
+            kwargs["layout"] = _frames_layout(doc, frames_file)
+            if case_file is not None:
+                raise PolymorphError(f"{frames_file}: --case figures (ends, pairs, similarity) are for "
+                                     "one-ring frames files")
         if case_file is not None:
             source, target, _ = jsonio.read_case(case_file)
             corr = np.asarray(doc.get("correspondence", []), dtype=np.float64).reshape(-1, 2)
@@ -473,6 +500,22 @@ def score(frames_file: Path, case_file: Path | None, as_json: bool) -> None:
         else:
             text = "-" if value is None else (f"{value:.4g}" if isinstance(value, float) else str(value))
             click.echo(f"{key.replace('_', ' '):28s} {text}")
+
+
+def _frames_layout(doc: dict, path: Path):
+    """The Layout of a version 2 frames file's rings."""
+    from .core.geometry import Layout
+
+    rings = doc.get("rings")
+    sizes = doc["ring_sizes"]
+    try:
+        if not isinstance(rings, list) or len(rings) != len(sizes):
+            raise ValueError
+        outer = {int(r["part"]): k for k, r in enumerate(rings) if not r["hole"]}
+        parents = tuple(k if not r["hole"] else outer[int(r["part"])] for k, r in enumerate(rings))
+    except (ValueError, KeyError, TypeError):
+        raise PolymorphError(f"{path}: malformed frames file (its \"rings\" do not describe the frames)") from None
+    return Layout(tuple(sizes), parents)
 
 
 @main.command()
@@ -510,12 +553,13 @@ def check(frames_file: Path, reference: Path, tolerance: float) -> None:
     sys.exit(1)
 
 
-def _frames_with_progress(prepared: Prepared, times: np.ndarray, quiet: bool) -> np.ndarray:
+def _frames_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool) -> np.ndarray:
     """Frames, with a progress bar on stderr when it is a terminal and the job is long."""
-    big = len(times) * len(prepared.source_index) * (prepared.depth + 1) > 5e6
+    depth = max((ring.depth for ring in prepared.pairs), default=0)
+    big = len(times) * prepared.layout.total * (depth + 1) > 5e6
     if quiet or not big or not sys.stderr.isatty():
         return prepared.frames(times)
-    out = np.empty((len(times), len(prepared.source_index), 2))
+    out = np.empty((len(times), prepared.layout.total, 2))
     with click.progressbar(length=len(times), label="frames", file=sys.stderr) as bar:
         for k, frame in enumerate(prepared.iter_frames(times)):
             out[k] = frame
@@ -561,7 +605,45 @@ def _frame_vertex(corr: np.ndarray, prepared: Prepared, i: int, j: int) -> int:
     return int(hit[0])
 
 
-def _report(prepared: Prepared, prep_s: float, frames_s: float) -> None:
+def _shape_metadata(prepared: PreparedShape, pairs: list[list[int]] | None) -> dict:
+    """Version 2 metadata: each frame ring's origin, and for matched rings the ring
+    pipeline's figures (correspondence in positions of the ring's own vertices)."""
+    rings = []
+    outers = sorted(set(prepared.layout.parents))
+    for k, (m, ring) in enumerate(zip(prepared.matches, prepared.rings, strict=True)):
+        parent = prepared.layout.parents[k]
+        entry: dict = {"part": outers.index(parent), "hole": parent != k, "source": m.source, "target": m.target,
+                       "vertices": prepared.layout.sizes[k]}
+        if m.source is not None and m.target is not None:
+            meta = _metadata(ring, None)  # type: ignore[arg-type]
+            entry.update({key: meta[key] for key in ("correspondence", "depth", "global_rotation_degrees")})
+            if "start_pair" in meta:
+                entry["start_pair"] = meta["start_pair"]
+        rings.append(entry)
+    meta = {"generator": f"polymorph {__version__}", "params": prepared.params.as_dict(),
+            "vertices": prepared.layout.total, "rings": rings}
+    if pairs:
+        meta["pairs"] = [{"source": i, "target": j} for i, j in pairs]
+    return meta
+
+
+def _report_matching(prepared: PreparedShape) -> None:
+    src, tgt = prepared.source, prepared.target
+    click.echo(f"rings: source {len(src.rings)} in {src.parts} parts, target {len(tgt.rings)} in {tgt.parts} parts",
+               err=True)
+    for m in prepared.matches:
+        a = f"source {src.describe_ring(m.source)}" if m.source is not None else None
+        b = f"target {tgt.describe_ring(m.target)}" if m.target is not None else None
+        if a and b:
+            cost = f" (cost {m.cost:.3f})" if m.cost is not None else " (the only pair)"
+            click.echo(f"match: {a} -> {b}{cost}", err=True)
+        elif a:
+            click.echo(f"match: {a} shrinks to a point", err=True)
+        else:
+            click.echo(f"match: {b} grows from a point", err=True)
+
+
+def _report(prepared: Prepared, prep_s: float, frames_s: float, whole: PreparedShape | None = None) -> None:
     lines = []
     if prepared.start is not None:
         s = prepared.start
@@ -577,10 +659,11 @@ def _report(prepared: Prepared, prep_s: float, frames_s: float) -> None:
         f"depth: source {prepared.depth_source} ({prepared.steps_source} steps), target "
         f"{prepared.depth_target} ({prepared.steps_target} steps), correlated {prepared.depth}",
         f"global rotation: {np.degrees(prepared.global_rotation):.3f} deg",
-        f"time: prepare {prep_s * 1e3:.1f} ms, frames {frames_s * 1e3:.1f} ms",
     ]
-    if prepared.params.corrections[1]:
-        fix = prepared.repair
+    if whole is not None:
+        lines.append(f"time: prepare {prep_s * 1e3:.1f} ms, frames {frames_s * 1e3:.1f} ms")
+    if whole is not None and whole.params.corrections[1]:
+        fix = whole.repair
         lines.append(f"fold repair: probe frames folding {len(fix.crossing_probes)} of {len(fix.times) - 2}; "
                      f"frames repaired on their own (last resort) {fix.fallbacks}; "
                      f"probes left unresolved {fix.unresolved}")

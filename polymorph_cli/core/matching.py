@@ -86,10 +86,13 @@ def ring_costs(source: Shape, target: Shape, src: Sequence[int], tgt: Sequence[i
 
 
 def _assign(cost: FloatArray) -> list[tuple[int, int]]:
-    from scipy.optimize import linear_sum_assignment
-
     if cost.size == 0:
         return []
+    if min(cost.shape) == 1:  # one row or column: the cheapest entry (and no scipy to import)
+        k = int(np.argmin(cost))
+        return [divmod(k, cost.shape[1])]
+    from scipy.optimize import linear_sum_assignment
+
     rows, cols = linear_sum_assignment(cost)
     return sorted(zip(rows.tolist(), cols.tolist(), strict=True))
 
@@ -143,6 +146,8 @@ def _matched(source: Shape, target: Shape, rings_a: list[int], rings_b: list[int
     """(source ring, target ring, cost) of the least-cost assignment between two ring lists."""
     if not rings_a or not rings_b:
         return []
+    if len(rings_a) == len(rings_b) == 1:  # nothing to choose: no cost to compute
+        return [(rings_a[0], rings_b[0], None)]  # type: ignore[list-item]
     cost = ring_costs(source, target, rings_a, rings_b)
     biased = cost.copy()
     for a, b in forced:

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..types import FloatArray, IntArray
 from . import geometry
+from .geometry import Layout
 
 #: A pair whose best similarity fit leaves less than this (relative) counts as similar.
 NEAR_SIMILAR = 1e-3
@@ -24,6 +25,7 @@ class Score:
     frames: int
     self_intersecting_frames: int
     crossings: list[dict] = field(default_factory=list)
+    invalid_frames: int | None = None
     area_deviation: float = 0.0
     min_area_ratio: float = 1.0
     endpoint_error: float | None = None
@@ -38,17 +40,40 @@ class Score:
         return asdict(self)
 
 
-def frame_crossings(frame: FloatArray) -> IntArray:
-    """Edge pairs that meet in a frame, as frame edge indices (edge k joins vertex k and k+1),
-    after dropping repeated vertices (duplicates coincide at the ends of a morph)."""
-    gap = np.hypot(*(frame - np.roll(frame, 1, axis=0)).T)
-    keep = np.flatnonzero(gap > 1e-12 * geometry.diameter_bound(frame))
-    if len(keep) < 3:
-        return np.array([[0, 0]])
-    hits = geometry.crossing_edges(frame[keep])
-    # Edge j of the reduced ring runs from keep[j] to the vertex before keep[j + 1]: name it
-    # by its first frame vertex.
+def frame_crossings(frame: FloatArray, layout: Layout | None = None) -> IntArray:
+    """Edge pairs that meet in a frame, as frame edge indices (edge k joins vertex k and the
+    next round its ring), after dropping repeated vertices (duplicates coincide at the ends
+    of a morph) and rings shrunk to a point (a ring that appears or vanishes, at its end)."""
+    layout = layout or Layout.single(len(frame))
+    scale = 1e-12 * geometry.diameter_bound(frame)
+    gap = np.hypot(*(frame - frame[layout.pred]).T)
+    keep_parts, sizes = [], []
+    for r in range(len(layout.sizes)):
+        start = int(layout.starts[r])
+        ring_keep = start + np.flatnonzero(gap[start:start + layout.sizes[r]] > scale)
+        if len(ring_keep) >= 3:
+            keep_parts.append(ring_keep)
+            sizes.append(len(ring_keep))
+        elif len(layout.sizes) == 1 or np.ptp(layout.ring(frame, r), axis=0).max() > scale:
+            return np.array([[start, start]])  # a ring of fewer than three distinct vertices
+    keep = np.concatenate(keep_parts)
+    parents = tuple(range(len(sizes)))  # which ring is whose hole does not change crossings
+    hits = geometry.crossing_edges(frame[keep], layout=Layout(tuple(sizes), parents))
+    # Edge j of the reduced ring runs from keep[j] to the vertex before the next kept one:
+    # name it by its first frame vertex.
     return keep[hits] if len(hits) else hits
+
+
+def _filled_area(frame: FloatArray, layout: Layout) -> float:
+    """Area of the outer rings less that of the holes; one ring: its signed area (so a frame
+    that turns inside out counts negative)."""
+    if len(layout.sizes) == 1:
+        return geometry.signed_area(frame)
+    total = 0.0
+    for r in range(len(layout.sizes)):
+        a = abs(geometry.signed_area(layout.ring(frame, r)))
+        total += -a if layout.parents[r] != r else a
+    return total
 
 
 def _similarity_fit(a: FloatArray, b: FloatArray) -> float:
@@ -72,13 +97,15 @@ def score(
     target_index: FloatArray | IntArray | None = None,
     pairs: list[tuple[int, int, int]] | None = None,
     max_crossings: int = 20,
+    layout: Layout | None = None,
 ) -> Score:
     """Figures for a morph.
 
-    - self-intersecting frames: frames in which two non-adjacent edges meet (grid-accelerated
-      segment tests), with the first `max_crossings` (frame, edge, edge) listed;
+    - self-intersecting frames: frames in which two non-adjacent edges meet (of one ring or
+      of two rings of a `layout`), with the first `max_crossings` (frame, edge, edge) listed;
     - area deviation: max over t of |A(t) - ((1-t) A0 + t A1)| / max(A0, A1), A the enclosed
-      (signed, source orientation) area; min area ratio: min A(t) / min(A0, A1);
+      (signed, source orientation) area, holes counted negative; min area ratio:
+      min A(t) / min(A0, A1);
     - endpoint error: largest distance of a vertex of the first (last) frame from its source
       (target) vertex, relative to the bounding-box diagonal;
     - pair error: the same at t = 1 for the given pairs (source, target, frame vertex);
@@ -88,6 +115,8 @@ def score(
       against the source;
     - perimeter deviation: max over t of |L(t) - ((1-t) L0 + t L1)| / max(L0, L1), L the
       perimeter (lost detail shortens the outline);
+    - invalid frames (several rings): frames that are not a valid shape (GEOS: a ring
+      crossing itself or another, a hole outside its part, overlapping parts);
     - popping: largest second difference of a vertex trajectory over consecutive frames,
       relative to the diagonal;
     - distortion: largest |L(t) - ((1-t) L0 + t L1)| over edges and frames, relative to the
@@ -99,13 +128,14 @@ def score(
     crossings: list[dict] = []
     bad = 0
     for k, frame in enumerate(frames):
-        hits = frame_crossings(frame)
+        hits = frame_crossings(frame, layout)
         if len(hits):
             bad += 1
             for i, j in hits[: max(0, max_crossings - len(crossings))]:
                 crossings.append({"frame": k, "edges": [int(i), int(j)]})
-    sign = 1.0 if geometry.signed_area(frames[0]) >= 0 else -1.0
-    areas = np.array([sign * geometry.signed_area(f) for f in frames])
+    layout = layout or Layout.single(frames.shape[1])
+    areas = np.array([_filled_area(f, layout) for f in frames])
+    areas *= 1.0 if areas[0] >= 0 else -1.0  # one ring: its orientation at the start counts positive
     a0, a1 = areas[0], areas[-1]
     linear = (1 - times) * a0 + times * a1
     diag = max(geometry.diameter_bound(frames.reshape(-1, 2)), 1e-300)
@@ -116,10 +146,14 @@ def score(
         area_deviation=float(np.abs(areas - linear).max() / max(abs(a0), abs(a1), 1e-300)),
         min_area_ratio=float(areas.min() / max(min(abs(a0), abs(a1)), 1e-300)),
     )
+    if len(layout.sizes) > 1:
+        from .shape import frame_is_valid
+
+        result.invalid_frames = sum(not frame_is_valid(f, layout) for f in frames)
     if f_count >= 3:
         second = frames[2:] - 2 * frames[1:-1] + frames[:-2]
         result.popping = float(np.hypot(second[..., 0], second[..., 1]).max() / diag)
-    lengths = np.hypot(*(np.roll(frames, -1, axis=1) - frames).transpose(2, 0, 1))
+    lengths = np.hypot(*(frames[:, layout.succ] - frames).transpose(2, 0, 1))
     perimeter = lengths.sum(axis=1)
     lin_perimeter = (1 - times) * perimeter[0] + times * perimeter[-1]
     result.perimeter_deviation = float(

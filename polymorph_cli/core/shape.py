@@ -72,8 +72,9 @@ class Shape:
         return f"ring {ring} ({kind} {self.part[ring]}, {len(self.rings[ring])} vertices)"
 
 
-def single(vertices: object) -> Shape:
-    """The one-ring shape (not validated here: the ring pipeline does that)."""
+def single(vertices: object, name: str = "polygon") -> Shape:
+    """The one-ring shape, validated (PolygonError naming `name`)."""
+    make_ring(vertices, name)
     return Shape((np.asarray(vertices, dtype=np.float64),), (0,), (False,))
 
 
@@ -253,3 +254,27 @@ def _rebuilt(rings: list[FloatArray], owner: list[int], rules: list[str], name: 
             part.append(p)
             hole.append(h > 0)
     return Shape(tuple(out_rings), tuple(part), tuple(hole))
+
+
+def frame_geometry(frame: FloatArray, layout: Layout):
+    """The frame as a shapely (Multi)Polygon: each outer ring with its holes; rings shrunk
+    to a point (where a ring appears or vanishes) are left out."""
+    import shapely
+
+    tiny = 1e-12 * max(geometry.diameter_bound(frame), 1e-300)
+    rings = [layout.ring(frame, r) for r in range(len(layout.sizes))]
+    real = [len(r) >= 3 and float(np.ptp(r, axis=0).max()) > tiny for r in rings]
+    polygons = []
+    for r, ring in enumerate(rings):
+        if layout.parents[r] == r and real[r]:
+            holes = [rings[h] for h in range(len(rings)) if h != r and layout.parents[h] == r and real[h]]
+            polygons.append(shapely.Polygon(ring, holes))
+    return shapely.MultiPolygon(polygons) if len(polygons) != 1 else polygons[0]
+
+
+def frame_is_valid(frame: FloatArray, layout: Layout) -> bool:
+    """Whether the frame is a valid shape: no ring crosses itself or another, holes lie in
+    their part, parts do not overlap (GEOS `is_valid`)."""
+    import shapely
+
+    return bool(shapely.is_valid(frame_geometry(frame, layout)))

@@ -1,27 +1,66 @@
-"""Turning the command line's input files into a source, a target and pairs."""
+"""Turning the command line's input files into a source shape, a target shape and pairs."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import InputError
+import numpy as np
+
+from ..core import shape as shapes
+from ..core.shape import Shape
+from ..errors import InputError, PolygonError
 from . import jsonio
 
 
 @dataclass
 class Inputs:
-    source: list
-    target: list
+    source: Shape
+    target: Shape
     pairs: list[list[int]] | None
     names: tuple[str, str]
     y_down: bool = False  # SVG input: keep the file's y-down system in SVG output
     warnings: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  # what normalisation did (shown with -v)
     representations: list = field(default_factory=list)  # (rep, ring points, key) from .rep files
 
 
 def _is_svg(path: Path) -> bool:
     return path.suffix.lower() in (".svg", ".svgz")
+
+
+def _is_geojson(path: Path) -> bool:
+    return path.suffix.lower() == ".geojson"
+
+
+def shape_from_json(value: list, name: str) -> Shape:
+    """A ring or the parts of a shape, as `jsonio.shape_value` reads them."""
+    if jsonio.is_ring(value):
+        return shapes.single(value, name)
+    return shapes.from_parts(value, name)
+
+
+def _geojson_shape(path: Path, feature: str | None, warnings: list[str]) -> Shape:
+    from .geojson import read_geojson
+
+    geo = read_geojson(path, feature)
+    warnings += geo.warnings
+    try:
+        return shapes.from_parts(geo.parts, str(path))
+    except PolygonError as exc:
+        # Files in the wild break the rules (touching or crossing rings): take the area
+        # they describe, holes cut out of outer rings (GeoJSON's right-hand rule).
+        rings = [_oriented(ring, positive=(h == 0)) for part in geo.parts for h, ring in enumerate(part)]
+        shape = shapes.from_areas([(rings, "nonzero")], str(path))
+        warnings.append(f"{exc}; taking the area the rings enclose instead")
+        return shape
+
+
+def _oriented(ring: np.ndarray, positive: bool) -> np.ndarray:
+    ring = np.asarray(ring, dtype=np.float64)
+    x, y = ring[:, 0] - ring[:, 0].mean(), ring[:, 1] - ring[:, 1].mean()
+    area = float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())
+    return ring if (area > 0) == positive else ring[::-1]
 
 
 def load(
@@ -30,45 +69,75 @@ def load(
     target_id: str | None = None,
     tolerance: float = 0.1,
 ) -> Inputs:
-    """One JSON case file, or two shape files (JSON polygon, SVG or a .rep file written by
-    `polymorph prepare`, mixed freely)."""
+    """One JSON case file, or two shape files (JSON polygon or shape, SVG, GeoJSON or a .rep
+    file written by `polymorph prepare`, mixed freely)."""
     if len(paths) == 1:
-        if _is_svg(paths[0]):
-            raise InputError(f"{paths[0]}: an SVG holds one shape; give a source and a target file")
+        if _is_svg(paths[0]) or _is_geojson(paths[0]):
+            raise InputError(f"{paths[0]}: this file holds one shape; give a source and a target file")
         source, target, pairs = jsonio.read_case(paths[0])
-        return Inputs(source, target, pairs, (f"{paths[0]}: source", f"{paths[0]}: target"))
-    shapes = []
-    labels = []
+        names = (f"{paths[0]}: source", f"{paths[0]}: target")
+        return Inputs(shape_from_json(source, names[0]), shape_from_json(target, names[1]), pairs, names)
+    found: list[Shape] = []
+    labels: list[dict[str, int]] = []
     warnings: list[str] = []
+    notes: list[str] = []
     representations = []
     for path, element_id in zip(paths, (source_id, target_id), strict=True):
         if path.suffix.lower() == ".rep":
             from ..cache import read_rep
 
             vertices, rep, points, key = read_rep(path)
-            shapes.append(vertices.tolist())
+            found.append(shapes.single(vertices, str(path)))
             labels.append({})
             representations.append((rep, points, key))
-        elif _is_svg(path):
-            from .svgin import read_svg  # svgpathtools is slow to import; only for SVG
-
-            shape = read_svg(path, element_id, tolerance)
-            shapes.append(shape.vertices.tolist())
-            labels.append(shape.labels)
-            warnings += shape.warnings
-        else:
-            if element_id is not None:
-                raise InputError(f"{path}: element ids only apply to SVG files")
-            shapes.append(jsonio.read_polygon(path))
-            labels.append({})
+            continue
+        one = load_shape(path, element_id, tolerance)
+        found.append(one.shape)
+        labels.append(one.labels)
+        warnings += one.warnings
+        notes += one.shape.notes
     common = sorted(set(labels[0]) & set(labels[1]))
     pairs = [[labels[0][k], labels[1][k]] for k in common] or None
     return Inputs(
-        shapes[0],
-        shapes[1],
+        found[0],
+        found[1],
         pairs,
         (str(paths[0]), str(paths[1])),
         y_down=any(_is_svg(p) for p in paths),
         warnings=warnings,
+        notes=notes,
         representations=representations,
     )
+
+
+@dataclass
+class OneShape:
+    shape: Shape
+    labels: dict[str, int] = field(default_factory=dict)  # marker name -> vertex number
+    warnings: list[str] = field(default_factory=list)
+
+
+def load_shape(path: Path, element_id: str | None = None, tolerance: float = 0.1) -> OneShape:
+    """The shape in one file: a JSON polygon or shape, SVG (the element or group
+    `element_id`, else all filled elements) or GeoJSON (the feature `element_id`, else all)."""
+    if _is_svg(path):
+        from .svgin import read_svg_areas  # svgpathtools is slow to import; only for SVG
+
+        svg = read_svg_areas(path, element_id, tolerance)
+        shape = shapes.from_areas(svg.areas, f"{path}: {svg.description}")
+        return OneShape(shape, _nearest_vertices(shape, svg.markers), list(svg.warnings))
+    if _is_geojson(path):
+        warnings: list[str] = []
+        return OneShape(_geojson_shape(path, element_id, warnings), {}, warnings)
+    if element_id is not None:
+        raise InputError(f"{path}: element ids only apply to SVG and GeoJSON files")
+    return OneShape(shape_from_json(jsonio.read_polygon(path), str(path)))
+
+
+def _nearest_vertices(shape: Shape, markers: dict[str, np.ndarray]) -> dict[str, int]:
+    """Each marker's nearest vertex, numbered through the shape's rings."""
+    if not markers:
+        return {}
+    everything = np.concatenate(shape.rings)
+    return {name: int(np.argmin(np.hypot(*(everything - np.asarray(at, dtype=np.float64)).T)))
+            for name, at in markers.items()}

@@ -12,7 +12,8 @@ from ..errors import InputError
 from ..types import FloatArray
 
 FRAMES_FORMAT = "polymorph-frames"
-FRAMES_VERSION = 1
+FRAMES_VERSION = 1  # one ring: "frames" is [frame][vertex][x, y]
+RINGS_VERSION = 2  # several rings: "frames" is [frame][ring][vertex][x, y], described by "rings"
 EXACT = "exact"  # --precision: shortest round-trip decimals
 
 
@@ -67,25 +68,55 @@ def check_index_size(pairs: list[list[int]], where: str) -> None:
                 raise InputError(f"{where}: correspondence index {i:.3g} is out of range")
 
 
+def _depth(value: Any) -> int:
+    """Nesting depth of the first elements: 1 for [x, y], 2 for a ring, 3 for a polygon with
+    holes, 4 for a list of polygons."""
+    depth = 0
+    while isinstance(value, list) and value:
+        value, depth = value[0], depth + 1
+    return depth if _is_number(value) else 0
+
+
+def shape_value(value: Any, where: str) -> list | list[list[list]]:
+    """A ring [[x, y], ...] (returned as is), or the parts of a shape as GeoJSON nests
+    Polygon and MultiPolygon coordinates: a polygon [[outer], [hole], ...] or a list of
+    polygons, returned as a list of parts, each a list of rings."""
+    depth = _depth(value)
+    if depth == 3:
+        value = [value]
+    elif depth != 4:
+        return _vertices(value, where)
+    if not all(isinstance(part, list) and part for part in value):
+        raise InputError(f"{where}: a shape is a list of polygons, each a list of rings")
+    return [[_vertices(ring, f"{where}: part {p} ring {r}") for r, ring in enumerate(part)]
+            for p, part in enumerate(value)]
+
+
+def is_ring(value: list) -> bool:
+    """Whether a `shape_value` result is a single ring (not a list of parts)."""
+    return _depth(value) == 2
+
+
 def read_case(path: Path) -> tuple[list, list, list[list[int]] | None]:
-    """A case file: {"source": [[x, y], ...], "target": [...], "correspondence": [[i, j], ...]}."""
+    """A case file: {"source": S, "target": T, "correspondence": [[i, j], ...]}, S and T
+    each a ring or the parts of a shape (see `shape_value`)."""
     data = _load(path)
     if not isinstance(data, dict) or "source" not in data or "target" not in data:
         raise InputError(f"{path}: a case file needs \"source\" and \"target\" vertex lists")
-    source = _vertices(data["source"], f"{path}: source")
-    target = _vertices(data["target"], f"{path}: target")
+    source = shape_value(data["source"], f"{path}: source")
+    target = shape_value(data["target"], f"{path}: target")
     pairs = parse_pairs_value(data.get("correspondence"), str(path))
     return source, target, pairs
 
 
 def read_polygon(path: Path) -> list:
-    """A polygon file: {"polygon": [[x, y], ...]} or a bare [[x, y], ...]."""
+    """A polygon file: {"polygon": S} or a bare S, S a ring or the parts of a shape."""
     data = _load(path)
     if isinstance(data, dict):
         if "polygon" not in data:
             raise InputError(f"{path}: a polygon file needs a \"polygon\" vertex list")
         data = data["polygon"]
-    return _vertices(data, str(path))
+    return shape_value(data, str(path))
 
 
 def rounded(a: FloatArray, precision: int) -> list:
@@ -93,43 +124,60 @@ def rounded(a: FloatArray, precision: int) -> list:
     return (np.round(np.asarray(a, dtype=np.float64), precision) + 0.0).tolist()
 
 
-def format_frames(frames: FloatArray, precision: int | str) -> str:
+def format_frames(frames: FloatArray, precision: int | str, sizes: tuple[int, ...] | None = None) -> str:
     """(F, M, 2) frames as a JSON array with exactly `precision` decimals per number, or
     with precision EXACT the shortest decimal of each that reads back to the same double.
 
     One %-format per frame keeps this fast for large frames; rounding first (and adding
     0.0, which turns -0.0 into 0.0) makes the text the same on every machine."""
+    cuts = np.cumsum(sizes)[:-1] if sizes is not None else None
     if precision == EXACT:
         # Python's float repr is the shortest round-trip decimal, the same everywhere.
         exact = np.asarray(frames, dtype=np.float64) + 0.0
-        return json.dumps(exact.tolist(), separators=(",", ":"), allow_nan=False)
+        nested = exact.tolist() if cuts is None else [[r.tolist() for r in np.split(f, cuts)] for f in exact]
+        return json.dumps(nested, separators=(",", ":"), allow_nan=False)
     assert isinstance(precision, int)
     frames = np.round(np.asarray(frames, dtype=np.float64), precision) + 0.0
     num = f"%.{precision}f"
-    row = "[" + ",".join([f"[{num},{num}]"] * frames.shape[1]) + "]"
+    if sizes is None:
+        row = "[" + ",".join([f"[{num},{num}]"] * frames.shape[1]) + "]"
+    else:
+        row = "[" + ",".join("[" + ",".join([f"[{num},{num}]"] * n) + "]" for n in sizes) + "]"
     return "[" + ",".join(row % tuple(f.ravel()) for f in frames) + "]"
 
 
 def frames_document(
-    times: FloatArray, frames: FloatArray, precision: int | str, extra: dict[str, Any]
+    times: FloatArray, frames: FloatArray, precision: int | str, extra: dict[str, Any],
+    sizes: tuple[int, ...] | None = None,
 ) -> str:
+    """The frames file: version 1 for one ring, version 2 (rings nested) with `sizes`."""
     head = {
         "format": FRAMES_FORMAT,
-        "version": FRAMES_VERSION,
+        "version": FRAMES_VERSION if sizes is None else RINGS_VERSION,
         **extra,
         "t": (np.asarray(times, dtype=np.float64) + 0.0).tolist() if precision == EXACT else rounded(times, 12),
     }
     text = json.dumps(head, separators=(",", ":"))
-    return text[:-1] + ',"frames":' + format_frames(frames, precision) + "}\n"
+    return text[:-1] + ',"frames":' + format_frames(frames, precision, sizes) + "}\n"
 
 
 def read_frames(path: Path) -> tuple[FloatArray, FloatArray, dict[str, Any]]:
+    """(t, frames (F, N, 2), the document); a version 2 file's rings are stored one after
+    another, their sizes in the document's "ring_sizes"."""
     data = _load(path)
     if not isinstance(data, dict) or data.get("format") != FRAMES_FORMAT:
         raise InputError(f"{path}: not a {FRAMES_FORMAT} file")
     try:
         t = np.array(data["t"], dtype=np.float64)
-        frames = np.array(data["frames"], dtype=np.float64)
+        if data.get("version") == RINGS_VERSION:
+            raw = data["frames"]
+            sizes = [len(r) for r in raw[0]] if raw else []
+            if any([len(r) for r in f] != sizes for f in raw):
+                raise ValueError("rings differ between frames")
+            frames = np.array([[xy for ring in f for xy in ring] for f in raw], dtype=np.float64)
+            data["ring_sizes"] = sizes
+        else:
+            frames = np.array(data["frames"], dtype=np.float64)
     except (KeyError, TypeError, ValueError, OverflowError):
         raise InputError(f"{path}: malformed frames file") from None
     if frames.ndim != 3 or frames.shape[2] != 2 or t.ndim != 1 or len(t) != len(frames):

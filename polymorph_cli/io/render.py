@@ -38,12 +38,33 @@ def frame_box(frames: FloatArray) -> tuple[float, float, float, float]:
     return float(lo[0] - pad), float(lo[1] - pad), float(hi[0] - lo[0] + 2 * pad), float(hi[1] - lo[1] + 2 * pad)
 
 
-def _path_d(frame: FloatArray, precision: int) -> str:
-    """Path data with exactly `precision` decimals, so every frame has the same commands
-    and the text is the same on every machine."""
+Sizes = tuple[int, ...] | None  # ring sizes of a frame of several rings; None: one ring
+
+
+def split_rings(frame: FloatArray, sizes: Sizes) -> list[FloatArray]:
+    """A frame's rings (one ring if `sizes` is None)."""
+    if sizes is None:
+        return [frame]
+    return np.split(frame, np.cumsum(sizes)[:-1])
+
+
+def fill_rule(sizes: Sizes) -> str:
+    """The attribute that makes holes render as holes (nothing for one ring)."""
+    return ' fill-rule="evenodd"' if sizes is not None and len(sizes) > 1 else ""
+
+
+def path_d(frame: FloatArray, precision: int, sizes: Sizes = None) -> str:
+    """Path data, one sub-path per ring, with exactly `precision` decimals, so every frame
+    has the same commands and the text is the same on every machine."""
     fixed = np.round(frame, precision) + 0.0
-    pts = [f"{x:.{precision}f} {y:.{precision}f}" for x, y in fixed.tolist()]
-    return "M " + " L ".join(pts) + " Z"
+    subpaths = []
+    for ring in split_rings(fixed, sizes):
+        pts = [f"{x:.{precision}f} {y:.{precision}f}" for x, y in ring.tolist()]
+        subpaths.append("M " + " L ".join(pts) + " Z")
+    return " ".join(subpaths)
+
+
+_path_d = path_d
 
 
 def _svg_open(frames: FloatArray, precision: int, style: Style, width_px: float = 400.0) -> tuple[str, str]:
@@ -68,16 +89,17 @@ def smil_svg(
     loop: bool,
     precision: int = 3,
     style: Style = Style(),
+    sizes: Sizes = None,
 ) -> str:
     """One SVG whose path's `d` is animated through all frames (same commands in each)."""
     head, transform = _svg_open(frames, precision, style)
     x0, y0, w, h = frame_box(frames)
     stroke_w = _fmt(0.004 * max(w, h), precision)
-    values = ";".join(_path_d(f, precision) for f in frames)
+    values = ";".join(_path_d(f, precision, sizes) for f in frames)
     repeat = "indefinite" if loop else "1"
     return (
         head
-        + f'<path d="{_path_d(frames[0], precision)}" fill="{style.fill}" stroke="{style.stroke}" '
+        + f'<path d="{_path_d(frames[0], precision, sizes)}" fill="{style.fill}"{fill_rule(sizes)} stroke="{style.stroke}" '
         f'stroke-width="{stroke_w}" stroke-linejoin="round"{transform}>\n'
         f'<animate attributeName="d" dur="{_fmt(duration, 3)}s" repeatCount="{repeat}" '
         f'calcMode="linear" fill="freeze" values="{values}"/>\n'
@@ -86,7 +108,7 @@ def smil_svg(
 
 
 def sheet_svg(source: FloatArray, target: FloatArray, frames: FloatArray, precision: int = 3,
-              style: Style = Style()) -> str:
+              style: Style = Style(), sizes: Sizes = None) -> str:
     """Source, target and a row of frames side by side, each in its own cell."""
     cells = [source, target, *frames]
     x0, y0, w, h = frame_box(np.concatenate([c.reshape(-1, 2) for c in cells])[None])
@@ -97,9 +119,12 @@ def sheet_svg(source: FloatArray, target: FloatArray, frames: FloatArray, precis
         dx = k * (w + gap) - x0
         moved = cell + [dx, 0.0]
         fill = "#999999" if k < 2 else style.fill
-        pts = " ".join(f"{_fmt(x, precision)},{_fmt(y, precision)}" for x, y in moved)
-        body.append(f'<polygon points="{pts}" fill="{fill}" stroke="{style.stroke}" '
-                    f'stroke-width="{_fmt(0.006 * w, precision)}" stroke-linejoin="round"/>')
+        common = f'fill="{fill}" stroke="{style.stroke}" stroke-width="{_fmt(0.006 * w, precision)}" stroke-linejoin="round"'
+        if sizes is None:
+            pts = " ".join(f"{_fmt(x, precision)},{_fmt(y, precision)}" for x, y in moved)
+            body.append(f'<polygon points="{pts}" {common}/>')
+        else:
+            body.append(f'<path d="{path_d(moved, precision, sizes)}"{fill_rule(sizes)} {common}/>')
     if style.y_down:
         vb, tr = (0.0, y0, total_w, h), ""
     else:
@@ -121,9 +146,10 @@ def _pil():
     return Image, ImageDraw
 
 
-def raster_frames(frames, size: tuple[int, int | None], style: Style, progress=None) -> list:
+def raster_frames(frames, size: tuple[int, int | None], style: Style, progress=None,
+                  sizes: Sizes = None) -> list:
     """Antialiased (supersampled) Pillow images, one per frame ((F, M, 2) or a list of
-    rings), all in one box."""
+    rings), all in one box; with several rings (`sizes`) filled even-odd, so holes show."""
     image_mod, draw_mod = _pil()
     x0, y0, w, h = frame_box(np.concatenate([np.asarray(f).reshape(-1, 2) for f in frames])[None])
     width = int(size[0])
@@ -141,14 +167,36 @@ def raster_frames(frames, size: tuple[int, int | None], style: Style, progress=N
             if not style.y_down:
                 py = big[1] - py
             img = image_mod.new("RGB", big, style.background)
-            draw_mod.Draw(img).polygon(list(zip(px.tolist(), py.tolist(), strict=True)), fill=style.fill,
-                                       outline=style.stroke, width=line)
+            xy = np.stack([px, py], axis=1)
+            if sizes is None or len(sizes) == 1:
+                draw_mod.Draw(img).polygon(list(map(tuple, xy.tolist())), fill=style.fill,
+                                           outline=style.stroke, width=line)
+            else:
+                _draw_rings(img, split_rings(xy, sizes), style, line)
             images.append(img.resize((width, height), image_mod.Resampling.LANCZOS))
             if progress:
                 progress()
     except ValueError as exc:
         raise InputError(f"bad colour: {exc}") from None
     return images
+
+
+def _draw_rings(img, rings: list[FloatArray], style: Style, line: int) -> None:
+    """Rings filled even-odd (each ring's fill toggles the pixels it covers), then outlined."""
+    image_mod, draw_mod = _pil()
+    inside = np.zeros((img.size[1], img.size[0]), dtype=bool)
+    for ring in rings:
+        if len(ring) < 3 or np.ptp(ring, axis=0).max() < 0.5:  # a ring shrunk to a point
+            continue
+        mask = image_mod.new("1", img.size, 0)
+        draw_mod.Draw(mask).polygon(list(map(tuple, ring.tolist())), fill=1)
+        inside ^= np.asarray(mask, dtype=bool)
+    img.paste(style.fill, mask=image_mod.fromarray(inside.astype(np.uint8) * 255, mode="L"))
+    draw = draw_mod.Draw(img)
+    for ring in rings:
+        if len(ring) >= 3 and np.ptp(ring, axis=0).max() >= 0.5:
+            draw.line([*map(tuple, ring.tolist()), tuple(ring[0].tolist())], fill=style.stroke, width=line,
+                      joint="curve")
 
 
 def encode_animation(images: list, fmt: str, fps: float, loop: bool) -> bytes:
@@ -178,13 +226,13 @@ def png_bytes(image) -> bytes:
 
 
 def sheet_png(source: FloatArray, target: FloatArray, frames: FloatArray, style: Style,
-              cell: int = 160) -> bytes:
+              cell: int = 160, sizes: Sizes = None) -> bytes:
     """The contact sheet as a PNG: source and target (grey), then the frames."""
     image_mod, _ = _pil()
     grey = Style(fill="#999999", stroke=style.stroke, background=style.background, y_down=style.y_down)
     cells = [source, target, *frames]
-    ends = raster_frames(cells, (cell, cell), grey)[:2]
-    middle = raster_frames(cells, (cell, cell), style)[2:]
+    ends = raster_frames(cells, (cell, cell), grey, sizes=sizes)[:2]
+    middle = raster_frames(cells, (cell, cell), style, sizes=sizes)[2:]
     sheet = image_mod.new("RGB", (cell * len(cells), cell), style.background)
     for k, img in enumerate(ends + middle):
         sheet.paste(img, (k * cell, 0))

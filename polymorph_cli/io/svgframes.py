@@ -6,8 +6,8 @@ import numpy as np
 import svgwrite
 
 from ..types import FloatArray
+from .render import Sizes, frame_box, path_d
 from .render import fmt_number as _fmt
-from .render import frame_box
 
 
 def frame_svgs(
@@ -16,6 +16,7 @@ def frame_svgs(
     fill: str = "#4a7bd0",
     stroke: str = "#1b2f59",
     y_down: bool = False,
+    sizes: Sizes = None,
 ) -> list[str]:
     """SVG documents for (F, M, 2) frames.
 
@@ -40,9 +41,6 @@ def frame_svgs(
             profile="tiny",
             debug=False,
         )
-        # Exactly `precision` decimals, -0 folded into 0, like the JSON frames.
-        fixed = np.round(frame, precision) + 0.0
-        points = [(f"{x:.{precision}f}", f"{y:.{precision}f}") for x, y in fixed.tolist()]
         attrs = dict(
             fill=fill,
             stroke=stroke,
@@ -51,8 +49,13 @@ def frame_svgs(
         )
         if transform:
             attrs["transform"] = transform
-        poly = dwg.polygon(points=points, **attrs)
-        dwg.add(poly)
+        if sizes is None or len(sizes) == 1:
+            # Exactly `precision` decimals, -0 folded into 0, like the JSON frames.
+            fixed = np.round(frame, precision) + 0.0
+            points = [(f"{x:.{precision}f}", f"{y:.{precision}f}") for x, y in fixed.tolist()]
+            dwg.add(dwg.polygon(points=points, **attrs))
+        else:  # holes render as holes: one path, a sub-path per ring, even-odd
+            dwg.add(dwg.path(d=path_d(frame, precision, sizes), fill_rule="evenodd", **attrs))
         out.append(dwg.tostring() + "\n")
     return out
 

@@ -1,0 +1,256 @@
+"""The shape layer: every matched ring pair goes through the ring pipeline (core.pipeline),
+all sharing one t; rings without a partner grow from or shrink to a point; one fold repair
+over all rings keeps every frame's rings apart and simple.
+
+A frame holds the rings of `PreparedShape.layout` one after another: part by part, the
+outer ring first and then its holes.
+
+A ring without a partner shrinks (or grows) by the factor 1 - t (or t) about a point that
+moves with the morph: for a hole of a matched part, the point inside the hole expressed in
+mean value coordinates of its part's outer ring, which carries it along with that ring;
+for a part, its centroid carried from one shape's frame into the other's
+(core.matching.vanishing_point).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import CorrespondenceError
+from ..types import FloatArray, MorphParams
+from . import geometry, matching
+from .geometry import Layout
+from .matching import RingMatch
+from .pipeline import Prepared, Represent, _stack, _with_ends, prepare, represent
+from .repair import FoldRepair
+from .ring import make_ring
+from .shape import Shape
+
+
+@dataclass(frozen=True)
+class _Grown:
+    """A ring without a partner: `points` (its own ring, input order) is drawn at
+    centre(t) + scale(t) (points - anchor)."""
+
+    points: FloatArray
+    anchor: FloatArray
+    vanishes: bool  # shrinks from the source (True) or grows into the target
+    carrier: int | None  # ring morph whose frame carries the centre (mean value weights)
+    weights: FloatArray | None
+    gone: FloatArray  # the point it is at the end where it does not exist
+
+    def at(self, t: float, carried: FloatArray | None) -> FloatArray:
+        scale = (1.0 - t) if self.vanishes else t
+        if carried is not None and self.weights is not None:
+            centre = self.weights @ carried
+        else:
+            lam = t if self.vanishes else 1.0 - t
+            centre = (1.0 - lam) * self.anchor + lam * self.gone
+        return centre + scale * (self.points - self.anchor)
+
+    def end(self, at_source: bool) -> FloatArray:
+        """The ring at t = 0 or 1: its own points bit for bit, or a point."""
+        if at_source == self.vanishes:
+            return self.points.copy()
+        return np.repeat(self.gone[None, :], len(self.points), axis=0)
+
+
+@dataclass(frozen=True)
+class PreparedShape:
+    """A source and a target shape ready for interpolation.
+
+    matches : one RingMatch per frame ring, in frame order.
+    layout : the frame's rings (sizes, and which outer ring each hole belongs to).
+    rings : per frame ring, its Prepared ring pair or its _Grown ring.
+    """
+
+    params: MorphParams
+    source: Shape
+    target: Shape
+    matches: tuple[RingMatch, ...]
+    layout: Layout
+    rings: tuple[Prepared | _Grown, ...]
+    ends: tuple[FloatArray, FloatArray]
+
+    @property
+    def pairs(self) -> list[Prepared]:
+        return [r for r in self.rings if isinstance(r, Prepared)]
+
+    @functools.cached_property
+    def repair(self) -> FoldRepair:
+        return FoldRepair(self.raw_frames, self.layout)
+
+    def frame(self, t: float) -> FloatArray:
+        return next(self.iter_frames([t]))
+
+    def frames(self, times: Sequence[float] | FloatArray) -> FloatArray:
+        """(F, N, 2) frames, rings stored as `layout` says."""
+        return _stack(self.iter_frames(times), times, self.layout.total)
+
+    def iter_frames(self, times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
+        untangle = self.params.corrections[1]
+        return _with_ends(self.raw_frames, self.repair if untangle else None, self.ends, times)
+
+    def raw_frames(self, times: FloatArray) -> Iterator[FloatArray]:
+        """Every ring's frame before the fold repair, side by side."""
+        times = np.asarray(times, dtype=np.float64).reshape(-1)
+        streams = [iter(r.raw_frames(times)) if isinstance(r, Prepared) else None for r in self.rings]
+        for t in times.tolist():
+            made: list[FloatArray | None] = [next(s) if s is not None else None for s in streams]
+            for k, ring in enumerate(self.rings):
+                if isinstance(ring, _Grown):
+                    made[k] = ring.at(t, made[ring.carrier] if ring.carrier is not None else None)
+            yield np.concatenate(made)  # type: ignore[arg-type]
+
+
+def _input_order(vertices: object, name: str) -> FloatArray:
+    """The ring's distinct vertices in input order."""
+    ring = make_ring(vertices, name)
+    n = ring.n
+    return ring.points[(-np.arange(n)) % n] if ring.reversed else ring.points
+
+
+def mean_value_weights(point: FloatArray, ring: FloatArray) -> FloatArray:
+    """(n,) mean value coordinates (Floater) of a point strictly inside the ring: weights
+    summing to 1 that reproduce the point from the ring's vertices, smooth in the vertices."""
+    d = ring - point
+    r = np.hypot(d[:, 0], d[:, 1])
+    nxt = np.roll(d, -1, axis=0)
+    cross = d[:, 0] * nxt[:, 1] - d[:, 1] * nxt[:, 0]
+    dot = (d * nxt).sum(axis=1)
+    angle = np.arctan2(cross, dot)  # angle at the point from vertex i to vertex i + 1
+    half = np.tan(0.5 * angle)
+    w = (np.roll(half, 1) + half) / np.maximum(r, 1e-300)
+    return w / w.sum()
+
+
+def _inside_point(ring: FloatArray) -> FloatArray:
+    import shapely
+
+    return shapely.get_coordinates(shapely.point_on_surface(shapely.Polygon(ring)))[0]
+
+
+def prepare_shape(
+    source: Shape,
+    target: Shape,
+    pairs: object = None,
+    params: MorphParams | None = None,
+    *,
+    ring_pairs: Sequence[tuple[int, int]] = (),
+    names: tuple[str, str] = ("source", "target"),
+    represent_fn: Represent = represent,
+) -> PreparedShape:
+    """Match the rings, prepare every matched pair, place the rest.
+
+    pairs : (k, 2) vertex numbers (through all rings, see core.shape); a pair binds the
+        rings it touches, and its vertices are paired within them.
+    ring_pairs : (source ring, target ring) pairs given by hand.
+    """
+    params = params or MorphParams()
+    vertex_pairs = _vertex_pairs(source, target, pairs)
+    forced = [*ring_pairs, *((a, b) for a, b, _, _ in vertex_pairs)]
+    matches = matching.match(source, target, forced)
+    matches = _frame_order(source, target, matches)
+    built: list[Prepared | _Grown | None] = [None] * len(matches)
+    position = {}
+    for k, m in enumerate(matches):
+        if m.source is not None and m.target is not None:
+            local = [[i, j] for a, b, i, j in vertex_pairs if (a, b) == (m.source, m.target)] or None
+            where = (f"{names[0]} {source.describe_ring(m.source)}" if len(source.rings) > 1 else names[0],
+                     f"{names[1]} {target.describe_ring(m.target)}" if len(target.rings) > 1 else names[1])
+            built[k] = prepare(source.rings[m.source], target.rings[m.target], local, params,
+                               names=where, represent_fn=represent_fn)
+            position[("s", m.source)] = k
+            position[("t", m.target)] = k
+    for k, m in enumerate(matches):
+        if m.source is not None and m.target is not None:
+            continue
+        vanishes = m.target is None
+        shape, other = (source, target) if vanishes else (target, source)
+        ring = m.source if vanishes else m.target
+        assert ring is not None
+        name = names[0 if vanishes else 1]
+        points = _input_order(shape.rings[ring], f"{name} {shape.describe_ring(ring)}")
+        outer = shape.outer_of(ring)
+        carrier = position.get(("s" if vanishes else "t", outer)) if shape.hole[ring] else None
+        if carrier is not None:
+            anchor = _inside_point(points)
+            pair = built[carrier]
+            assert isinstance(pair, Prepared)
+            weights = mean_value_weights(anchor, pair.ends[0 if vanishes else 1])
+            built[k] = _Grown(points, anchor, vanishes, carrier, weights, weights @ pair.ends[1 if vanishes else 0])
+        else:
+            anchor = geometry.area_centroid(_input_order(shape.rings[outer], name))
+            there = matching.vanishing_point(shape, other, anchor, forward=True)
+            built[k] = _Grown(points, anchor, vanishes, None, None, there)
+    done = [r for r in built if r is not None]
+    assert len(done) == len(built)
+    built = done  # type: ignore[assignment]
+    layout = Layout(tuple(len(_end(r, True)) for r in built), _parents(matches, source, target))
+    ends = (np.concatenate([_end(r, True) for r in built]), np.concatenate([_end(r, False) for r in built]))
+    return PreparedShape(params=params, source=source, target=target, matches=tuple(matches),
+                         layout=layout, rings=tuple(built), ends=ends)
+
+
+def _end(ring: Prepared | _Grown, at_source: bool) -> FloatArray:
+    if isinstance(ring, Prepared):
+        return ring.ends[0 if at_source else 1]
+    return ring.end(at_source)
+
+
+def _is_hole(m: RingMatch, source: Shape, target: Shape) -> bool:
+    return source.hole[m.source] if m.source is not None else target.hole[m.target]  # type: ignore[index]
+
+
+def _outer_key(m: RingMatch, source: Shape, target: Shape, outers: list[RingMatch]) -> int:
+    """Index in `outers` of the outer ring match of m's part."""
+    for k, o in enumerate(outers):
+        if m.source is not None and o.source is not None and source.outer_of(m.source) == o.source:
+            return k
+        if m.target is not None and o.target is not None and target.outer_of(m.target) == o.target:
+            return k
+    raise AssertionError("a hole without its part")
+
+
+def _frame_order(source: Shape, target: Shape, matches: list[RingMatch]) -> list[RingMatch]:
+    """Part by part (in the order `match` gives the parts), each outer ring then its holes."""
+    outers = [m for m in matches if not _is_hole(m, source, target)]
+    holes = [m for m in matches if _is_hole(m, source, target)]
+    out: list[RingMatch] = []
+    for k, o in enumerate(outers):
+        out.append(o)
+        out += [h for h in holes if _outer_key(h, source, target, outers) == k]
+    return out
+
+
+def _parents(matches: list[RingMatch], source: Shape, target: Shape) -> tuple[int, ...]:
+    outers = [m for m in matches if not _is_hole(m, source, target)]
+    index = {id(o): matches.index(o) for o in outers}
+    return tuple(
+        matches.index(m) if not _is_hole(m, source, target)
+        else index[id(outers[_outer_key(m, source, target, outers)])]
+        for m in matches
+    )
+
+
+def _vertex_pairs(source: Shape, target: Shape, pairs: object) -> list[tuple[int, int, int, int]]:
+    """(source ring, target ring, index in source ring, index in target ring) per pair."""
+    if pairs is None:
+        return []
+    try:
+        arr = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    except (TypeError, ValueError):
+        raise CorrespondenceError("pairs must be a list of [source, target] index pairs") from None
+    out = []
+    for i, j in arr.tolist():
+        for v, shape, what in ((i, source, "source"), (j, target, "target")):
+            if not 0 <= v < shape.vertex_count:
+                raise CorrespondenceError(
+                    f"{what} vertex {v} is out of range (the {what} has {shape.vertex_count} vertices)")
+        (a, ia), (b, jb) = source.locate(i), target.locate(j)
+        out.append((a, b, ia, jb))
+    return out
