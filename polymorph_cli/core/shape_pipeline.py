@@ -30,6 +30,9 @@ from .repair import FoldRepair
 from .ring import make_ring
 from .shape import Shape
 
+LIFE_PROBES = 32  # a ring without a partner is checked against the others at t = k / LIFE_PROBES
+LIFE_ROUNDS = 8  # shortening its life can make it meet another (itself shortened) elsewhere
+
 
 @dataclass(frozen=True)
 class _Grown:
@@ -43,8 +46,11 @@ class _Grown:
     weights: FloatArray | None
     gone: FloatArray  # the point it is at the end where it does not exist
 
-    def at(self, t: float, carried: FloatArray | None) -> FloatArray:
-        scale = (1.0 - t) if self.vanishes else t
+    def at(self, t: float, carried: FloatArray | None, life: float = 1.0) -> FloatArray:
+        """The ring at time t, if it lives for `life` of the morph (next to the end where it
+        exists): it is a point beyond that."""
+        age = t if self.vanishes else 1.0 - t
+        scale = max(0.0, 1.0 - age / life)
         if carried is not None and self.weights is not None:
             centre = self.weights @ carried
         else:
@@ -81,6 +87,36 @@ class PreparedShape:
         return [r for r in self.rings if isinstance(r, Prepared)]
 
     @functools.cached_property
+    def lifetimes(self) -> tuple[float, ...]:
+        """For each frame ring without a partner, the part of the morph over which it
+        shrinks to (or grows from) its point: all of it, unless on its way it would meet
+        another ring; then it is gone by the first probe time k / LIFE_PROBES at which it
+        would. Decided on the pair alone, so frames do not depend on the times asked for."""
+        grown = [k for k, r in enumerate(self.rings) if isinstance(r, _Grown)]
+        life = dict.fromkeys(grown, 1.0)
+        if not grown:
+            return ()
+        probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
+        for _ in range(LIFE_ROUNDS):
+            frames = list(self._raw(probes, tuple(life[k] for k in grown)))
+            changed = False
+            for k in grown:
+                ring = self.rings[k]
+                assert isinstance(ring, _Grown)
+                order = range(len(probes)) if ring.vanishes else range(len(probes) - 1, -1, -1)
+                for i in order:
+                    age = probes[i] if ring.vanishes else 1.0 - probes[i]
+                    if age >= life[k]:
+                        break
+                    if not _clear(frames[i], self.layout, k):
+                        life[k] = float(age)
+                        changed = True
+                        break
+            if not changed:
+                break
+        return tuple(life[k] for k in grown)
+
+    @functools.cached_property
     def repair(self) -> FoldRepair:
         return FoldRepair(self.raw_frames, self.layout)
 
@@ -97,14 +133,45 @@ class PreparedShape:
 
     def raw_frames(self, times: FloatArray) -> Iterator[FloatArray]:
         """Every ring's frame before the fold repair, side by side."""
+        return self._raw(times, self.lifetimes)
+
+    def _raw(self, times: FloatArray, lifetimes: tuple[float, ...]) -> Iterator[FloatArray]:
         times = np.asarray(times, dtype=np.float64).reshape(-1)
         streams = [iter(r.raw_frames(times)) if isinstance(r, Prepared) else None for r in self.rings]
+        grown = [k for k, r in enumerate(self.rings) if isinstance(r, _Grown)]
+        life = dict(zip(grown, lifetimes, strict=True))
         for t in times.tolist():
             made: list[FloatArray | None] = [next(s) if s is not None else None for s in streams]
             for k, ring in enumerate(self.rings):
                 if isinstance(ring, _Grown):
-                    made[k] = ring.at(t, made[ring.carrier] if ring.carrier is not None else None)
+                    made[k] = ring.at(t, made[ring.carrier] if ring.carrier is not None else None, life[k])
             yield np.concatenate(made)  # type: ignore[arg-type]
+
+
+def _clear(frame: FloatArray, layout: Layout, k: int) -> bool:
+    """Whether ring k of the frame keeps clear of the others: a hole inside its part's outer
+    ring and apart from the part's other holes; a part apart from every other part (it may
+    lie in another part's hole)."""
+    import shapely
+
+    ring = layout.ring(frame, k)
+    if float(np.ptp(ring, axis=0).max()) == 0.0:
+        return True
+    mine = shapely.Polygon(ring)
+    parent = layout.parents[k]
+    count = len(layout.sizes)
+    if parent != k:
+        siblings = [shapely.Polygon(layout.ring(frame, h)) for h in range(count)
+                    if h != k and layout.parents[h] == parent]
+        return bool(shapely.Polygon(layout.ring(frame, parent)).contains(mine)) and \
+            not any(mine.intersects(h) for h in siblings)
+    for o in range(count):
+        if o == k or layout.parents[o] != o:
+            continue
+        holes = [layout.ring(frame, h) for h in range(count) if h != o and layout.parents[h] == o]
+        if mine.intersects(shapely.Polygon(layout.ring(frame, o), holes)):
+            return False
+    return True
 
 
 def _input_order(vertices: object, name: str) -> FloatArray:

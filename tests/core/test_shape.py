@@ -1,0 +1,237 @@
+"""The shape layer: normalisation as a renderer fills, ring matching, and morphs of shapes
+with holes and several parts."""
+
+import numpy as np
+import pytest
+import shapely
+
+from polymorph_cli import MorphParams
+from polymorph_cli.core import matching, shape
+from polymorph_cli.core.shape import frame_geometry, frame_is_valid
+from polymorph_cli.core.shape_pipeline import mean_value_weights, prepare_shape
+from polymorph_cli.errors import CorrespondenceError, PolygonError
+
+
+def square(x0, y0, side, clockwise=False):
+    p = np.array([[x0, y0], [x0 + side, y0], [x0 + side, y0 + side], [x0, y0 + side]], float)
+    return p[::-1].copy() if clockwise else p
+
+
+def circle(cx, cy, r, n=24, clockwise=False):
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    p = np.c_[cx + r * np.cos(t), cy + r * np.sin(t)]
+    return p[::-1].copy() if clockwise else p
+
+
+def area_of(s):
+    polys = []
+    for r in range(len(s.rings)):
+        if not s.hole[r]:
+            polys.append(shapely.Polygon(s.rings[r], [s.rings[h] for h in s.holes_of(r)]))
+    return shapely.MultiPolygon(polys)
+
+
+# --- normalisation -------------------------------------------------------------------
+
+def test_nested_rings_of_one_orientation_are_a_hole_by_evenodd_and_filled_by_nonzero():
+    rings = [square(0, 0, 10), square(3, 3, 4)]  # both counter-clockwise
+    even = shape.from_areas([(rings, "evenodd")])
+    assert even.hole == (False, True) and even.part == (0, 0)
+    assert area_of(even).area == pytest.approx(100 - 16)
+    nonzero = shape.from_areas([(rings, "nonzero")])
+    assert nonzero.hole == (False,)
+    assert area_of(nonzero).area == pytest.approx(100)
+
+
+def test_opposite_orientations_make_a_hole_under_either_rule():
+    rings = [square(0, 0, 10), square(3, 3, 4, clockwise=True)]
+    for rule in ("nonzero", "evenodd"):
+        s = shape.from_areas([(rings, rule)])
+        assert s.hole == (False, True)
+
+
+def test_rings_kept_exactly_as_given_when_no_two_meet():
+    rings = [square(0, 0, 10), square(3, 3, 4, clockwise=True), square(20, 0, 2)]
+    s = shape.from_areas([(rings, "nonzero")])
+    assert len(s.rings) == 3 and s.parts == 2
+    for got, want in zip(s.rings, rings, strict=True):
+        np.testing.assert_array_equal(got, want)
+
+
+def test_island_in_a_lake_is_a_part_of_its_own():
+    rings = [square(0, 0, 10), square(2, 2, 6, clockwise=True), square(4, 4, 2)]
+    s = shape.from_areas([(rings, "nonzero")])
+    assert s.parts == 2 and s.hole == (False, True, False)
+    assert area_of(s).area == pytest.approx(100 - 36 + 4)
+
+
+def test_near_duplicate_closing_point_is_merged_and_said():
+    # Bootstrap's star-fill style: the closing point a rounding step past the first, on the
+    # line of the last edge, so the ring doubles back on itself.
+    drawn = np.array([[1, 0], [4, 0], [4, 3], [0, 3], [0, 0], [1.0002, 0]])
+    with pytest.raises(PolygonError, match="not simple"):
+        shape.from_parts([[drawn]])  # data is taken exactly as given ...
+    s = shape.from_areas([([drawn], "nonzero")])  # ... a drawing as a renderer fills it
+    assert len(s.rings[0]) == 5
+    assert any("merged 1 point" in note for note in s.notes)
+
+
+def test_crossing_sub_paths_are_rebuilt_into_their_union():
+    rings = [square(0, 0, 4), square(2, 2, 4)]
+    s = shape.from_areas([(rings, "nonzero")])
+    assert len(s.rings) == 1
+    assert area_of(s).area == pytest.approx(16 + 16 - 4)
+    assert any("rebuilt" in note for note in s.notes)
+    # evenodd: the overlap is a hole... cut out of a single outline touching itself, which
+    # GEOS gives as two parts meeting at corners
+    s = shape.from_areas([(rings, "evenodd")])
+    assert area_of(s).area == pytest.approx(32 - 8)
+
+
+def test_separate_elements_are_united():
+    a = ([square(0, 0, 4)], "nonzero")
+    b = ([square(2, 0, 4)], "evenodd")
+    s = shape.from_areas([a, b])
+    assert len(s.rings) == 1 and area_of(s).area == pytest.approx(24)
+
+
+def test_a_self_crossing_sub_path_is_filled_by_its_rule():
+    # A pentagram: nonzero fills the centre, evenodd leaves it empty.
+    t = np.pi / 2 + np.arange(5) * 4 * np.pi / 5
+    star = np.c_[np.cos(t), np.sin(t)]
+    filled = shape.from_areas([([star], "nonzero")])
+    hollow = shape.from_areas([([star], "evenodd")])
+    assert area_of(filled).area > area_of(hollow).area > 0
+    assert area_of(filled).is_valid and area_of(hollow).is_valid
+
+
+def test_data_shapes_must_be_valid():
+    with pytest.raises(PolygonError, match="valid shape"):
+        shape.from_parts([[square(0, 0, 4), square(3, 3, 4, clockwise=True)]])  # hole sticks out
+    with pytest.raises(PolygonError, match="part 0 hole 0"):
+        shape.from_parts([[square(0, 0, 4), [[1, 1], [2, 2], [1, 2], [2, 1]]]])  # a bow tie
+
+
+def test_vertices_are_numbered_through_the_rings():
+    s = shape.from_parts([[square(0, 0, 10), square(3, 3, 2, clockwise=True)], [square(20, 0, 2)]])
+    assert s.locate(0) == (0, 0) and s.locate(5) == (1, 1) and s.locate(8) == (2, 0)
+    assert s.vertex_count == 12
+
+
+# --- matching --------------------------------------------------------------------------
+
+def test_parts_match_by_place_whatever_their_order():
+    a = shape.from_parts([[square(0, 0, 2)], [square(10, 0, 2)], [square(20, 0, 4)]])
+    b = shape.from_parts([[square(21, 1, 3)], [square(0, 0, 2)], [square(10, 1, 2)]])
+    got = {(m.source, m.target) for m in matching.match(a, b)}
+    assert got == {(0, 1), (1, 2), (2, 0)}
+
+
+def test_matching_by_hand_wins_and_binds_holes_with_their_parts():
+    a = shape.from_parts([[square(0, 0, 10), square(2, 2, 2, clockwise=True), square(6, 6, 2, clockwise=True)]])
+    b = shape.from_parts([[square(0, 0, 10), square(2, 2, 2, clockwise=True), square(6, 6, 2, clockwise=True)]])
+    auto = {(m.source, m.target) for m in matching.match(a, b)}
+    assert auto == {(0, 0), (1, 1), (2, 2)}
+    forced = {(m.source, m.target) for m in matching.match(a, b, [(1, 2)])}
+    assert forced == {(0, 0), (1, 2), (2, 1)}
+    with pytest.raises(CorrespondenceError, match="a hole can only match a hole"):
+        matching.match(a, b, [(0, 1)])
+    with pytest.raises(CorrespondenceError, match="one ring only"):
+        matching.match(a, b, [(1, 1), (1, 2)])
+
+
+def test_unmatched_rings_appear_and_vanish():
+    a = shape.from_parts([[square(0, 0, 4)], [square(10, 0, 1)]])
+    b = shape.from_parts([[square(10, 0, 4)]])
+    got = matching.match(a, b)
+    assert {(m.source, m.target) for m in got} == {(0, 0), (1, None)}
+
+
+# --- morphs ----------------------------------------------------------------------------
+
+def frames_of(a, b, count=21, **kw):
+    pr = prepare_shape(a, b, **kw)
+    return pr, pr.frames(np.linspace(0, 1, count))
+
+
+def assert_valid(pr, frames):
+    bad = [k for k, f in enumerate(frames) if not frame_is_valid(f, pr.layout)]
+    assert bad == [], f"invalid frames {bad}"
+
+
+def test_a_part_that_vanishes_shrinks_to_a_point_and_the_ends_are_exact():
+    # "i" into "l": the dot shrinks away.
+    i = shape.from_parts([[square(0, 0, 1) * [1, 4]], [circle(0.5, 5.5, 0.6)]])
+    l_ = shape.from_parts([[square(0, 0, 1) * [1, 7]]])
+    pr, frames = frames_of(i, l_)
+    assert len(pr.layout.sizes) == 2
+    assert_valid(pr, frames)
+    dot = pr.layout.ring(frames[-1], 1)
+    assert np.ptp(dot, axis=0).max() == 0  # a point at the end
+    np.testing.assert_array_equal(pr.layout.ring(frames[0], 1), i.rings[1])
+    sizes = [np.ptp(pr.layout.ring(f, 1), axis=0).max() for f in frames]
+    gone = sizes.index(0.0)
+    assert 0 < gone < len(frames) - 1  # the stem grows into its place, so it goes early
+    assert all(a > b for a, b in zip(sizes[:gone], sizes[1:gone + 1], strict=True))  # shrinking steadily
+    back, frames_back = frames_of(l_, i)  # and grows the other way
+    assert_valid(back, frames_back)
+    np.testing.assert_array_equal(back.layout.ring(frames_back[-1], 1), i.rings[1])
+
+
+def test_a_hole_that_appears_grows_inside_its_part():
+    c = shape.from_parts([[circle(0, 0, 4, 40)]])
+    o = shape.from_parts([[circle(0, 0, 4, 40), circle(1.0, 0.5, 2, 30, clockwise=True)]])
+    pr, frames = frames_of(c, o)
+    assert pr.layout.parents == (0, 0)
+    assert_valid(pr, frames)
+    hole = [shapely.Polygon(pr.layout.ring(f, 1)) for f in frames[1:]]
+    part = [shapely.Polygon(pr.layout.ring(f, 0)) for f in frames[1:]]
+    assert all(p.contains(h) for p, h in zip(part, hole, strict=True))
+    np.testing.assert_array_equal(frames[-1], pr.ends[1])
+
+
+def test_mean_value_weights_reproduce_the_point():
+    ring = np.array([[0, 0], [4, 0], [4, 3], [2, 1], [0, 3]], float)  # not convex
+    point = np.array([1.0, 0.8])
+    w = mean_value_weights(point, ring)
+    assert w.sum() == pytest.approx(1.0)
+    np.testing.assert_allclose(w @ ring, point, atol=1e-12)
+
+
+def test_a_hole_pushed_through_its_part_is_held_inside_by_the_repair():
+    # A notch grows into the square from the right while the hole moves up past it: without
+    # the repair the notch runs through the hole; the repair moves the hole, not the outer
+    # ring, and only near the crossing.
+    outer_a = square(0, 0, 10)
+    outer_b = np.array([[0, 0], [10, 0], [10, 4], [2, 4], [2, 6], [10, 6], [10, 10], [0, 10]], float)
+    a = shape.from_parts([[outer_a, circle(7, 5, 1, 30, clockwise=True)]])
+    b = shape.from_parts([[outer_b, circle(7, 8, 1, 30, clockwise=True)]])
+    raw, raw_frames = frames_of(a, b, params=MorphParams(untangle=False))
+    assert sum(not frame_is_valid(f, raw.layout) for f in raw_frames) >= 5, "the case must cross without repair"
+    pr, frames = frames_of(a, b)
+    assert_valid(pr, frames)
+    assert pr.repair.fallbacks == 0
+    for f, g in zip(frames, raw_frames, strict=True):
+        np.testing.assert_array_equal(pr.layout.ring(f, 0), raw.layout.ring(g, 0))
+
+
+def test_vertex_pairs_bind_rings_and_are_held():
+    a = shape.from_parts([[square(0, 0, 2)], [square(10, 0, 2)]])
+    b = shape.from_parts([[square(0, 0, 2)], [square(10, 0, 2)]])
+    # Source vertex 1 (ring 0) to target vertex 6 (ring 1, vertex 2): crosses the parts over.
+    pr = prepare_shape(a, b, [[1, 6]])
+    assert {(m.source, m.target) for m in pr.matches} == {(0, 1), (1, 0)}
+    k = [m.source for m in pr.matches].index(0)
+    ring = pr.rings[k]
+    end = pr.layout.ring(pr.ends[1], k)
+    frame_vertex = int(np.flatnonzero(ring.source_index == 1)[0])
+    np.testing.assert_array_equal(end[frame_vertex], b.rings[1][2])
+    with pytest.raises(CorrespondenceError, match="out of range"):
+        prepare_shape(a, b, [[0, 8]])
+
+
+def test_frame_geometry_leaves_out_rings_shrunk_to_a_point():
+    layout_frame = np.concatenate([square(0, 0, 4), np.zeros((4, 2)) + 1.0])
+    from polymorph_cli.core.geometry import Layout
+    g = frame_geometry(layout_frame, Layout((4, 4), (0, 0)))
+    assert g.area == pytest.approx(16)
