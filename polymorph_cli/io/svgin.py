@@ -108,42 +108,53 @@ def _is_closed(tag: str, d: str) -> bool:
     return bool(re.search(r"[zZ]", d))
 
 
-def _flatten(d: str, tolerance: float, where: str) -> list[np.ndarray]:
-    """Closed sub-paths as (k, 2) vertex arrays: every on-curve point, curves subdivided
-    so the chord stays within `tolerance`, straight segments left whole."""
+def _parse_d(d: str, where: str):
+    """Path data parsed by svgpathtools, with junk and parser failures as one-line errors."""
     bad = _PATH_JUNK.search(d)
     if bad:
         raise InputError(f"{where}: unparsable path data (unexpected {bad.group()!r} at {bad.start()})")
     try:
-        with np.errstate(all="ignore"):  # absurd arcs are caught below, not warned about
-            parsed = parse_path(d)
+        with np.errstate(all="ignore"):  # absurd arcs are caught in _segment_points, not warned about
+            return parse_path(d)
     except Exception as exc:
         raise InputError(f"{where}: unparsable path data ({exc})") from None
+
+
+def _segment_points(segments, tolerance: float, where: str) -> np.ndarray:
+    """(k, 2) vertices of one continuous run of segments: every on-curve point, curves
+    subdivided so the chord stays within `tolerance`, straight segments left whole; the
+    end is left out when it returns to the start."""
+    pts: list[complex] = []
+    for seg in segments:
+        pts.append(seg.start)
+        if isinstance(seg, Line):
+            continue
+        with np.errstate(all="ignore"):
+            probe = np.asarray(seg.point(np.linspace(0.0, 1.0, 33)))
+            second = np.abs(probe[2:] - 2 * probe[1:-1] + probe[:-2]).max() * 32**2
+        if not np.isfinite(second):
+            kind = "arc (absurd radius?)" if isinstance(seg, Arc) else "curve"
+            raise InputError(f"{where}: {kind} from {seg.start:g} to {seg.end:g} has non-finite points")
+        pieces = int(np.clip(np.ceil(np.sqrt(second / (8 * tolerance))), 1, MAX_PIECES))
+        if isinstance(seg, Arc):
+            pieces = max(pieces, 2)
+        if pieces > 1:
+            pts.extend(np.asarray(seg.point(np.arange(1, pieces) / pieces)).tolist())
+    if len(segments):
+        end = segments[-1].end
+        if abs(end - pts[0]) > 1e-12 * max(1.0, abs(end)):
+            pts.append(end)
+    ring = np.array([[p.real, p.imag] for p in pts], dtype=float).reshape(-1, 2)
+    if not np.isfinite(ring).all():
+        raise InputError(f"{where}: a coordinate is not finite (too large for a float?)")
+    return ring
+
+
+def _flatten(d: str, tolerance: float, where: str) -> list[np.ndarray]:
+    """Closed sub-paths as (k, 2) vertex arrays (see `_segment_points`)."""
     rings = []
-    for sub in parsed.continuous_subpaths():
-        pts: list[complex] = []
-        for seg in sub:
-            pts.append(seg.start)
-            if isinstance(seg, Line):
-                continue
-            with np.errstate(all="ignore"):
-                probe = np.asarray(seg.point(np.linspace(0.0, 1.0, 33)))
-                second = np.abs(probe[2:] - 2 * probe[1:-1] + probe[:-2]).max() * 32**2
-            if not np.isfinite(second):
-                kind = "arc (absurd radius?)" if isinstance(seg, Arc) else "curve"
-                raise InputError(f"{where}: {kind} from {seg.start:g} to {seg.end:g} has non-finite points")
-            pieces = int(np.clip(np.ceil(np.sqrt(second / (8 * tolerance))), 1, MAX_PIECES))
-            if isinstance(seg, Arc):
-                pieces = max(pieces, 2)
-            if pieces > 1:
-                pts.extend(np.asarray(seg.point(np.arange(1, pieces) / pieces)).tolist())
-        if len(sub):
-            end = sub[-1].end
-            if abs(end - pts[0]) > 1e-12 * max(1.0, abs(end)):
-                pts.append(end)
-        ring = np.array([[p.real, p.imag] for p in pts])
-        if not np.isfinite(ring).all():
-            raise InputError(f"{where}: a coordinate is not finite (too large for a float?)")
+    for sub in _parse_d(d, where).continuous_subpaths():
+        ring = _segment_points(sub, tolerance, where)
         if len(ring) >= 3:
             rings.append(ring)
     return rings
@@ -158,12 +169,10 @@ def _area(p: np.ndarray) -> float:
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
-def read_svg(path: Path, element_id: str | None = None, tolerance: float = 0.1) -> SvgShape:
-    """The shape in `path` (the element `element_id`, or the only closed shape)."""
-    if not tolerance > 0:
-        raise InputError(f"{path}: flattening tolerance must be positive")
+def _read_root(path: Path) -> Element:
+    """The root ``<svg>`` element of `path`, parsed without entities or external references."""
     try:
-        data = Path(path).read_bytes()
+        data = path.read_bytes()
     except FileNotFoundError:
         raise InputError(f"{path}: no such file") from None
     except OSError as exc:
@@ -178,6 +187,14 @@ def read_svg(path: Path, element_id: str | None = None, tolerance: float = 0.1) 
         raise InputError(f"{path}: not valid XML: {exc}") from None
     if _local(root.tag) != "svg":
         raise InputError(f"{path}: not an SVG document (root element <{_local(root.tag)}>)")
+    return root
+
+
+def read_svg(path: Path, element_id: str | None = None, tolerance: float = 0.1) -> SvgShape:
+    """The shape in `path` (the element `element_id`, or the only closed shape)."""
+    if not tolerance > 0:
+        raise InputError(f"{path}: flattening tolerance must be positive")
+    root = _read_root(Path(path))
     shapes: list = []
     markers: list = []
     try:
