@@ -104,8 +104,8 @@ SVG_CASES = [
     ("circle-huge-radius", svg('<circle r="1e400"/>'), [], 1, "bad.svg"),
     ("polygon-odd-points", svg('<polygon points="0,0 5,0 5"/>'), [], 1, "bad.svg"),
     ("closed-point", svg('<path d="M 0 0 Z"/>'), [], 1, "fewer than 3"),
-    ("empty-svg", svg(""), [], 1, "no closed shape"),
-    ("two-shapes", svg('<rect width="5" height="5"/><circle r="3"/>'), [], 1, "choose one by id"),
+    ("empty-svg", svg(""), [], 1, "no shape to morph"),
+    ("stroke-only", svg('<rect width="5" height="5" fill="none" stroke="black"/>'), [], 1, "stroke-only"),
     ("path-junk", svg('<path d="M0 0 L5 0 L 5 5 # Z"/>'), [], 1, "unparsable"),
     ("path-no-numbers", svg('<path d="M L Z"/>'), [], 1, "bad.svg"),
     ("tolerance-zero", svg('<circle r="3"/>'), ["--tolerance", "0"], 1, "tolerance"),
@@ -296,7 +296,7 @@ def test_unexpected_errors_are_one_line_unless_debugging(tmp_path, monkeypatch):
     def broken(*args, **kwargs):
         raise ZeroDivisionError("an unforeseen bug")
 
-    monkeypatch.setattr("polymorph_cli.core.pipeline.prepare", broken)
+    monkeypatch.setattr("polymorph_cli.core.shape_pipeline.prepare_shape", broken)
     good = tmp_path / "case.json"
     good.write_text(GOOD)
     result = invoke(["morph", str(good), "-o", str(tmp_path / "out.json")])

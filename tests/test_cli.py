@@ -115,8 +115,8 @@ def test_core_imports_no_cli_or_svg_modules():
 @pytest.mark.parametrize(
     "svg_body, extra, message",
     [
-        ('<rect id="a" width="5" height="5"/>', ["--source-id", "nope"], "no shape with id 'nope'"),
-        ('<path d="M0 0 L5 0"/>', [], "no closed shape"),
+        ('<rect id="a" width="5" height="5"/>', ["--source-id", "nope"], "no drawn shape or group with id 'nope'"),
+        ('<path d="M0 0 L5 0"/>', [], "fewer than 3 distinct points"),
         ('<path d="M0 0 L5 0 L 5 5 # Z"/>', [], "unparsable path"),
     ],
 )

@@ -18,7 +18,7 @@ from ..errors import PolygonError
 from ..types import FloatArray, IntArray
 from . import geometry
 from .geometry import Layout
-from .ring import make_ring
+from .ring import MAX_COORDINATE, make_ring
 
 FILL_RULES = ("nonzero", "evenodd")
 #: Consecutive points of a drawn area closer than this (relative to the shape's bounding
@@ -123,6 +123,8 @@ def from_areas(areas: Sequence[tuple[Sequence[FloatArray], str]], name: str = "s
     everything = np.concatenate(pts)
     if not np.isfinite(everything).all():
         raise PolygonError(f"{name}: a coordinate is not finite")
+    if np.abs(everything).max() > MAX_COORDINATE:
+        raise PolygonError(f"{name}: a coordinate is beyond ±{MAX_COORDINATE:g}; scale the shape down")
     diagonal = geometry.diameter_bound(everything)
     notes: list[str] = []
     rings: list[FloatArray] = []

@@ -101,7 +101,7 @@ def test_labelled_markers_become_pairs():
     loaded = load((SAMPLES / "svg" / "comb.svg", SAMPLES / "svg" / "hand.svg"), "comb", None)
     assert loaded.y_down
     assert len(loaded.pairs) == 2
-    src, tgt = np.array(loaded.source), np.array(loaded.target)
+    src, tgt = np.concatenate(loaded.source.rings), np.concatenate(loaded.target.rings)
     (i, j), (k, m) = loaded.pairs  # sorted by label: little-finger, wrist
     np.testing.assert_allclose(src[i], [100, 10])
     np.testing.assert_allclose(src[k], [0, 90])
