@@ -23,8 +23,8 @@ def signed_area(p: np.ndarray) -> float:
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
-def glyph(char: str, font_path: str, per_curve: int = 6) -> np.ndarray:
-    """Outer contour of a glyph, quadratic curves flattened, scaled to height 100."""
+def _contours(char: str, font_path: str, per_curve: int) -> list[np.ndarray]:
+    """Every contour of a glyph in font units, quadratic curves flattened."""
     from fontTools.pens.recordingPen import DecomposingRecordingPen
     from fontTools.ttLib import TTFont
 
@@ -53,9 +53,58 @@ def glyph(char: str, font_path: str, per_curve: int = 6) -> np.ndarray:
             if np.allclose(ring[0], ring[-1]):
                 ring = ring[:-1]
             contours.append(ring)
+    return contours
+
+
+def glyph(char: str, font_path: str, per_curve: int = 6) -> np.ndarray:
+    """Outer contour of a glyph, quadratic curves flattened, scaled to height 100."""
+    contours = _contours(char, font_path, per_curve)
     outer = max(contours, key=lambda r: abs(signed_area(r)))
     outer = outer - outer.min(axis=0)
     return np.round(outer * (100.0 / outer[:, 1].max()), 3)
+
+
+def glyph_parts(char: str, font_path: str, per_curve: int = 6) -> list[list[np.ndarray]]:
+    """All contours of a glyph as parts with holes: [[outer, hole, ...], ...], outer rings
+    counter-clockwise and holes clockwise (y up), the whole glyph scaled to height 100.
+
+    A contour inside an even number of others is an outer ring; one inside an odd number is
+    a hole of the smallest contour that holds it. Parts are ordered by area, largest first,
+    and holes within a part likewise; the result is checked to be a valid (Multi)Polygon."""
+    from shapely.geometry import MultiPolygon, Polygon
+
+    contours = _contours(char, font_path, per_curve)
+    low = np.vstack(contours).min(axis=0)
+    scale = 100.0 / (np.vstack(contours)[:, 1].max() - low[1])
+    rings = [np.round((r - low) * scale, 3) for r in contours]
+    shapes = [Polygon(r) for r in rings]
+    holders = [[j for j, s in enumerate(shapes) if j != i and s.contains(shapes[i])] for i in range(len(rings))]
+    parts: dict[int, list[int]] = {}
+    for i, held in enumerate(holders):
+        if len(held) % 2 == 0:
+            parts.setdefault(i, [])
+    for i, held in enumerate(holders):
+        if len(held) % 2 == 1:
+            parts[min(held, key=lambda j: shapes[j].area)].append(i)
+
+    def oriented(ring: np.ndarray, ccw: bool) -> np.ndarray:
+        return ring if (signed_area(ring) > 0) == ccw else np.roll(ring[::-1], 1, axis=0)
+
+    result = []
+    for outer in sorted(parts, key=lambda i: -shapes[i].area):
+        holes = sorted(parts[outer], key=lambda i: -shapes[i].area)
+        result.append([oriented(rings[outer], True)] + [oriented(rings[h], False) for h in holes])
+    check = MultiPolygon([Polygon(p[0], p[1:]) for p in result])
+    if not check.is_valid:
+        raise ValueError(f"glyph {char!r}: parts do not make a valid MultiPolygon")
+    return result
+
+
+def nested(parts: list[list[np.ndarray]]) -> list:
+    """GeoJSON nesting: one part as a Polygon [[outer], [hole], ...], several as a
+    MultiPolygon [[[outer], ...], ...]."""
+    lists = [[ring.tolist() for ring in part] for part in parts]
+    return lists[0] if len(lists) == 1 else lists
 
 
 def star(points: int, r_out: float, r_in: float, turn: float = 0.0) -> np.ndarray:
@@ -172,8 +221,12 @@ def coastline(n: int = 640, seed: int = 7) -> np.ndarray:
     return np.round(50 * np.stack([1.3 * r * np.cos(a), r * np.sin(a)], axis=1) + [60, 50], 3)
 
 
-def write(name: str, source: np.ndarray, target: np.ndarray, pairs=None, note: str = "") -> None:
-    case = {"note": note, "source": source.tolist(), "target": target.tolist()}
+def write(name: str, source, target, pairs=None, note: str = "") -> None:
+    """A case file; source and target are (n, 2) arrays (one ring) or nested lists."""
+    def plain(shape):
+        return shape.tolist() if isinstance(shape, np.ndarray) else shape
+
+    case = {"note": note, "source": plain(source), "target": plain(target)}
     if pairs:
         case["correspondence"] = pairs
     (HERE / f"{name}.json").write_text(json.dumps(case, indent=1) + "\n")
@@ -211,6 +264,19 @@ def main() -> None:
           note="a map-like outline (1/f noise, bays) into the glyph 2 (DejaVu Sans Bold)")
     write("star-to-star-turned", np.round(star(6, 50, 25), 4), np.round(star(6, 50, 10, 0.4), 4),
           note="six-pointed star into a thinner, turned one")
+    glyphs = {c: glyph_parts(c, font) for c in "B8OQAR@aice"}
+    write("B-to-8", nested(glyphs["B"]), nested(glyphs["8"]),
+          note="glyphs B and 8 (DejaVu Sans Bold), all contours: one part with two holes each")
+    write("O-to-Q", nested(glyphs["O"]), nested(glyphs["Q"]),
+          note="glyphs O and Q, all contours: one hole each, the tail grows out of the outer ring")
+    write("A-to-R", nested(glyphs["A"]), nested(glyphs["R"]),
+          note="glyphs A and R, all contours: a small triangular hole into a round one, 11 vertices into 83")
+    write("at-to-a", nested(glyphs["@"]), nested(glyphs["a"]),
+          note="glyphs @ and a, all contours: a long curling outer ring with one hole into a compact one")
+    write("i-to-l", nested(glyphs["i"]), nested(glyph_parts("l", font)),
+          note="glyphs i and l: two parts into one, the dot of the i must vanish")
+    write("c-to-e", glyphs["c"][0][0], nested(glyphs["e"]),
+          note="glyphs c (a plain ring) and e (a ring with a hole): the hole must appear")
 
 
 if __name__ == "__main__":
