@@ -221,6 +221,64 @@ def coastline(n: int = 640, seed: int = 7) -> np.ndarray:
     return np.round(50 * np.stack([1.3 * r * np.cos(a), r * np.sin(a)], axis=1) + [60, 50], 3)
 
 
+def blob(centre, radius: float, n: int, seed: int, aspect: float = 1.0, turn: float = 0.0) -> np.ndarray:
+    """A noisy radial outline (1/f noise like `coastline`, milder), counter-clockwise."""
+    rng = np.random.default_rng(seed)
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    k = np.arange(1, n // 4)
+    r = 1 + (0.13 * k[:, None] ** -0.9 * np.cos(k[:, None] * a + rng.uniform(0, 2 * np.pi, (len(k), 1)))).sum(0)
+    r = np.maximum(r, 0.4)
+    p = radius * np.stack([aspect * r * np.cos(a), r * np.sin(a)], axis=1)
+    c, s = np.cos(turn), np.sin(turn)
+    return p @ np.array([[c, -s], [s, c]]).T + np.asarray(centre, float)
+
+
+#: Two invented island countries in lon/lat degrees: islands as (centre, radius, vertices,
+#: seed, aspect, turn), and lakes as the same inside island 0.
+COUNTRIES = {
+    "vessary": {
+        "islands": [((-31.2, -52.1), 0.62, 240, 11, 1.5, 0.3), ((-29.9, -51.5), 0.26, 120, 12, 1.2, -0.5),
+                    ((-30.35, -52.75), 0.14, 60, 13, 1.0, 0.0)],
+        "lakes": [((-31.35, -52.05), 0.12, 48, 14, 1.4, 0.3)],
+    },
+    "kelmora": {
+        "islands": [((-30.9, -52.2), 0.5, 220, 21, 1.1, -0.2), ((-31.85, -51.8), 0.22, 100, 22, 1.6, 0.8),
+                    ((-29.95, -51.75), 0.18, 80, 23, 1.0, 0.0), ((-30.1, -52.8), 0.1, 48, 24, 1.3, 0.4)],
+        "lakes": [((-30.8, -52.15), 0.14, 48, 25, 1.2, -0.2)],
+    },
+}
+
+
+def country(name: str) -> list[list[np.ndarray]]:
+    """Parts with holes, rounded to 4 decimals (about 10 m), checked a valid MultiPolygon
+    with no repeated consecutive vertex."""
+    from shapely.geometry import MultiPolygon, Polygon
+
+    spec = COUNTRIES[name]
+    parts = [[np.round(blob(*island), 4)] for island in spec["islands"]]
+    parts[0] += [np.round(blob(*lake), 4)[::-1] for lake in spec["lakes"]]
+    for part in parts:
+        for ring in part:
+            if (np.abs(ring - np.roll(ring, 1, axis=0)).sum(axis=1) == 0).any():
+                raise ValueError(f"{name}: rounding repeats a vertex")
+    if not MultiPolygon([Polygon(p[0], p[1:]) for p in parts]).is_valid:
+        raise ValueError(f"{name}: not a valid MultiPolygon")
+    return parts
+
+
+def write_geojson(path: Path, name: str, parts: list[list[np.ndarray]], collection: bool) -> None:
+    """A GeoJSON MultiPolygon Feature (in a FeatureCollection if `collection`), rings closed
+    as RFC 7946 asks, one ring a line."""
+    rings = [[json.dumps(np.vstack([r, r[:1]]).tolist(), separators=(",", ":")) for r in part] for part in parts]
+    coords = "[\n" + ",\n".join("[" + ",\n".join(part) + "]" for part in rings) + "\n]"
+    feature = json.dumps({"type": "Feature", "properties": {"name": name.title()},
+                          "geometry": {"type": "MultiPolygon", "coordinates": "@"}})
+    text = feature.replace('"@"', coords)
+    if collection:
+        text = '{"type": "FeatureCollection", "features": [\n' + text + "\n]}"
+    path.write_text(text + "\n")
+
+
 def write(name: str, source, target, pairs=None, note: str = "") -> None:
     """A case file; source and target are (n, 2) arrays (one ring) or nested lists."""
     def plain(shape):
@@ -277,6 +335,8 @@ def main() -> None:
           note="glyphs i and l: two parts into one, the dot of the i must vanish")
     write("c-to-e", glyphs["c"][0][0], nested(glyphs["e"]),
           note="glyphs c (a plain ring) and e (a ring with a hole): the hole must appear")
+    write_geojson(HERE / "map-vessary.geojson", "vessary", country("vessary"), collection=False)
+    write_geojson(HERE / "map-kelmora.geojson", "kelmora", country("kelmora"), collection=True)
 
 
 if __name__ == "__main__":
