@@ -23,8 +23,8 @@ def signed_area(p: np.ndarray) -> float:
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
-def glyph(char: str, font_path: str, per_curve: int = 6) -> np.ndarray:
-    """Outer contour of a glyph, quadratic curves flattened, scaled to height 100."""
+def _contours(char: str, font_path: str, per_curve: int) -> list[np.ndarray]:
+    """Every contour of a glyph in font units, quadratic curves flattened."""
     from fontTools.pens.recordingPen import DecomposingRecordingPen
     from fontTools.ttLib import TTFont
 
@@ -53,9 +53,58 @@ def glyph(char: str, font_path: str, per_curve: int = 6) -> np.ndarray:
             if np.allclose(ring[0], ring[-1]):
                 ring = ring[:-1]
             contours.append(ring)
+    return contours
+
+
+def glyph(char: str, font_path: str, per_curve: int = 6) -> np.ndarray:
+    """Outer contour of a glyph, quadratic curves flattened, scaled to height 100."""
+    contours = _contours(char, font_path, per_curve)
     outer = max(contours, key=lambda r: abs(signed_area(r)))
     outer = outer - outer.min(axis=0)
     return np.round(outer * (100.0 / outer[:, 1].max()), 3)
+
+
+def glyph_parts(char: str, font_path: str, per_curve: int = 6) -> list[list[np.ndarray]]:
+    """All contours of a glyph as parts with holes: [[outer, hole, ...], ...], outer rings
+    counter-clockwise and holes clockwise (y up), the whole glyph scaled to height 100.
+
+    A contour inside an even number of others is an outer ring; one inside an odd number is
+    a hole of the smallest contour that holds it. Parts are ordered by area, largest first,
+    and holes within a part likewise; the result is checked to be a valid (Multi)Polygon."""
+    from shapely.geometry import MultiPolygon, Polygon
+
+    contours = _contours(char, font_path, per_curve)
+    low = np.vstack(contours).min(axis=0)
+    scale = 100.0 / (np.vstack(contours)[:, 1].max() - low[1])
+    rings = [np.round((r - low) * scale, 3) for r in contours]
+    shapes = [Polygon(r) for r in rings]
+    holders = [[j for j, s in enumerate(shapes) if j != i and s.contains(shapes[i])] for i in range(len(rings))]
+    parts: dict[int, list[int]] = {}
+    for i, held in enumerate(holders):
+        if len(held) % 2 == 0:
+            parts.setdefault(i, [])
+    for i, held in enumerate(holders):
+        if len(held) % 2 == 1:
+            parts[min(held, key=lambda j: shapes[j].area)].append(i)
+
+    def oriented(ring: np.ndarray, ccw: bool) -> np.ndarray:
+        return ring if (signed_area(ring) > 0) == ccw else np.roll(ring[::-1], 1, axis=0)
+
+    result = []
+    for outer in sorted(parts, key=lambda i: -shapes[i].area):
+        holes = sorted(parts[outer], key=lambda i: -shapes[i].area)
+        result.append([oriented(rings[outer], True)] + [oriented(rings[h], False) for h in holes])
+    check = MultiPolygon([Polygon(p[0], p[1:]) for p in result])
+    if not check.is_valid:
+        raise ValueError(f"glyph {char!r}: parts do not make a valid MultiPolygon")
+    return result
+
+
+def nested(parts: list[list[np.ndarray]]) -> list:
+    """GeoJSON nesting: one part as a Polygon [[outer], [hole], ...], several as a
+    MultiPolygon [[[outer], ...], ...]."""
+    lists = [[ring.tolist() for ring in part] for part in parts]
+    return lists[0] if len(lists) == 1 else lists
 
 
 def star(points: int, r_out: float, r_in: float, turn: float = 0.0) -> np.ndarray:
@@ -172,8 +221,70 @@ def coastline(n: int = 640, seed: int = 7) -> np.ndarray:
     return np.round(50 * np.stack([1.3 * r * np.cos(a), r * np.sin(a)], axis=1) + [60, 50], 3)
 
 
-def write(name: str, source: np.ndarray, target: np.ndarray, pairs=None, note: str = "") -> None:
-    case = {"note": note, "source": source.tolist(), "target": target.tolist()}
+def blob(centre, radius: float, n: int, seed: int, aspect: float = 1.0, turn: float = 0.0) -> np.ndarray:
+    """A noisy radial outline (1/f noise like `coastline`, milder), counter-clockwise."""
+    rng = np.random.default_rng(seed)
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    k = np.arange(1, n // 4)
+    r = 1 + (0.13 * k[:, None] ** -0.9 * np.cos(k[:, None] * a + rng.uniform(0, 2 * np.pi, (len(k), 1)))).sum(0)
+    r = np.maximum(r, 0.4)
+    p = radius * np.stack([aspect * r * np.cos(a), r * np.sin(a)], axis=1)
+    c, s = np.cos(turn), np.sin(turn)
+    return p @ np.array([[c, -s], [s, c]]).T + np.asarray(centre, float)
+
+
+#: Two invented island countries in lon/lat degrees: islands as (centre, radius, vertices,
+#: seed, aspect, turn), and lakes as the same inside island 0.
+COUNTRIES = {
+    "vessary": {
+        "islands": [((-31.2, -52.1), 0.62, 240, 11, 1.5, 0.3), ((-29.9, -51.5), 0.26, 120, 12, 1.2, -0.5),
+                    ((-30.35, -52.75), 0.14, 60, 13, 1.0, 0.0)],
+        "lakes": [((-31.35, -52.05), 0.12, 48, 14, 1.4, 0.3)],
+    },
+    "kelmora": {
+        "islands": [((-30.9, -52.2), 0.5, 220, 21, 1.1, -0.2), ((-31.85, -51.8), 0.22, 100, 22, 1.6, 0.8),
+                    ((-29.95, -51.75), 0.18, 80, 23, 1.0, 0.0), ((-30.1, -52.8), 0.1, 48, 24, 1.3, 0.4)],
+        "lakes": [((-30.8, -52.15), 0.14, 48, 25, 1.2, -0.2)],
+    },
+}
+
+
+def country(name: str) -> list[list[np.ndarray]]:
+    """Parts with holes, rounded to 4 decimals (about 10 m), checked a valid MultiPolygon
+    with no repeated consecutive vertex."""
+    from shapely.geometry import MultiPolygon, Polygon
+
+    spec = COUNTRIES[name]
+    parts = [[np.round(blob(*island), 4)] for island in spec["islands"]]
+    parts[0] += [np.round(blob(*lake), 4)[::-1] for lake in spec["lakes"]]
+    for part in parts:
+        for ring in part:
+            if (np.abs(ring - np.roll(ring, 1, axis=0)).sum(axis=1) == 0).any():
+                raise ValueError(f"{name}: rounding repeats a vertex")
+    if not MultiPolygon([Polygon(p[0], p[1:]) for p in parts]).is_valid:
+        raise ValueError(f"{name}: not a valid MultiPolygon")
+    return parts
+
+
+def write_geojson(path: Path, name: str, parts: list[list[np.ndarray]], collection: bool) -> None:
+    """A GeoJSON MultiPolygon Feature (in a FeatureCollection if `collection`), rings closed
+    as RFC 7946 asks, one ring a line."""
+    rings = [[json.dumps(np.vstack([r, r[:1]]).tolist(), separators=(",", ":")) for r in part] for part in parts]
+    coords = "[\n" + ",\n".join("[" + ",\n".join(part) + "]" for part in rings) + "\n]"
+    feature = json.dumps({"type": "Feature", "properties": {"name": name.title()},
+                          "geometry": {"type": "MultiPolygon", "coordinates": "@"}})
+    text = feature.replace('"@"', coords)
+    if collection:
+        text = '{"type": "FeatureCollection", "features": [\n' + text + "\n]}"
+    path.write_text(text + "\n")
+
+
+def write(name: str, source, target, pairs=None, note: str = "") -> None:
+    """A case file; source and target are (n, 2) arrays (one ring) or nested lists."""
+    def plain(shape):
+        return shape.tolist() if isinstance(shape, np.ndarray) else shape
+
+    case = {"note": note, "source": plain(source), "target": plain(target)}
     if pairs:
         case["correspondence"] = pairs
     (HERE / f"{name}.json").write_text(json.dumps(case, indent=1) + "\n")
@@ -211,6 +322,21 @@ def main() -> None:
           note="a map-like outline (1/f noise, bays) into the glyph 2 (DejaVu Sans Bold)")
     write("star-to-star-turned", np.round(star(6, 50, 25), 4), np.round(star(6, 50, 10, 0.4), 4),
           note="six-pointed star into a thinner, turned one")
+    glyphs = {c: glyph_parts(c, font) for c in "B8OQAR@aice"}
+    write("B-to-8", nested(glyphs["B"]), nested(glyphs["8"]),
+          note="glyphs B and 8 (DejaVu Sans Bold), all contours: one part with two holes each")
+    write("O-to-Q", nested(glyphs["O"]), nested(glyphs["Q"]),
+          note="glyphs O and Q, all contours: one hole each, the tail grows out of the outer ring")
+    write("A-to-R", nested(glyphs["A"]), nested(glyphs["R"]),
+          note="glyphs A and R, all contours: a small triangular hole into a round one, 11 vertices into 83")
+    write("at-to-a", nested(glyphs["@"]), nested(glyphs["a"]),
+          note="glyphs @ and a, all contours: a long curling outer ring with one hole into a compact one")
+    write("i-to-l", nested(glyphs["i"]), nested(glyph_parts("l", font)),
+          note="glyphs i and l: two parts into one, the dot of the i must vanish")
+    write("c-to-e", glyphs["c"][0][0], nested(glyphs["e"]),
+          note="glyphs c (a plain ring) and e (a ring with a hole): the hole must appear")
+    write_geojson(HERE / "map-vessary.geojson", "vessary", country("vessary"), collection=False)
+    write_geojson(HERE / "map-kelmora.geojson", "kelmora", country("kelmora"), collection=True)
 
 
 if __name__ == "__main__":
