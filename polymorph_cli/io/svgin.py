@@ -35,6 +35,7 @@ from svgpathtools.svg_to_paths import (
 )
 
 from ..errors import InputError
+from .geojson import has_3_distinct
 
 LABEL = "data-polymorph-label"
 SHAPES = {
@@ -470,20 +471,9 @@ def _element_rings(
             raise InputError(f"{where}: a coordinate is not finite after transforms (too large for a float?)")
         if len(ring) > 1 and (ring[-1] == ring[0]).all():
             ring = ring[:-1]
-        if _distinct_at_least_3(ring):
+        if has_3_distinct(ring):
             rings.append(ring)
     return rings
-
-
-def _distinct_at_least_3(ring: np.ndarray) -> bool:
-    """Whether the (n, 2) `ring` has 3 or more distinct points (in O(n), no sort)."""
-    if len(ring) < 3:
-        return False
-    other = (ring != ring[0]).any(axis=1)
-    if not other.any():
-        return False
-    second = ring[int(np.argmax(other))]
-    return bool((other & (ring != second).any(axis=1)).any())
 
 
 # Styles: presentation attributes < <style> rules (simple selectors) < style attribute.
