@@ -351,10 +351,19 @@ def _parse_d_at(d: str, pos: complex, where: str) -> SegmentPath:
     if not (math.isfinite(pos.real) and math.isfinite(pos.imag)):
         raise InputError(f"{where}: a coordinate is not finite (too large for a float?)")
     try:
-        with np.errstate(all="ignore"):
+        # Zero-radius arcs are straight lines in SVG too: svgpathtools' warning says so.
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
             return parse_path(d, current_pos=pos)
+    except AssertionError:  # svgpathtools' Arc refuses to end where it starts
+        raise InputError(
+            f"{where}: unparsable path data (an arc ends where it starts; SVG draws nothing for it: remove it)"
+        ) from None
     except Exception as exc:
-        raise InputError(f"{where}: unparsable path data ({exc})") from None
+        # svgpathtools reads a command letter as a number when a command lacks numbers.
+        short = re.fullmatch(r"could not convert string to float: '([A-Za-z])'", str(exc))
+        problem = f"a command before {short.group(1)!r} lacks numbers" if short else exc or type(exc).__name__
+        raise InputError(f"{where}: unparsable path data ({problem})") from None
 
 
 def _length(element: Element, name: str, where: str) -> float | None:
@@ -426,15 +435,15 @@ def _local_rings(element: Element, tag: str, tolerance: float, where: str) -> li
         if rx == 0 or ry == 0:
             return [np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]], dtype=float)]
         arc = f"A{_num(rx)} {_num(ry)} 0 0 1"
-        d = [f"M{_num(x + rx)} {_num(y)}"]
+        commands = [f"M{_num(x + rx)} {_num(y)}"]
         for run, corner in (
             (w - 2 * rx, f"H{_num(x + w - rx)} {arc} {_num(x + w)} {_num(y + ry)}"),
             (h - 2 * ry, f"V{_num(y + h - ry)} {arc} {_num(x + w - rx)} {_num(y + h)}"),
             (w - 2 * rx, f"H{_num(x + rx)} {arc} {_num(x)} {_num(y + h - ry)}"),
             (h - 2 * ry, f"V{_num(y + ry)} {arc} {_num(x + rx)} {_num(y)}"),
         ):
-            d.append(corner if run > 0 else corner.split(" ", 1)[1])  # no zero-length sides
-        return _curved(" ".join(d) + " Z", tolerance, where)
+            commands.append(corner if run > 0 else corner.split(" ", 1)[1])  # no zero-length sides
+        return _curved(" ".join(commands) + " Z", tolerance, where)
     if tag == "circle":
         rx = ry = _length(element, "r", where) or 0.0
     else:
@@ -737,8 +746,9 @@ class _AreaWalk:
                 elif tag in ("text", "image"):
                     self.ignored[tag] = self.ignored.get(tag, 0) + 1
 
-    def select(self, element_id: str | None) -> tuple[list[_Item], Element | None, str | None]:
-        """The items in scope, and the chosen element and tag (None for the whole file)."""
+    def select(self, element_id: str | None) -> tuple[list[_Item], str | None, str | None]:
+        """The items in scope, and the chosen element's description and tag (None, None
+        for the whole file)."""
         if element_id is None:
             return self.items, None, None
         entry = self.ids.get(element_id)
@@ -751,11 +761,11 @@ class _AreaWalk:
         kind = entry[0]
         if kind == "item":
             item = self.items[entry[1]]
-            return [item], item.element, item.tag
+            return [item], _describe(item.element, item.tag), item.tag
         element, tag = entry[1], entry[2]
         where = f"{self.path}: {_describe(element, tag)}"
         if kind == "group":
-            return self.items[entry[3] : entry[4]], element, tag
+            return self.items[entry[3] : entry[4]], _describe(element, tag), tag
         if kind == "marker":
             raise InputError(f"{where} is a correspondence marker ({LABEL}), not a shape")
         if kind == "hidden":
@@ -832,11 +842,11 @@ def read_svg_areas(path: Path, element_id: str | None = None, tolerance: float =
         walk = _AreaWalk(path, root)
     except RecursionError:
         raise InputError(f"{path}: elements nested too deeply") from None
-    chosen, element, tag = walk.select(element_id)
-    scope = f"{path}: {_describe(element, tag)}" if element is not None else str(path)
+    chosen, label, tag = walk.select(element_id)
+    scope = f"{path}: {label}" if label is not None else str(path)
     filled = [item for item in chosen if item.state is not None and not _unfilled(item.state)]
     if not filled:
-        raise InputError(_nothing_filled(scope, chosen, tag, walk.hidden if element is None else 0))
+        raise InputError(_nothing_filled(scope, chosen, tag, walk.hidden if label is None else 0))
     warnings = walk.warnings
     areas: list[tuple[list[np.ndarray], str]] = []
     kept: list[_Item] = []
@@ -861,10 +871,10 @@ def read_svg_areas(path: Path, element_id: str | None = None, tolerance: float =
     for what, count in walk.ignored.items():
         advice = "convert text to paths to morph it" if what == "text" else "only vector shapes are morphed"
         warnings.append(f"{path}: {_plural(count, f'<{what}> element')} ignored ({advice})")
-    if element is not None and tag in AREA_TAGS:
-        description = _describe(element, tag)
-    elif element is not None:
-        description = f"{_describe(element, tag)} ({_plural(len(areas), 'filled element')})"
+    if label is not None and tag in AREA_TAGS:
+        description = label
+    elif label is not None:
+        description = f"{label} ({_plural(len(areas), 'filled element')})"
     elif len(kept) == 1:
         description = _describe(kept[0].element, kept[0].tag)
     else:

@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from polymorph_cli.errors import InputError
 from polymorph_cli.io import svgin
@@ -456,6 +458,7 @@ def test_style_sheets_too_costly_to_apply(tmp_path, monkeypatch):
         ('<path d="M0 0 L10 0 X Z"/>', "unparsable path data"),
         ('<path d="L10 0 L10 10 Z"/>', "must start with M"),
         ('<path d="M0 0 L10 0 L10 10 Z 5 5"/>', "number '5' after Z"),
+        ('<path d="M0 0 L10 0 A 5 5 0 0 1 10 0 L10 10 Z"/>', "an arc ends where it starts"),
         ('<path d="M0 0 A 1e308 1e308 0 0 1 10 0 L 10 10 L 0 10 Z"/>', "arc \\(absurd radius\\?\\)"),
         ('<path d="M0 0 L 1e400 0 L 0 10 Z"/>', "not finite"),
         ('<rect width="5" height="5" transform="skewQ(3)"/>', "cannot parse transform"),
@@ -488,3 +491,41 @@ def test_refused_and_broken_documents(tmp_path):
         read_svg_areas(tmp_path / "missing.svg")
     with pytest.raises(InputError, match="tolerance must be positive"):
         read_svg_areas(svg(tmp_path, '<circle r="3"/>'), tolerance=0)
+
+
+NUMBERS = st.sampled_from(["0", "1", "-2", ".5", "10", "3", "-7", "1e-9", "1e308", "1e400", "00", "1.5.5"])
+ARGUMENTS = {"M": 2, "L": 2, "H": 1, "V": 1, "C": 6, "S": 4, "Q": 4, "T": 2, "A": 7, "Z": 0}
+COMMAND = st.sampled_from("MmLlHhVvCcSsQqTtAaZz").flatmap(
+    lambda c: st.lists(NUMBERS, min_size=ARGUMENTS[c.upper()], max_size=ARGUMENTS[c.upper()]).map(
+        lambda numbers: c + " ".join(numbers)
+    )
+)
+ATTRIBUTES = ['fill="none"', 'fill-rule="evenodd"', 'transform="scale(0)"', 'transform="rotate(30)"', ""]
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(
+    st.lists(
+        st.tuples(
+            st.lists(COMMAND, max_size=12).map(lambda commands: "M 1 2 " + " ".join(commands)),
+            st.sampled_from(ATTRIBUTES),
+        ),
+        min_size=1,
+        max_size=3,
+    )
+)
+@pytest.mark.filterwarnings("error")
+def test_any_path_data_gives_areas_or_one_input_error(tmp_path_factory, paths):
+    body = "".join(f'<path d="{d}" {attribute}/>' for d, attribute in paths)
+    path = svg(tmp_path_factory.mktemp("fuzz"), body)
+    try:
+        result = read_svg_areas(path)
+    except InputError as exc:
+        assert str(exc).startswith(str(path)) and "\n" not in str(exc)
+        return
+    assert result.areas
+    for sub_paths, rule in result.areas:
+        assert rule in ("nonzero", "evenodd") and sub_paths
+        for ring in sub_paths:
+            assert ring.ndim == 2 and ring.shape[1] == 2 and len(ring) >= 3
+            assert np.isfinite(ring).all() and not (ring[-1] == ring[0]).all()
