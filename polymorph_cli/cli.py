@@ -667,6 +667,8 @@ def _report(prepared: Prepared, prep_s: float, frames_s: float, whole: PreparedS
         lines.append(f"fold repair: probe frames folding {len(fix.crossing_probes)} of {len(fix.times) - 2}; "
                      f"frames repaired on their own (last resort) {fix.fallbacks}; "
                      f"probes left unresolved {fix.unresolved}")
+        if len(whole.layout.sizes) > 1:
+            lines.append(f"holes closed in a frame (last resort): {whole.closed_holes}")
     for line in lines:
         click.echo(line, err=True)
 

@@ -46,8 +46,19 @@ def load_sample(name: str) -> dict:
     return json.loads((SAMPLES / f"{name}.json").read_text())
 
 
+def _is_ring(value) -> bool:
+    return isinstance(value[0][0], (int, float))
+
+
 def sample_names() -> list[str]:
-    return sorted(p.stem for p in SAMPLES.glob("*.json"))
+    """The one-ring samples (the ring pipeline's cases)."""
+    return sorted(p.stem for p in SAMPLES.glob("*.json")
+                  if all(_is_ring(v) for k, v in load_sample(p.stem).items() if k in ("source", "target")))
+
+
+def shape_sample_names() -> list[str]:
+    """The samples with holes or several parts."""
+    return sorted(set(p.stem for p in SAMPLES.glob("*.json")) - set(sample_names()))
 
 
 def star_polygon(rng: np.random.Generator, n: int, spread: float = 0.6) -> np.ndarray:

@@ -250,6 +250,7 @@ def choose_start(
     p_coarse: FloatArray | None = None,
     q_coarse: FloatArray | None = None,
     samples: int = 1024,
+    rotation: float | None = None,
 ) -> StartChoice:
     """Choose the target vertex to pair with source vertex 0, by FFT cross-correlation over
     every cyclic shift of arc-length resamplings (O(N log N)).
@@ -261,7 +262,21 @@ def choose_start(
     vertex) agree best without rotation (real part), so that the global rotation the
     interpolation derives from those same vectors stays small and upright pairs of
     different shapes do not spin.
+
+    With `rotation` given (a ring of a shape whose other rings turn by it), the best shift
+    upright relative to that rotation is taken.
     """
+    if rotation is None:
+        return _choose_start(p, q, p_coarse, q_coarse, samples, upright=False)
+    # Turn the target back by the rotation and take the best upright shift against it.
+    back = np.array([[np.cos(rotation), np.sin(rotation)], [-np.sin(rotation), np.cos(rotation)]])
+    start = _choose_start(p, q @ back.T, p_coarse, None if q_coarse is None else q_coarse @ back.T,
+                          samples, upright=True)
+    return StartChoice(start.source_vertex, start.target_vertex, rotation, start.fit, rotation != 0.0)
+
+
+def _choose_start(p: FloatArray, q: FloatArray, p_coarse: FloatArray | None, q_coarse: FloatArray | None,
+                  samples: int, upright: bool) -> StartChoice:
     m, n = len(p), len(q)
     count = int(min(samples, max(64, 2 * max(m, n))))
     corr = _correlation(_as_complex(resample(p, count)), _as_complex(resample(q, count)))
@@ -269,9 +284,9 @@ def choose_start(
     aware = _pick(np.abs(corr), angle)
     residual_turned = 1.0 - float(np.abs(corr[aware]))
     residual_upright = 1.0 - float(corr.real.max())
-    rotation_aware = residual_turned <= 1.0 - SIMILAR_FIT or (
+    rotation_aware = not upright and (residual_turned <= 1.0 - SIMILAR_FIT or (
         residual_upright >= ROTATION_EVIDENCE * residual_turned
-    )
+    ))
     if rotation_aware:
         score, shift = np.abs(corr), aware
     else:

@@ -65,7 +65,7 @@ class Prepared:
 
     @functools.cached_property
     def repair(self) -> FoldRepair:
-        """The pair's fold repair (probes its uncorrected frames on first use)."""
+        """The pair's fold repair (probes its raw frames on first use)."""
         return FoldRepair(self.raw_frames)
 
     def frame(self, t: float) -> FloatArray:
@@ -79,21 +79,21 @@ class Prepared:
     def iter_frames(self, times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
         """The frames one by one (for progress reporting); the ends are the input points bit
         for bit."""
-        untangle = self.params.corrections[1]
-        return _with_ends(self.raw_frames, self.repair if untangle else None, self.ends, times)
+        return _with_ends(self.raw_frames, self._finish, self.ends, times)
+
+    def _finish(self, frame: FloatArray, t: float) -> FloatArray:
+        """The corrections: fold repair, then the area schedule (a uniform scaling, which
+        cannot make a frame cross)."""
+        area, untangle = self.params.corrections
+        if untangle:
+            frame = self.repair(frame, t)
+        if area == "linear":
+            a0, a1 = self._end_areas
+            sign = 1.0 if a0 > 0 else -1.0
+            frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
+        return frame
 
     def raw_frames(self, times: FloatArray) -> Iterator[FloatArray]:
-        """The method's frames with the area schedule, before the fold repair (a uniform
-        scaling cannot make a frame cross, and the repair sees what it must fix)."""
-        area = self.params.corrections[0]
-        a0, a1 = self._end_areas
-        sign = 1.0 if a0 > 0 else -1.0
-        for t, frame in zip(times, self._raw_frames(times), strict=True):
-            if area == "linear":
-                frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
-            yield frame
-
-    def _raw_frames(self, times: FloatArray) -> Iterator[FloatArray]:
         """The method's frames before the corrections, in output order; evenly spaced times
         take the cheaper incremental reconstruction."""
         method = self.params.method
@@ -117,17 +117,17 @@ def _stack(frames: Iterator[FloatArray], times: Sequence[float] | FloatArray, n:
     return out
 
 
-def _with_ends(raw: Callable[[FloatArray], Iterator[FloatArray]], repair: FoldRepair | None,
+def _with_ends(raw: Callable[[FloatArray], Iterator[FloatArray]], finish: Callable[[FloatArray, float], FloatArray],
                ends: tuple[FloatArray, FloatArray], times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
-    """Frames at `times`: the ends bit for bit at t <= 0 and t >= 1, the raw frames repaired
-    in between."""
+    """Frames at `times`: the ends bit for bit at t <= 0 and t >= 1, the raw frames
+    corrected by `finish` in between."""
     times = np.asarray(times, dtype=np.float64).reshape(-1)
     inner = (times > 0.0) & (times < 1.0)
     frames = iter(raw(times[inner]))
     for t, is_inner in zip(times, inner, strict=True):
         if is_inner:
             frame = next(frames)
-            yield repair(frame, float(t)) if repair is not None else frame
+            yield finish(frame, float(t))
         else:
             yield ends[0 if t <= 0.0 else 1].copy()
 
@@ -159,6 +159,7 @@ def prepare(
     *,
     names: tuple[str, str] = ("source", "target"),
     represent_fn: Represent = represent,
+    rotation: float | None = None,
 ) -> Prepared:
     """Stages 1-3: complete the correspondence, build and correlate both representations.
 
@@ -172,6 +173,9 @@ def prepare(
         How error messages name the two polygons.
     represent_fn : callable
         Stage 2 for one ring (the CLI passes a caching one).
+    rotation : float or None
+        For an automatic start pair: the rotation (radians) the pair is taken to turn by,
+        as the other rings of its shape do; None decides it from this pair alone.
     """
     params = params or MorphParams()
     p = make_ring(source, names[0])
@@ -182,7 +186,8 @@ def prepare(
     rep_q = represent_fn(q.points, params)
     start = None
     if pairs is None or len(np.asarray(pairs).reshape(-1)) == 0:
-        start = correspondence.choose_start(p.points, q.points, rep_p.coarsest(), rep_q.coarsest())
+        start = correspondence.choose_start(p.points, q.points, rep_p.coarsest(), rep_q.coarsest(),
+                                            rotation=rotation)
         ring_pairs = np.array([[start.source_vertex, start.target_vertex]])
     else:
         ring_pairs = _ring_pairs(pairs, p, q)

@@ -1,7 +1,7 @@
 """Beyond the paper: the area schedule, applied to each interpolated frame after the fold
 repair (core.repair): scale the frame uniformly about its centroid so its area follows
 the linear interpolation of the two end areas. A uniform scaling cannot create a crossing
-and keeps a similar copy similar.
+(of a ring, or between the rings of a shape) and keeps a similar copy similar.
 """
 
 from __future__ import annotations
@@ -10,6 +10,7 @@ import numpy as np
 
 from ..types import FloatArray
 from . import geometry
+from .geometry import Layout
 
 
 def scale_to_area(frame: FloatArray, area: float, orientation: float) -> FloatArray:
@@ -19,4 +20,24 @@ def scale_to_area(frame: FloatArray, area: float, orientation: float) -> FloatAr
     if current <= 0 or area <= 0:
         return frame
     centre = geometry.area_centroid(frame)
+    return centre + (frame - centre) * np.sqrt(area / current)
+
+
+def filled_area(frame: FloatArray, layout: Layout, weights: FloatArray) -> float:
+    """Sum over rings of weight times signed area: with weights +-1 (outer rings counted
+    positive in their own orientation, holes negative) the area the shape fills."""
+    return float(sum(w * geometry.signed_area(layout.ring(frame, r)) for r, w in enumerate(weights.tolist())))
+
+
+def scale_shape_to_area(frame: FloatArray, layout: Layout, weights: FloatArray, area: float) -> FloatArray:
+    """The frame of several rings scaled about its centroid so that its `filled_area`
+    equals `area` (one ring: `scale_to_area`); unchanged if either is not positive."""
+    if len(layout.sizes) == 1:
+        return scale_to_area(frame, area, float(weights[0]))
+    parts = [(w, geometry.signed_area(layout.ring(frame, r)), layout.ring(frame, r))
+             for r, w in enumerate(weights.tolist())]
+    current = sum(w * a for w, a, _ in parts)
+    if current <= 0 or area <= 0:
+        return frame
+    centre = sum(w * a * geometry.area_centroid(ring) for w, a, ring in parts if a != 0) / current
     return centre + (frame - centre) * np.sqrt(area / current)

@@ -5,6 +5,10 @@ over all rings keeps every frame's rings apart and simple.
 A frame holds the rings of `PreparedShape.layout` one after another: part by part, the
 outer ring first and then its holes.
 
+A matched hole follows its part: a point inside it is carried by mean value coordinates of
+the part's outer ring, and the hole's own frame is moved to keep that point there (at
+t = 0 and 1 the shift is zero; a similar pair stays similar, as the coordinates are).
+
 A ring without a partner shrinks (or grows) by the factor 1 - t (or t) about a point that
 moves with the morph: for a hole of a matched part, the point inside the hole expressed in
 mean value coordinates of its part's outer ring, which carries it along with that ring;
@@ -22,7 +26,7 @@ import numpy as np
 
 from ..errors import CorrespondenceError
 from ..types import FloatArray, MorphParams
-from . import geometry, matching
+from . import geometry, matching, schedule
 from .geometry import Layout
 from .matching import RingMatch
 from .pipeline import Prepared, Represent, _stack, _with_ends, prepare, represent
@@ -66,12 +70,34 @@ class _Grown:
 
 
 @dataclass(frozen=True)
+class _Carry:
+    """A matched hole carried by its part: a point inside it (`own`: mean value weights over
+    the hole's frame) is moved to where its part's outer ring takes it (weights `start` over
+    that ring's frame at t = 0, `end` at t = 1, blended linearly)."""
+
+    carrier: int
+    own: FloatArray
+    start: FloatArray
+    end: FloatArray
+
+    def anchor(self, t: float, outer: FloatArray) -> FloatArray:
+        return ((1.0 - t) * self.start + t * self.end) @ outer
+
+    def place(self, t: float, hole: FloatArray, outer: FloatArray, openness: float) -> FloatArray:
+        """The hole moved to its anchor, scaled about it by `openness` (1: as it is)."""
+        anchor = self.anchor(t, outer)
+        return anchor + openness * (hole - self.own @ hole)
+
+
+@dataclass(frozen=True)
 class PreparedShape:
     """A source and a target shape ready for interpolation.
 
     matches : one RingMatch per frame ring, in frame order.
     layout : the frame's rings (sizes, and which outer ring each hole belongs to).
     rings : per frame ring, its Prepared ring pair or its _Grown ring.
+    weights : per frame ring, +-1 so that the weighted sum of signed ring areas is the
+        filled area (outer rings positive in their own orientation, holes negative).
     """
 
     params: MorphParams
@@ -81,6 +107,8 @@ class PreparedShape:
     layout: Layout
     rings: tuple[Prepared | _Grown, ...]
     ends: tuple[FloatArray, FloatArray]
+    weights: FloatArray
+    carries: tuple[_Carry | None, ...] = ()
 
     @property
     def pairs(self) -> list[Prepared]:
@@ -98,7 +126,7 @@ class PreparedShape:
             return ()
         probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
         for _ in range(LIFE_ROUNDS):
-            frames = list(self._raw(probes, tuple(life[k] for k in grown)))
+            frames = list(self._raw(probes, tuple(life[k] for k in grown), {}))
             changed = False
             for k in grown:
                 ring = self.rings[k]
@@ -128,24 +156,117 @@ class PreparedShape:
         return _stack(self.iter_frames(times), times, self.layout.total)
 
     def iter_frames(self, times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
-        untangle = self.params.corrections[1]
-        return _with_ends(self.raw_frames, self.repair if untangle else None, self.ends, times)
+        return _with_ends(self.raw_frames, self._finish, self.ends, times)
+
+    def _finish(self, frame: FloatArray, t: float) -> FloatArray:
+        """Fold repair over all rings, then the area schedule for the whole shape (one
+        scaling, which keeps a valid frame valid)."""
+        area, untangle = self.params.corrections
+        if untangle:
+            frame = self._contained(self.repair(frame, t))
+        if area == "linear":
+            a0, a1 = (schedule.filled_area(end, self.layout, self.weights) for end in self.ends)
+            frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, (1 - t) * a0 + t * a1)
+        return frame
+
+    def _contained(self, frame: FloatArray) -> FloatArray:
+        """Last resort for a hole the repair left outside its part (it sees crossings, and
+        an outer ring smoothed hard can withdraw from a hole without crossing it): the hole
+        is closed to a point inside the part in that frame, counted in `closed_holes`."""
+        import shapely
+
+        out = frame
+        for k, parent in enumerate(self.layout.parents):
+            if parent == k:
+                continue
+            hole = self.layout.ring(frame, k)
+            if float(np.ptp(hole, axis=0).max()) == 0.0:
+                continue
+            outer = shapely.Polygon(self.layout.ring(frame, parent))
+            if outer.contains(shapely.Polygon(hole)):
+                continue
+            if out is frame:
+                out = frame.copy()
+            start = int(self.layout.starts[k])
+            out[start:start + len(hole)] = shapely.get_coordinates(shapely.point_on_surface(outer))[0]
+            self._counts["closed_holes"] = self._counts.get("closed_holes", 0) + 1
+        return out
+
+    @functools.cached_property
+    def _counts(self) -> dict[str, int]:
+        return {}
+
+    @property
+    def closed_holes(self) -> int:
+        """Frames' holes closed by the last resort so far."""
+        return self._counts.get("closed_holes", 0)
 
     def raw_frames(self, times: FloatArray) -> Iterator[FloatArray]:
         """Every ring's frame before the fold repair, side by side."""
-        return self._raw(times, self.lifetimes)
+        return self._raw(times, self.lifetimes, self.closures)
 
-    def _raw(self, times: FloatArray, lifetimes: tuple[float, ...]) -> Iterator[FloatArray]:
+    @functools.cached_property
+    def closures(self) -> dict[int, list[tuple[float, float]]]:
+        """For each matched hole, the spans of probe times (k / LIFE_PROBES) at which the
+        point carrying it leaves its part's outer ring: the hole is closed to that point
+        there, opening again over one probe interval either side (when the two outer rings
+        are too unlike, an outer ring's morph can leave a hole outside it)."""
+        import shapely
+
+        carried = [k for k, c in enumerate(self.carries) if c is not None]
+        if not carried:
+            return {}
+        probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
+        outside: dict[int, list[float]] = {k: [] for k in carried}
+        for t, frame in zip(probes.tolist(), self._raw(probes, self.lifetimes, {}), strict=True):
+            for k in carried:
+                carry = self.carries[k]
+                assert carry is not None
+                outer = self.layout.ring(frame, carry.carrier)
+                at = carry.anchor(t, outer)
+                if not shapely.contains_xy(shapely.Polygon(outer), at[0], at[1]):
+                    outside[k].append(t)
+        return {k: _spans(ts) for k, ts in outside.items() if ts}
+
+    def _raw(self, times: FloatArray, lifetimes: tuple[float, ...],
+             closed: dict[int, list[tuple[float, float]]] | None = None) -> Iterator[FloatArray]:
         times = np.asarray(times, dtype=np.float64).reshape(-1)
+        if closed is None:
+            closed = self.closures
         streams = [iter(r.raw_frames(times)) if isinstance(r, Prepared) else None for r in self.rings]
         grown = [k for k, r in enumerate(self.rings) if isinstance(r, _Grown)]
         life = dict(zip(grown, lifetimes, strict=True))
         for t in times.tolist():
             made: list[FloatArray | None] = [next(s) if s is not None else None for s in streams]
+            for k, carry in enumerate(self.carries):
+                if carry is not None:
+                    made[k] = carry.place(t, made[k], made[carry.carrier],  # type: ignore[arg-type]
+                                          _openness(t, closed[k]) if closed else 1.0)
             for k, ring in enumerate(self.rings):
                 if isinstance(ring, _Grown):
                     made[k] = ring.at(t, made[ring.carrier] if ring.carrier is not None else None, life[k])
             yield np.concatenate(made)  # type: ignore[arg-type]
+
+
+def _spans(times: list[float]) -> list[tuple[float, float]]:
+    """Runs of consecutive probe times as (first, last)."""
+    step = 1.0 / LIFE_PROBES
+    spans: list[tuple[float, float]] = []
+    for t in times:
+        if spans and t - spans[-1][1] <= 1.5 * step:
+            spans[-1] = (spans[-1][0], t)
+        else:
+            spans.append((t, t))
+    return spans
+
+
+def _openness(t: float, spans: list[tuple[float, float]] | None) -> float:
+    """0 inside every span, rising linearly to 1 over one probe interval either side."""
+    if not spans:
+        return 1.0
+    step = 1.0 / LIFE_PROBES
+    gap = min(max(lo - t, t - hi, 0.0) for lo, hi in spans)
+    return min(1.0, gap / step)
 
 
 def _clear(frame: FloatArray, layout: Layout, k: int) -> bool:
@@ -224,15 +345,24 @@ def prepare_shape(
     matches = _frame_order(source, target, matches)
     built: list[Prepared | _Grown | None] = [None] * len(matches)
     position = {}
-    for k, m in enumerate(matches):
-        if m.source is not None and m.target is not None:
-            local = [[i, j] for a, b, i, j in vertex_pairs if (a, b) == (m.source, m.target)] or None
-            where = (f"{names[0]} {source.describe_ring(m.source)}" if len(source.rings) > 1 else names[0],
-                     f"{names[1]} {target.describe_ring(m.target)}" if len(target.rings) > 1 else names[1])
-            built[k] = prepare(source.rings[m.source], target.rings[m.target], local, params,
-                               names=where, represent_fn=represent_fn)
-            position[("s", m.source)] = k
-            position[("t", m.target)] = k
+    matched = [k for k, m in enumerate(matches) if m.source is not None and m.target is not None]
+    # The largest matched pair decides the turn of its own start; the others take it, so
+    # the rings of a shape turn together (a round hole would otherwise pick any turn).
+    matched.sort(key=lambda k: -abs(geometry.signed_area(_input_order(source.rings[matches[k].source], names[0]))))
+    rotation = None
+    for k in matched:
+        m = matches[k]
+        assert m.source is not None and m.target is not None
+        local = [[i, j] for a, b, i, j in vertex_pairs if (a, b) == (m.source, m.target)] or None
+        where = (f"{names[0]} {source.describe_ring(m.source)}" if len(source.rings) > 1 else names[0],
+                 f"{names[1]} {target.describe_ring(m.target)}" if len(target.rings) > 1 else names[1])
+        pair = prepare(source.rings[m.source], target.rings[m.target], local, params,
+                       names=where, represent_fn=represent_fn, rotation=rotation)
+        if rotation is None:
+            rotation = pair.start.rotation if pair.start is not None else pair.global_rotation
+        built[k] = pair
+        position[("s", m.source)] = k
+        position[("t", m.target)] = k
     for k, m in enumerate(matches):
         if m.source is not None and m.target is not None:
             continue
@@ -260,7 +390,34 @@ def prepare_shape(
     layout = Layout(tuple(len(_end(r, True)) for r in built), _parents(matches, source, target))
     ends = (np.concatenate([_end(r, True) for r in built]), np.concatenate([_end(r, False) for r in built]))
     return PreparedShape(params=params, source=source, target=target, matches=tuple(matches),
-                         layout=layout, rings=tuple(built), ends=ends)
+                         layout=layout, rings=tuple(built), ends=ends,
+                         weights=_weights(built, layout), carries=_carries(built, layout))
+
+
+def _carries(built: list[Prepared | _Grown], layout: Layout) -> tuple[_Carry | None, ...]:
+    """How each matched hole follows its part's outer ring (None for the other rings)."""
+    out: list[_Carry | None] = []
+    for k, ring in enumerate(built):
+        outer = built[layout.parents[k]]
+        if layout.parents[k] == k or not isinstance(ring, Prepared) or not isinstance(outer, Prepared):
+            out.append(None)
+            continue
+        inside = _inside_point(ring.ends[0])
+        own = mean_value_weights(inside, ring.ends[0])
+        out.append(_Carry(layout.parents[k], own, mean_value_weights(inside, outer.ends[0]),
+                          mean_value_weights(own @ ring.ends[1], outer.ends[1])))
+    return tuple(out)
+
+
+def _weights(built: list[Prepared | _Grown], layout: Layout) -> FloatArray:
+    out = np.empty(len(built))
+    for k, ring in enumerate(built):
+        end = _end(ring, True)
+        if not geometry.signed_area(end):  # a ring that appears: its orientation at the end
+            end = _end(ring, False)
+        sign = 1.0 if geometry.signed_area(end) > 0 else -1.0
+        out[k] = sign if layout.parents[k] == k else -sign
+    return out
 
 
 def _end(ring: Prepared | _Grown, at_source: bool) -> FloatArray:

@@ -206,9 +206,10 @@ def test_a_hole_pushed_through_its_part_is_held_inside_by_the_repair():
     outer_b = np.array([[0, 0], [10, 0], [10, 4], [2, 4], [2, 6], [10, 6], [10, 10], [0, 10]], float)
     a = shape.from_parts([[outer_a, circle(7, 5, 1, 30, clockwise=True)]])
     b = shape.from_parts([[outer_b, circle(7, 8, 1, 30, clockwise=True)]])
-    raw, raw_frames = frames_of(a, b, params=MorphParams(untangle=False))
+    raw, raw_frames = frames_of(a, b, params=MorphParams(untangle=False, area="free"))
     assert sum(not frame_is_valid(f, raw.layout) for f in raw_frames) >= 5, "the case must cross without repair"
-    pr, frames = frames_of(a, b)
+    assert_valid(*frames_of(a, b))  # the default
+    pr, frames = frames_of(a, b, params=MorphParams(area="free"))  # the repair alone
     assert_valid(pr, frames)
     assert pr.repair.fallbacks == 0
     for f, g in zip(frames, raw_frames, strict=True):
