@@ -4,6 +4,9 @@ Glyph outlines come from DejaVu Sans Bold (Bitstream Vera licence, free to redis
 regenerating them needs fontTools and the font, which polymorph itself does not need:
 
     pip install fonttools && python samples/make_samples.py [path/to/DejaVuSans-Bold.ttf]
+
+The multi-ring samples (glyphs with all their contours, the GeoJSON maps) are checked with
+shapely, which polymorph installs.
 """
 
 from __future__ import annotations
