@@ -512,7 +512,10 @@ def _frames_layout(doc: dict, path: Path):
         if not isinstance(rings, list) or len(rings) != len(sizes):
             raise ValueError
         outer = {int(r["part"]): k for k, r in enumerate(rings) if not r["hole"]}
-        parents = tuple(k if not r["hole"] else outer[int(r["part"])] for k, r in enumerate(rings))
+        parents = tuple(int(r["around"]) if r.get("around") is not None else
+                        outer[int(r["part"])] if r["hole"] else k for k, r in enumerate(rings))
+        if not all(0 <= x < len(sizes) for x in parents):
+            raise ValueError
     except (ValueError, KeyError, TypeError):
         raise PolymorphError(f"{path}: malformed frames file (its \"rings\" do not describe the frames)") from None
     return Layout(tuple(sizes), parents)
@@ -609,10 +612,12 @@ def _shape_metadata(prepared: PreparedShape, pairs: list[list[int]] | None) -> d
     """Version 2 metadata: each frame ring's origin, and for matched rings the ring
     pipeline's figures (correspondence in positions of the ring's own vertices)."""
     rings = []
-    outers = sorted(set(prepared.layout.parents))
+    layout = prepared.layout
+    outers = [k for k in range(len(layout.sizes)) if not layout.holes[k]]
     for k, (m, ring) in enumerate(zip(prepared.matches, prepared.rings, strict=True)):
-        parent = prepared.layout.parents[k]
-        entry: dict = {"part": outers.index(parent), "hole": parent != k, "source": m.source, "target": m.target,
+        parent = layout.parents[k]
+        entry: dict = {"part": outers.index(parent if layout.holes[k] else k), "hole": layout.holes[k],
+                       "around": parent if parent != k else None, "source": m.source, "target": m.target,
                        "vertices": prepared.layout.sizes[k]}
         if m.source is not None and m.target is not None:
             meta = _metadata(ring, None)  # type: ignore[arg-type]
@@ -668,7 +673,7 @@ def _report(prepared: Prepared, prep_s: float, frames_s: float, whole: PreparedS
                      f"frames repaired on their own (last resort) {fix.fallbacks}; "
                      f"probes left unresolved {fix.unresolved}")
         if len(whole.layout.sizes) > 1:
-            lines.append(f"holes closed in a frame (last resort): {whole.closed_holes}")
+            lines.append(f"rings closed in a frame (last resort): {whole.closed_rings}")
     for line in lines:
         click.echo(line, err=True)
 

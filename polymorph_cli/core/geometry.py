@@ -15,7 +15,8 @@ class Layout:
     """Several rings stored one after another in one (N, 2) array: a shape's frame.
 
     sizes : vertices of each ring, in storage order.
-    parents : for each ring, the ring it is a hole of, or its own index for an outer ring.
+    parents : for each ring, the ring directly around it (a hole's outer ring, an island's
+        hole), or its own index for a ring inside no other.
     """
 
     sizes: tuple[int, ...]
@@ -57,10 +58,21 @@ class Layout:
         start = int(self.starts[r])
         return p[start:start + self.sizes[r]]
 
-    def is_hole_of(self, hole: IntArray, outer: IntArray) -> np.ndarray:
-        """Elementwise: is ring `hole` a hole of ring `outer`?"""
+    def is_inside(self, inner: IntArray, outer: IntArray) -> np.ndarray:
+        """Elementwise: does ring `outer` directly contain ring `inner`?"""
         parents = np.asarray(self.parents)
-        return (parents[hole] == outer) & (hole != outer)
+        return (parents[inner] == outer) & (inner != outer)
+
+    @functools.cached_property
+    def holes(self) -> tuple[bool, ...]:
+        """Whether each ring is a hole: inside an odd number of rings."""
+        def depth(r: int) -> int:
+            seen = 0
+            while self.parents[r] != r:
+                r, seen = self.parents[r], seen + 1
+            return seen
+
+        return tuple(depth(r) % 2 == 1 for r in range(len(self.parents)))
 
 
 def signed_area(p: FloatArray) -> float:

@@ -98,47 +98,50 @@ def _assign(cost: FloatArray) -> list[tuple[int, int]]:
 
 
 def match(source: Shape, target: Shape, forced: Sequence[tuple[int, int]] = ()) -> list[RingMatch]:
-    """Every ring of both shapes in one RingMatch: parts first, then holes part by part, in
-    source order, then rings that appear, in target order.
+    """Every ring of both shapes in one RingMatch: level by level down the nesting (parts,
+    their holes, the islands in those holes, ...), each ring's inner rings matched only
+    with the inner rings of its partner; then the rings without a partner, source first.
 
-    forced : (source ring, target ring) pairs given by hand.
+    forced : (source ring, target ring) pairs given by hand; each binds the rings around
+        them too.
     """
-    forced = _check_forced(source, target, forced)
-    forced_parts = {(source.outer_of(a), target.outer_of(b)) for a, b in forced}
-    for a, b in forced_parts:
-        clash = [(x, y) for x, y in forced_parts if (x == a) != (y == b)]
+    implied = _implied(source, target, _check_forced(source, target, forced))
+    matches: list[RingMatch] = []
+
+    def level(rings_a: list[int], rings_b: list[int]) -> None:
+        pairs = _matched(source, target, rings_a, rings_b, implied)
+        matches.extend(RingMatch(a, b, c) for a, b, c in pairs)
+        for a, b, _ in pairs:
+            level(source.inside(a), target.inside(b))
+
+    level(source.inside(-1), target.inside(-1))
+    seen_a = {m.source for m in matches}
+    seen_b = {m.target for m in matches}
+    matches += [RingMatch(r, None) for r in range(len(source.rings)) if r not in seen_a]
+    matches += [RingMatch(None, r) for r in range(len(target.rings)) if r not in seen_b]
+    return matches
+
+
+def _implied(source: Shape, target: Shape, forced: list[tuple[int, int]]) -> set[tuple[int, int]]:
+    """The forced pairs and the pairs of rings around them, checked one to one."""
+    implied: set[tuple[int, int]] = set()
+    for a, b in forced:
+        x, y = a, b
+        while x != -1 or y != -1:
+            if x == -1 or y == -1:
+                raise CorrespondenceError(
+                    f"source {source.describe_ring(a)} and target {target.describe_ring(b)} lie at different "
+                    "depths (inside holes of other parts on one side only): they cannot be matched")
+            implied.add((x, y))
+            x, y = source.container[x], target.container[y]
+    for a, b in implied:
+        clash = [(x, y) for x, y in implied if (x == a) != (y == b)]
         if clash:
             raise CorrespondenceError(
                 f"the given pairs bind source {source.describe_ring(a)} to target {target.describe_ring(b)}"
                 f" and source {source.describe_ring(clash[0][0])} to target {target.describe_ring(clash[0][1])}:"
-                " a part can match one part only")
-    outers_a = [r for r in range(len(source.rings)) if not source.hole[r]]
-    outers_b = [r for r in range(len(target.rings)) if not target.hole[r]]
-    matches: list[RingMatch] = []
-    part_pairs = _matched(source, target, outers_a, outers_b, forced_parts)
-    for a, b, c in part_pairs:
-        matches.append(RingMatch(a, b, c))
-    for a, b, _ in part_pairs:
-        holes_a, holes_b = source.holes_of(a), target.holes_of(b)
-        hole_forced = {(x, y) for x, y in forced if x in holes_a or y in holes_b}
-        for x, y in hole_forced:
-            if x not in holes_a or y not in holes_b:
-                raise CorrespondenceError(
-                    f"the given pairs bind source {source.describe_ring(x)} to target {target.describe_ring(y)},"
-                    " which are not holes of matched parts")
-        for x, y, c in _matched(source, target, holes_a, holes_b, hole_forced):
-            matches.append(RingMatch(x, y, c))
-        matches += [RingMatch(x, None) for x in holes_a if x not in {m.source for m in matches}]
-        matches += [RingMatch(None, y) for y in holes_b if y not in {m.target for m in matches}]
-    seen_a = {m.source for m in matches}
-    seen_b = {m.target for m in matches}
-    for r in range(len(source.rings)):  # parts without a partner, with their holes
-        if r not in seen_a:
-            matches.append(RingMatch(r, None))
-    for r in range(len(target.rings)):
-        if r not in seen_b:
-            matches.append(RingMatch(None, r))
-    return matches
+                " each ring can match one ring only")
+    return implied
 
 
 def _matched(source: Shape, target: Shape, rings_a: list[int], rings_b: list[int],

@@ -72,7 +72,7 @@ def _filled_area(frame: FloatArray, layout: Layout) -> float:
     total = 0.0
     for r in range(len(layout.sizes)):
         a = abs(geometry.signed_area(layout.ring(frame, r)))
-        total += -a if layout.parents[r] != r else a
+        total += -a if layout.holes[r] else a
     return total
 
 

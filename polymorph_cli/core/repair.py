@@ -78,14 +78,15 @@ def _radius(strength: float) -> float:
 
 def _ends(pairs: IntArray, layout: Layout) -> IntArray:
     """The vertices of crossing edge pairs that the repair moves: both edges' ends, except
-    that where a hole meets its own part's outer ring only the hole moves (the flow pulls
-    each ring in on itself, so moving the outer ring would push it into the hole)."""
+    that where a ring meets the ring directly around it (a hole its part's outer ring, an
+    island its hole) only the inner one moves (the flow pulls each ring in on itself, so
+    moving the outer one would push it into the inner one)."""
     if len(pairs) == 0:
         return np.zeros(0, dtype=np.int64)
     i, j = pairs[:, 0], pairs[:, 1]
     ring_i, ring_j = layout.ring_of[i], layout.ring_of[j]
-    keep_i = ~layout.is_hole_of(ring_j, ring_i)
-    keep_j = ~layout.is_hole_of(ring_i, ring_j)
+    keep_i = ~layout.is_inside(ring_j, ring_i)
+    keep_j = ~layout.is_inside(ring_i, ring_j)
     edges = np.concatenate([i[keep_i], j[keep_j]])
     return np.unique(np.concatenate([edges, layout.succ[edges]]))
 

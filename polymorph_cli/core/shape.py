@@ -39,6 +39,31 @@ class Shape:
     hole: tuple[bool, ...]
     notes: tuple[str, ...] = field(default=(), compare=False)
 
+    @functools.cached_property
+    def container(self) -> tuple[int, ...]:
+        """The ring directly around each ring: a hole's outer ring, an island's hole (the
+        innermost hole around it), -1 for a part inside no hole."""
+        import shapely
+
+        holes = [r for r in range(len(self.rings)) if self.hole[r]]
+        out = [self.outer_of(r) if self.hole[r] else -1 for r in range(len(self.rings))]
+        outers = [r for r in range(len(self.rings)) if not self.hole[r]]
+        if not holes or len(outers) < 2:
+            return tuple(out)
+        firsts = np.array([self.rings[r][0] for r in outers])
+        best = np.full(len(outers), np.inf)
+        for h in holes:
+            polygon = shapely.Polygon(self.rings[h])
+            inside = shapely.contains_xy(polygon, firsts[:, 0], firsts[:, 1])
+            for i in np.flatnonzero(inside & (polygon.area < best)).tolist():
+                best[i] = polygon.area
+                out[outers[i]] = h
+        return tuple(out)
+
+    def inside(self, container: int) -> list[int]:
+        """The rings directly inside ring `container` (-1: the parts inside no hole)."""
+        return [r for r, c in enumerate(self.container) if c == container]
+
     @property
     def parts(self) -> int:
         return max(self.part) + 1
@@ -268,8 +293,8 @@ def frame_geometry(frame: FloatArray, layout: Layout):
     real = [len(r) >= 3 and float(np.ptp(r, axis=0).max()) > tiny for r in rings]
     polygons = []
     for r, ring in enumerate(rings):
-        if layout.parents[r] == r and real[r]:
-            holes = [rings[h] for h in range(len(rings)) if h != r and layout.parents[h] == r and real[h]]
+        if not layout.holes[r] and real[r]:
+            holes = [rings[h] for h in range(len(rings)) if layout.is_inside(h, r) and layout.holes[h] and real[h]]
             polygons.append(shapely.Polygon(ring, holes))
     return shapely.MultiPolygon(polygons) if len(polygons) != 1 else polygons[0]
 

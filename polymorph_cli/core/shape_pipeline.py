@@ -49,6 +49,7 @@ class _Grown:
     carrier: int | None  # ring morph whose frame carries the centre (mean value weights)
     weights: FloatArray | None
     gone: FloatArray  # the point it is at the end where it does not exist
+    follows: int | None = None  # the ring without a partner around it, whose life it shares
 
     def at(self, t: float, carried: FloatArray | None, life: float = 1.0) -> FloatArray:
         """The ring at time t, if it lives for `life` of the morph (next to the end where it
@@ -71,22 +72,27 @@ class _Grown:
 
 @dataclass(frozen=True)
 class _Carry:
-    """A matched hole carried by its part: a point inside it (`own`: mean value weights over
-    the hole's frame) is moved to where its part's outer ring takes it (weights `start` over
+    """Where a matched ring sits: a point inside it (`own`: mean value weights over the
+    ring's frame), which for a ring inside another (a hole in its part, an island in its
+    hole) is moved to where the ring around it, the carrier, takes it (weights `start` over
     that ring's frame at t = 0, `end` at t = 1, blended linearly)."""
 
-    carrier: int
+    carrier: int | None
     own: FloatArray
-    start: FloatArray
-    end: FloatArray
+    start: FloatArray | None = None
+    end: FloatArray | None = None
 
-    def anchor(self, t: float, outer: FloatArray) -> FloatArray:
-        return ((1.0 - t) * self.start + t * self.end) @ outer
+    def anchor(self, t: float, ring: FloatArray, carrier: FloatArray | None) -> FloatArray:
+        if self.carrier is None or carrier is None:
+            return self.own @ ring
+        assert self.start is not None and self.end is not None
+        return ((1.0 - t) * self.start + t * self.end) @ carrier
 
-    def place(self, t: float, hole: FloatArray, outer: FloatArray, openness: float) -> FloatArray:
-        """The hole moved to its anchor, scaled about it by `openness` (1: as it is)."""
-        anchor = self.anchor(t, outer)
-        return anchor + openness * (hole - self.own @ hole)
+    def place(self, t: float, ring: FloatArray, carrier: FloatArray | None, openness: float) -> FloatArray:
+        """The ring moved to its anchor, scaled about it by `openness` (1: as it is)."""
+        if self.carrier is None and openness == 1.0:
+            return ring
+        return self.anchor(t, ring, carrier) + openness * (ring - self.own @ ring)
 
 
 @dataclass(frozen=True)
@@ -124,6 +130,14 @@ class PreparedShape:
         life = dict.fromkeys(grown, 1.0)
         if not grown:
             return ()
+
+        def root(k: int) -> int:
+            ring = self.rings[k]
+            while isinstance(ring, _Grown) and ring.follows is not None:
+                k = ring.follows
+                ring = self.rings[k]
+            return k
+
         probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
         for _ in range(LIFE_ROUNDS):
             frames = list(self._raw(probes, tuple(life[k] for k in grown), {}))
@@ -137,7 +151,9 @@ class PreparedShape:
                     if age >= life[k]:
                         break
                     if not _clear(frames[i], self.layout, k):
-                        life[k] = float(age)
+                        for j in grown:  # a ring goes with the rings inside it
+                            if root(j) == root(k):
+                                life[j] = min(life[j], float(age))
                         changed = True
                         break
             if not changed:
@@ -170,36 +186,61 @@ class PreparedShape:
         return frame
 
     def _contained(self, frame: FloatArray) -> FloatArray:
-        """Last resort for a hole the repair left outside its part (it sees crossings, and
-        an outer ring smoothed hard can withdraw from a hole without crossing it): the hole
-        is closed to a point inside the part in that frame, counted in `closed_holes`."""
+        """Last resort for what the repair cannot see (it sees crossings; a ring smoothed
+        hard can withdraw from a hole, or swallow a part, without crossing it): a ring
+        outside the ring around it, or a part inside another part's filled area (the
+        smaller of the two), is closed to a point with everything inside it, in that frame
+        only; counted in `closed_rings`."""
         import shapely
 
-        out = frame
-        for k, parent in enumerate(self.layout.parents):
-            if parent == k:
+        layout = self.layout
+        count = len(layout.sizes)
+        if count == 1:
+            return frame
+        out = frame.copy()
+
+        def real(k: int) -> bool:
+            return float(np.ptp(layout.ring(out, k), axis=0).max()) > 0.0
+
+        def close(k: int, point: FloatArray) -> None:
+            for r in range(count):
+                x = r
+                while x != k and layout.parents[x] != x:
+                    x = layout.parents[x]
+                if x == k:
+                    start = int(layout.starts[r])
+                    out[start:start + layout.sizes[r]] = point
+            self._counts["closed_rings"] = self._counts.get("closed_rings", 0) + 1
+
+        for k in range(count):  # containers come before what they hold
+            parent = layout.parents[k]
+            if parent == k or not real(k):
                 continue
-            hole = self.layout.ring(frame, k)
-            if float(np.ptp(hole, axis=0).max()) == 0.0:
-                continue
-            outer = shapely.Polygon(self.layout.ring(frame, parent))
-            if outer.contains(shapely.Polygon(hole)):
-                continue
-            if out is frame:
-                out = frame.copy()
-            start = int(self.layout.starts[k])
-            out[start:start + len(hole)] = shapely.get_coordinates(shapely.point_on_surface(outer))[0]
-            self._counts["closed_holes"] = self._counts.get("closed_holes", 0) + 1
-        return out
+            around = shapely.Polygon(layout.ring(out, parent))
+            if not around.contains(shapely.Polygon(layout.ring(out, k))):
+                close(k, shapely.get_coordinates(shapely.point_on_surface(around))[0] if real(parent)
+                      else layout.ring(out, parent)[0])
+        parts = [o for o in range(count) if not layout.holes[o] and real(o)]
+        polygons = [shapely.Polygon(layout.ring(out, o), [layout.ring(out, h) for h in range(count)
+                                                           if layout.is_inside(h, o) and layout.holes[h] and real(h)])
+                    for o in parts]
+        if len(polygons) > 1:
+            left, right = shapely.STRtree(polygons).query(polygons, predicate="intersects")
+            for i, j in zip(left.tolist(), right.tolist(), strict=True):
+                a, b = parts[i], parts[j]
+                if i < j and real(a) and real(b) and polygons[i].intersection(polygons[j]).area > 0:
+                    small, poly = (a, polygons[i]) if polygons[i].area <= polygons[j].area else (b, polygons[j])
+                    close(small, shapely.get_coordinates(shapely.point_on_surface(poly))[0])
+        return frame if np.array_equal(out, frame) else out
 
     @functools.cached_property
     def _counts(self) -> dict[str, int]:
         return {}
 
     @property
-    def closed_holes(self) -> int:
-        """Frames' holes closed by the last resort so far."""
-        return self._counts.get("closed_holes", 0)
+    def closed_rings(self) -> int:
+        """Rings closed by the last resort so far (over all frames made)."""
+        return self._counts.get("closed_rings", 0)
 
     def raw_frames(self, times: FloatArray) -> Iterator[FloatArray]:
         """Every ring's frame before the fold repair, side by side."""
@@ -207,24 +248,34 @@ class PreparedShape:
 
     @functools.cached_property
     def closures(self) -> dict[int, list[tuple[float, float]]]:
-        """For each matched hole, the spans of probe times (k / LIFE_PROBES) at which the
-        point carrying it leaves its part's outer ring: the hole is closed to that point
-        there, opening again over one probe interval either side (when the two outer rings
-        are too unlike, an outer ring's morph can leave a hole outside it)."""
+        """For each matched ring, the spans of probe times (k / LIFE_PROBES) at which its
+        point leaves the ring around it (a hole's part, an island's hole), or, for a part,
+        lies in the filled area of a larger part: the ring is closed to that point there,
+        opening again over one probe interval either side. (When two rings are too unlike,
+        the morph of one can leave another outside it or swallow it.)"""
         import shapely
 
-        carried = [k for k, c in enumerate(self.carries) if c is not None]
-        if not carried:
+        placed = [k for k, c in enumerate(self.carries) if c is not None]
+        if len(self.layout.sizes) < 2 or not placed:
             return {}
+        layout = self.layout
         probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
-        outside: dict[int, list[float]] = {k: [] for k in carried}
+        outside: dict[int, list[float]] = {k: [] for k in placed}
         for t, frame in zip(probes.tolist(), self._raw(probes, self.lifetimes, {}), strict=True):
-            for k in carried:
+            parts = {o: shapely.Polygon(layout.ring(frame, o), [layout.ring(frame, h) for h in range(len(layout.sizes))
+                                                               if layout.is_inside(h, o) and layout.holes[h]])
+                     for o in range(len(layout.sizes)) if not layout.holes[o]}
+            for k in placed:
                 carry = self.carries[k]
                 assert carry is not None
-                outer = self.layout.ring(frame, carry.carrier)
-                at = carry.anchor(t, outer)
-                if not shapely.contains_xy(shapely.Polygon(outer), at[0], at[1]):
+                ring = layout.ring(frame, k)
+                around = None if carry.carrier is None else layout.ring(frame, carry.carrier)
+                at = carry.anchor(t, ring, around)
+                if around is not None and not shapely.contains_xy(shapely.Polygon(around), at[0], at[1]):
+                    outside[k].append(t)
+                elif not layout.holes[k] and any(
+                        o != k and parts[o].area > parts[k].area and shapely.contains_xy(parts[o], at[0], at[1])
+                        for o in parts):
                     outside[k].append(t)
         return {k: _spans(ts) for k, ts in outside.items() if ts}
 
@@ -238,10 +289,14 @@ class PreparedShape:
         life = dict(zip(grown, lifetimes, strict=True))
         for t in times.tolist():
             made: list[FloatArray | None] = [next(s) if s is not None else None for s in streams]
-            for k, carry in enumerate(self.carries):
+            opened = [1.0] * len(made)
+            for k, carry in enumerate(self.carries):  # a container comes before what it holds
                 if carry is not None:
-                    made[k] = carry.place(t, made[k], made[carry.carrier],  # type: ignore[arg-type]
-                                          _openness(t, closed[k]) if closed else 1.0)
+                    # Closing a ring closes what lies in it.
+                    around = 1.0 if carry.carrier is None else opened[carry.carrier]
+                    opened[k] = _openness(t, closed.get(k)) * around
+                    made[k] = carry.place(t, made[k], None if carry.carrier is None else made[carry.carrier],  # type: ignore[arg-type]
+                                          opened[k])
             for k, ring in enumerate(self.rings):
                 if isinstance(ring, _Grown):
                     made[k] = ring.at(t, made[ring.carrier] if ring.carrier is not None else None, life[k])
@@ -270,9 +325,9 @@ def _openness(t: float, spans: list[tuple[float, float]] | None) -> float:
 
 
 def _clear(frame: FloatArray, layout: Layout, k: int) -> bool:
-    """Whether ring k of the frame keeps clear of the others: a hole inside its part's outer
-    ring and apart from the part's other holes; a part apart from every other part (it may
-    lie in another part's hole)."""
+    """Whether ring k of the frame keeps clear of the others: inside the ring directly
+    around it, and apart from the other rings in there (a part from the filled area of every
+    other part: it may lie in another part's hole)."""
     import shapely
 
     ring = layout.ring(frame, k)
@@ -281,15 +336,15 @@ def _clear(frame: FloatArray, layout: Layout, k: int) -> bool:
     mine = shapely.Polygon(ring)
     parent = layout.parents[k]
     count = len(layout.sizes)
-    if parent != k:
-        siblings = [shapely.Polygon(layout.ring(frame, h)) for h in range(count)
-                    if h != k and layout.parents[h] == parent]
-        return bool(shapely.Polygon(layout.ring(frame, parent)).contains(mine)) and \
-            not any(mine.intersects(h) for h in siblings)
+    if parent != k and not shapely.Polygon(layout.ring(frame, parent)).contains(mine):
+        return False
+    if layout.holes[k]:
+        siblings = [h for h in range(count) if h != k and layout.parents[h] == parent and layout.holes[h]]
+        return not any(mine.intersects(shapely.Polygon(layout.ring(frame, h))) for h in siblings)
     for o in range(count):
-        if o == k or layout.parents[o] != o:
+        if o == k or layout.holes[o]:
             continue
-        holes = [layout.ring(frame, h) for h in range(count) if h != o and layout.parents[h] == o]
+        holes = [layout.ring(frame, h) for h in range(count) if layout.is_inside(h, o) and layout.holes[h]]
         if mine.intersects(shapely.Polygon(layout.ring(frame, o), holes)):
             return False
     return True
@@ -363,25 +418,31 @@ def prepare_shape(
         built[k] = pair
         position[("s", m.source)] = k
         position[("t", m.target)] = k
-    for k, m in enumerate(matches):
-        if m.source is not None and m.target is not None:
-            continue
+    around = _containers(matches, source, target)
+
+    def depth(k: int) -> int:
+        c = around[k]
+        return 0 if c is None else 1 + depth(c)
+
+    unmatched = [k for k, m in enumerate(matches) if m.source is None or m.target is None]
+    for k in sorted(unmatched, key=depth):  # a ring's container before the ring
+        m = matches[k]
         vanishes = m.target is None
         shape, other = (source, target) if vanishes else (target, source)
         ring = m.source if vanishes else m.target
         assert ring is not None
         name = names[0 if vanishes else 1]
         points = _input_order(shape.rings[ring], f"{name} {shape.describe_ring(ring)}")
-        outer = shape.outer_of(ring)
-        carrier = position.get(("s" if vanishes else "t", outer)) if shape.hole[ring] else None
-        if carrier is not None:
+        c = around[k]
+        held = built[c] if c is not None else None
+        if isinstance(held, _Grown):  # inside a ring that goes too: go with it
+            built[k] = _Grown(points, held.anchor, vanishes, held.carrier, held.weights, held.gone, follows=c)
+        elif isinstance(held, Prepared):  # carried by the matched ring around it
             anchor = _inside_point(points)
-            pair = built[carrier]
-            assert isinstance(pair, Prepared)
-            weights = mean_value_weights(anchor, pair.ends[0 if vanishes else 1])
-            built[k] = _Grown(points, anchor, vanishes, carrier, weights, weights @ pair.ends[1 if vanishes else 0])
-        else:
-            anchor = geometry.area_centroid(_input_order(shape.rings[outer], name))
+            weights = mean_value_weights(anchor, held.ends[0 if vanishes else 1])
+            built[k] = _Grown(points, anchor, vanishes, c, weights, weights @ held.ends[1 if vanishes else 0])
+        else:  # a part inside no hole: to its place in the other shape
+            anchor = geometry.area_centroid(points)
             there = matching.vanishing_point(shape, other, anchor, forward=True)
             built[k] = _Grown(points, anchor, vanishes, None, None, there)
     done = [r for r in built if r is not None]
@@ -397,13 +458,17 @@ def prepare_shape(
 def _carries(built: list[Prepared | _Grown], layout: Layout) -> tuple[_Carry | None, ...]:
     """How each matched hole follows its part's outer ring (None for the other rings)."""
     out: list[_Carry | None] = []
+    several = len(built) > 1
     for k, ring in enumerate(built):
         outer = built[layout.parents[k]]
-        if layout.parents[k] == k or not isinstance(ring, Prepared) or not isinstance(outer, Prepared):
+        if not several or not isinstance(ring, Prepared):
             out.append(None)
             continue
         inside = _inside_point(ring.ends[0])
         own = mean_value_weights(inside, ring.ends[0])
+        if layout.parents[k] == k or not isinstance(outer, Prepared):
+            out.append(_Carry(None, own))
+            continue
         out.append(_Carry(layout.parents[k], own, mean_value_weights(inside, outer.ends[0]),
                           mean_value_weights(own @ ring.ends[1], outer.ends[1])))
     return tuple(out)
@@ -416,7 +481,7 @@ def _weights(built: list[Prepared | _Grown], layout: Layout) -> FloatArray:
         if not geometry.signed_area(end):  # a ring that appears: its orientation at the end
             end = _end(ring, False)
         sign = 1.0 if geometry.signed_area(end) > 0 else -1.0
-        out[k] = sign if layout.parents[k] == k else -sign
+        out[k] = -sign if layout.holes[k] else sign
     return out
 
 
@@ -426,39 +491,46 @@ def _end(ring: Prepared | _Grown, at_source: bool) -> FloatArray:
     return ring.end(at_source)
 
 
-def _is_hole(m: RingMatch, source: Shape, target: Shape) -> bool:
-    return source.hole[m.source] if m.source is not None else target.hole[m.target]  # type: ignore[index]
-
-
-def _outer_key(m: RingMatch, source: Shape, target: Shape, outers: list[RingMatch]) -> int:
-    """Index in `outers` of the outer ring match of m's part."""
-    for k, o in enumerate(outers):
-        if m.source is not None and o.source is not None and source.outer_of(m.source) == o.source:
-            return k
-        if m.target is not None and o.target is not None and target.outer_of(m.target) == o.target:
-            return k
-    raise AssertionError("a hole without its part")
+def _containers(matches: list[RingMatch], source: Shape, target: Shape) -> list[int | None]:
+    """For each match, the index of the match holding the ring directly around it (None
+    for a part inside no hole), on whichever side the ring exists."""
+    by_source = {m.source: k for k, m in enumerate(matches) if m.source is not None}
+    by_target = {m.target: k for k, m in enumerate(matches) if m.target is not None}
+    out: list[int | None] = []
+    for m in matches:
+        if m.source is not None:
+            c = source.container[m.source]
+            out.append(by_source[c] if c != -1 else None)
+        else:
+            assert m.target is not None
+            c = target.container[m.target]
+            out.append(by_target[c] if c != -1 else None)
+    return out
 
 
 def _frame_order(source: Shape, target: Shape, matches: list[RingMatch]) -> list[RingMatch]:
-    """Part by part (in the order `match` gives the parts), each outer ring then its holes."""
-    outers = [m for m in matches if not _is_hole(m, source, target)]
-    holes = [m for m in matches if _is_hole(m, source, target)]
+    """Down the nesting: each part's outer ring, then its holes, then the islands in those
+    holes (parts again), in the order `match` gives them."""
+    around = _containers(matches, source, target)
     out: list[RingMatch] = []
-    for k, o in enumerate(outers):
-        out.append(o)
-        out += [h for h in holes if _outer_key(h, source, target, outers) == k]
+
+    def walk(k: int) -> None:
+        out.append(matches[k])
+        holes = [h for h in range(len(matches)) if around[h] == k]
+        out.extend(matches[h] for h in holes)
+        for h in holes:
+            for island in (i for i in range(len(matches)) if around[i] == h):
+                walk(island)
+
+    for k in range(len(matches)):
+        if around[k] is None:
+            walk(k)
     return out
 
 
 def _parents(matches: list[RingMatch], source: Shape, target: Shape) -> tuple[int, ...]:
-    outers = [m for m in matches if not _is_hole(m, source, target)]
-    index = {id(o): matches.index(o) for o in outers}
-    return tuple(
-        matches.index(m) if not _is_hole(m, source, target)
-        else index[id(outers[_outer_key(m, source, target, outers)])]
-        for m in matches
-    )
+    around = _containers(matches, source, target)
+    return tuple(k if c is None else c for k, c in enumerate(around))
 
 
 def _vertex_pairs(source: Shape, target: Shape, pairs: object) -> list[tuple[int, int, int, int]]:
