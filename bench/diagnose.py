@@ -35,6 +35,8 @@ def partial(it, order, t: float, k: int) -> np.ndarray:
 def main() -> None:
     for path in sorted(SAMPLES.glob("*.json")):
         case = json.loads(path.read_text())
+        if not all(isinstance(case[k][0][0], (int, float)) for k in ("source", "target")):
+            continue  # a shape of several rings: bench/icons.py and the tests check those
         pr = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams(method="gg-plain"))
         times = np.linspace(0, 1, 21)
         frames = pr.frames(times)

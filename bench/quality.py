@@ -130,6 +130,8 @@ def main() -> None:
     popping: dict[str, list[float]] = {}
     for path in sorted(SAMPLES.glob("*.json")):
         case = json.loads(path.read_text())
+        if not all(isinstance(case[k][0][0], (int, float)) for k in ("source", "target")):
+            continue  # a shape of several rings: bench/icons.py and the tests check those
         rows = {}
         for method in VARIANTS:
             frames, figures = run_sample(case, method, base)

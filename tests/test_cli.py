@@ -176,3 +176,74 @@ def test_start_up_loads_only_what_a_command_needs():
 
     assert loaded("--help") == []
     assert loaded("morph", CASE, "-q", "--no-cache") == ["polymorph_cli.core.pipeline"]
+
+
+# --- shapes of several rings ---------------------------------------------------------
+
+OQ = str(SAMPLES / "O-to-Q.json")
+
+
+def test_verbose_lists_the_ring_matching_and_match_overrides_it(tmp_path):
+    res = CliRunner().invoke(main, ["morph", str(SAMPLES / "B-to-8.json"), "-v", "-o", str(tmp_path / "a.json")])
+    assert res.exit_code == 0, res.output
+    lines = [x for x in res.stderr.splitlines() if x.startswith("match:")]
+    assert len(lines) == 3 and "source ring 1 (hole 0 of part 0" in lines[1]
+    auto = json.loads((tmp_path / "a.json").read_text())["rings"]
+    assert [(r["source"], r["target"]) for r in auto] == [(0, 0), (1, 1), (2, 2)]
+    res = run("morph", str(SAMPLES / "B-to-8.json"), "--match", "1:2", "-o", str(tmp_path / "b.json"))
+    assert res.exit_code == 0, res.output
+    forced = json.loads((tmp_path / "b.json").read_text())["rings"]
+    assert {(r["source"], r["target"]) for r in forced} == {(0, 0), (1, 2), (2, 1)}
+    bad = run("morph", str(SAMPLES / "B-to-8.json"), "--match", "0:1", "-o", str(tmp_path / "c.json"))
+    assert bad.exit_code == 1 and "a hole can only match a hole" in bad.output
+    assert not (tmp_path / "c.json").exists()
+
+
+def test_score_and_check_read_frames_of_several_rings(tmp_path):
+    out = tmp_path / "oq.json"
+    assert run("morph", OQ, "--frames", "7", "-o", str(out)).exit_code == 0
+    doc = json.loads(out.read_text())
+    assert doc["version"] == 2 and len(doc["frames"][0]) == len(doc["rings"]) == 2
+    res = run("score", str(out), "--json")
+    figures = json.loads(res.stdout)
+    assert figures["invalid_frames"] == 0 and figures["self_intersecting_frames"] == 0
+    assert run("check", str(out), str(out)).exit_code == 0
+    moved = json.loads(out.read_text())
+    moved["frames"][3][1][0][0] += 1.0  # a hole's vertex
+    other = tmp_path / "moved.json"
+    other.write_text(json.dumps(moved))
+    res = CliRunner().invoke(main, ["check", str(other), str(out)])
+    assert res.exit_code == 1 and "frame 3" in res.stderr
+
+
+def test_a_pair_binds_the_rings_it_touches(tmp_path):
+    out = tmp_path / "p.json"
+    # O-to-Q (each one polygon with a hole): the first vertex of the O's hole (ring 1) with
+    # vertex 0 of the Q's outer ring cannot be; with the Q's hole it binds the holes.
+    case = json.loads(Path(OQ).read_text())
+    o_hole, q_hole = len(case["source"][0]), len(case["target"][0])
+    res = run("morph", OQ, "--pairs", f"{o_hole}:0", "-o", str(out))
+    assert res.exit_code == 1 and "a hole can only match a hole" in res.output
+    res = run("morph", OQ, "--pairs", f"{o_hole}:{q_hole + 5}", "--frames", "3", "-o", str(out))
+    assert res.exit_code == 0, res.output
+    doc = json.loads(out.read_text())
+    hole = doc["rings"][1]
+    assert (hole["source"], hole["target"]) == (1, 1)
+    k = hole["correspondence"].index([0, 5])  # the pair, as positions in the two holes
+    assert doc["frames"][-1][1][k] == pytest.approx(case["target"][1][5], abs=1e-6)
+
+
+def test_geojson_and_svg_shapes_morph_into_each_other(tmp_path):
+    out = tmp_path / "m.json"
+    res = run("morph", str(SAMPLES / "map-vessary.geojson"), str(SAMPLES / "svg" / "padlock-open.svg"),
+              "--frames", "5", "-o", str(out))
+    assert res.exit_code == 0, res.output
+    doc = json.loads(out.read_text())
+    assert doc["version"] == 2
+    assert json.loads(run("score", str(out), "--json").stdout)["invalid_frames"] == 0
+
+
+def test_prepare_refuses_a_shape_of_several_rings(tmp_path):
+    res = run("prepare", str(SAMPLES / "svg" / "padlock-open.svg"), "-o", str(tmp_path / "p.rep"))
+    assert res.exit_code == 1 and "holds one ring" in res.output
+    assert not (tmp_path / "p.rep").exists()

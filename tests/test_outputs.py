@@ -22,15 +22,29 @@ GOLDEN_RUNS = [
     ("star-to-cross.smil.svg", ["--frames", "5", "--precision", "3", "--format", "smil"], "smil"),
     ("S-to-2.frame-002.svg", ["--frames", "5", "--precision", "3", "--format", "svg"], "svg"),
     ("comb-hand-svg.json", ["--frames", "3", "--precision", "4"], "svgin"),
+    ("O-to-Q.json", ["--frames", "5", "--precision", "4"], "shape"),
+    ("B-to-8.frame-002.svg", ["--frames", "5", "--precision", "3", "--format", "svg"], "shape-svg"),
+    ("padlocks.json", ["--frames", "3", "--precision", "3"], "padlocks"),
 ]
 
 
 @pytest.mark.parametrize("name, args, kind", GOLDEN_RUNS, ids=[g[0] for g in GOLDEN_RUNS])
 def test_golden_outputs(tmp_path, golden, name, args, kind):
-    if kind == "svg":
+    if kind in ("svg", "shape-svg"):
         out = tmp_path / "frames"
-        assert run("morph", str(SAMPLES / "S-to-2.json"), *args, "-o", str(out)).exit_code == 0
+        sample = "S-to-2.json" if kind == "svg" else "B-to-8.json"
+        assert run("morph", str(SAMPLES / sample), *args, "-o", str(out)).exit_code == 0
         data = (out / "frame-002.svg").read_bytes()
+    elif kind == "shape":
+        out = tmp_path / "o.json"
+        assert run("morph", str(SAMPLES / name), *args, "-o", str(out)).exit_code == 0
+        data = out.read_bytes()
+    elif kind == "padlocks":
+        out = tmp_path / "o.json"
+        res = run("morph", str(SAMPLES / "svg" / "padlock-locked.svg"), str(SAMPLES / "svg" / "padlock-open.svg"),
+                  *args, "-o", str(out))
+        assert res.exit_code == 0, res.output
+        data = out.read_bytes()
     elif kind == "svgin":
         out = tmp_path / "o.json"
         res = run("morph", str(SAMPLES / "svg" / "comb.svg"), str(SAMPLES / "svg" / "hand.svg"),
