@@ -5,8 +5,8 @@ from hypothesis import strategies as st
 
 from polymorph_cli.errors import InputError
 from polymorph_cli.io import svgin
-from polymorph_cli.io.inputs import load
-from polymorph_cli.io.svgin import read_svg, read_svg_areas
+from polymorph_cli.io.inputs import load, load_shape
+from polymorph_cli.io.svgin import read_svg_areas
 from tests.conftest import SAMPLES
 
 
@@ -14,6 +14,11 @@ def svg(tmp_path, body, name="a.svg"):
     path = tmp_path / name
     path.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">{body}</svg>')
     return path
+
+
+def outer(path, element_id=None, **kwargs):
+    """The first sub-path of the first filled element."""
+    return read_svg_areas(path, element_id, **kwargs).areas[0][0][0]
 
 
 @pytest.mark.parametrize(
@@ -27,19 +32,20 @@ def svg(tmp_path, body, name="a.svg"):
     ],
 )
 def test_straight_shapes_keep_exactly_their_corners(tmp_path, element, count):
-    shape = read_svg(svg(tmp_path, element))
-    assert len(shape.vertices) == count
+    assert len(outer(svg(tmp_path, element))) == count
 
 
 def test_rect_and_transforms_of_element_and_ancestors(tmp_path):
-    body = '<g transform="translate(100,0)"><g transform="scale(2)"><rect x="1" y="2" width="3" height="4" transform="translate(1,1)"/></g></g>'
-    v = read_svg(svg(tmp_path, body)).vertices
-    np.testing.assert_allclose(v, [[104, 6], [110, 6], [110, 14], [104, 14]])
+    body = (
+        '<g transform="translate(100,0)"><g transform="scale(2)">'
+        '<rect x="1" y="2" width="3" height="4" transform="translate(1,1)"/></g></g>'
+    )
+    np.testing.assert_allclose(outer(svg(tmp_path, body)), [[104, 6], [110, 6], [110, 14], [104, 14]])
 
 
 @pytest.mark.parametrize("tolerance", [1.0, 0.1, 0.01])
 def test_curves_are_flattened_within_the_tolerance(tmp_path, tolerance):
-    v = read_svg(svg(tmp_path, '<circle cx="50" cy="50" r="40"/>'), tolerance=tolerance).vertices
+    v = outer(svg(tmp_path, '<circle cx="50" cy="50" r="40"/>'), tolerance=tolerance)
     # Chord midpoints stay within the tolerance of the circle.
     mid = 0.5 * (v + np.roll(v, -1, axis=0))
     sag = 40 - np.hypot(*(mid - 50).T)
@@ -50,7 +56,8 @@ def test_curves_are_flattened_within_the_tolerance(tmp_path, tolerance):
 def test_every_path_command_parses_and_on_curve_points_stay(tmp_path):
     d = ("M10 10 L30 10 l10 0 H60 h10 V20 v10 C70 40 60 50 50 50 c-5 0 -10 -5 -10 -10 "
          "S30 30 20 30 s-5 5 -10 0 Q5 25 5 20 q0 -5 2 -5 T8 12 t1 -1 A5 5 0 0 1 10 10 Z")
-    v = read_svg(svg(tmp_path, f'<path d="{d}"/>'), tolerance=0.05).vertices
+    ((sub_paths, _),) = read_svg_areas(svg(tmp_path, f'<path d="{d}"/>'), tolerance=0.05).areas
+    (v,) = sub_paths
     for corner in ([10, 10], [30, 10], [40, 10], [60, 10], [70, 10], [70, 20], [70, 30], [50, 50], [40, 40]):
         assert np.min(np.hypot(*(v - corner).T)) < 1e-9, corner
     # Straight runs were not subdivided: nothing strictly between (10,10) and (30,10).
@@ -59,30 +66,49 @@ def test_every_path_command_parses_and_on_curve_points_stay(tmp_path):
 
 
 def test_ellipse_with_rotation(tmp_path):
-    v = read_svg(svg(tmp_path, '<ellipse cx="0" cy="0" rx="20" ry="10" transform="rotate(90)"/>')).vertices
+    v = outer(svg(tmp_path, '<ellipse cx="0" cy="0" rx="20" ry="10" transform="rotate(90)"/>'))
     assert np.ptp(v[:, 1]) == pytest.approx(40, abs=0.2) and np.ptp(v[:, 0]) == pytest.approx(20, abs=0.2)
 
 
-def test_choose_by_id_and_errors_list_the_ids(tmp_path):
+def test_several_shapes_are_taken_together_or_one_by_id(tmp_path):
     body = '<rect id="a" width="5" height="5"/><circle id="b" cx="50" cy="50" r="5"/>'
     path = svg(tmp_path, body)
-    with pytest.raises(InputError, match="2 closed shapes, choose one by id: <rect id='a'>, <circle id='b'>"):
-        read_svg(path)
-    assert len(read_svg(path, "a").vertices) == 4
-    with pytest.raises(InputError, match="no shape with id 'zz' \\(shape ids: a, b\\)"):
-        read_svg(path, "zz")
+    both = read_svg_areas(path)
+    assert both.description == "2 filled elements" and len(both.areas) == 2
+    loaded = load_shape(path)
+    assert loaded.shape.part == (0, 1) and loaded.shape.hole == (False, False)
+    one = read_svg_areas(path, "a")
+    assert one.description == "<rect id='a'>" and len(one.areas[0][0][0]) == 4
+    assert len(load_shape(path, "a").shape.rings) == 1
+    with pytest.raises(InputError, match="no drawn shape or group with id 'zz' \\(ids: a, b\\)"):
+        read_svg_areas(path, "zz")
 
 
-def test_sub_paths_take_the_outer_ring_and_warn(tmp_path):
-    shape = read_svg(svg(tmp_path, '<path d="M0 0 H100 V100 H0 Z M40 40 H60 V60 H40 Z"/>'))
-    assert np.ptp(shape.vertices[:, 0]) == 100
-    assert any("holes are not morphed" in w for w in shape.warnings)
+@pytest.mark.parametrize(
+    "d, rule, hole",
+    [
+        ("M0 0 H100 V100 H0 Z M40 40 V60 H60 V40 Z", "nonzero", True),  # inner ring reversed
+        ("M0 0 H100 V100 H0 Z M40 40 H60 V60 H40 Z", "evenodd", True),
+        ("M0 0 H100 V100 H0 Z M40 40 H60 V60 H40 Z", "nonzero", False),  # same turn: filled over
+    ],
+)
+def test_sub_paths_are_kept_and_become_holes_by_the_fill_rule(tmp_path, d, rule, hole):
+    path = svg(tmp_path, f'<path d="{d}" fill-rule="{rule}"/>')
+    ((sub_paths, read_rule),) = read_svg_areas(path).areas
+    assert len(sub_paths) == 2 and read_rule == rule
+    loaded = load_shape(path)
+    assert loaded.warnings == []
+    assert loaded.shape.hole == ((False, True) if hole else (False,))
+    assert np.ptp(loaded.shape.rings[0][:, 0]) == 100
 
 
 @pytest.mark.parametrize(
     "content, message",
     [
-        ('<svg xmlns="http://www.w3.org/2000/svg"><path d="M0 0 L10 0"/></svg>', "no closed shape"),
+        ('<svg xmlns="http://www.w3.org/2000/svg"><path d="M0 0 L10 0"/></svg>',
+         "<path> \\(no id\\): fewer than 3 distinct points"),
+        ('<svg xmlns="http://www.w3.org/2000/svg"><path d="M0 0 L10 0" fill="none"/></svg>',
+         "is stroke-only"),
         ('<svg xmlns="http://www.w3.org/2000/svg"><path d="M0 0 L10 0 X Z"/></svg>', "unparsable path"),
         ("<svg", "not valid XML"),
         ('<html/>', "not an SVG"),
@@ -96,7 +122,7 @@ def test_bad_svg(tmp_path, content, message):
     path = tmp_path / "bad.svg"
     path.write_text(content)
     with pytest.raises(InputError, match=message):
-        read_svg(path)
+        read_svg_areas(path)
 
 
 def test_labelled_markers_become_pairs():
@@ -391,7 +417,10 @@ def test_the_samples_markers(tmp_path):
     np.testing.assert_allclose(comb.markers["little-finger"], [100, 10])
     hand = read_svg_areas(SAMPLES / "svg" / "hand.svg", "hand")
     np.testing.assert_allclose(hand.markers["wrist"], [10, 100])  # flipped by the group
-    assert len(hand.areas[0][0][0]) == len(read_svg(SAMPLES / "svg" / "hand.svg", "hand").vertices)
+    loaded = load_shape(SAMPLES / "svg" / "hand.svg", "hand")
+    (ring,) = loaded.shape.rings
+    assert len(ring) == len(hand.areas[0][0][0]) == 39  # straight segments: the path's own points
+    np.testing.assert_allclose(ring[loaded.labels["wrist"]], [10, 100])
 
 
 def test_use_is_not_followed_and_says_so(tmp_path):
