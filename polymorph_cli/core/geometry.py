@@ -58,7 +58,7 @@ class Layout:
         start = int(self.starts[r])
         return p[start:start + self.sizes[r]]
 
-    def is_inside(self, inner: IntArray, outer: IntArray) -> np.ndarray:
+    def is_inside(self, inner: IntArray | int, outer: IntArray | int) -> np.ndarray:
         """Elementwise: does ring `outer` directly contain ring `inner`?"""
         parents = np.asarray(self.parents)
         return (parents[inner] == outer) & (inner != outer)

@@ -37,8 +37,8 @@ import numpy as np
 
 from ..types import BoolArray, FloatArray, IntArray
 from . import geometry
-from .geometry import Layout
 from .evolution import implicit_step
+from .geometry import Layout
 
 PROBES = 16  # probe times k / PROBES
 REFINE = 3  # bisections of a probe interval where a fold begins or ends ...

@@ -399,11 +399,14 @@ def prepare_shape(
     matches = matching.match(source, target, forced)
     matches = _frame_order(source, target, matches)
     built: list[Prepared | _Grown | None] = [None] * len(matches)
-    position = {}
     matched = [k for k, m in enumerate(matches) if m.source is not None and m.target is not None]
     # The largest matched pair decides the turn of its own start; the others take it, so
     # the rings of a shape turn together (a round hole would otherwise pick any turn).
-    matched.sort(key=lambda k: -abs(geometry.signed_area(_input_order(source.rings[matches[k].source], names[0]))))
+    def size(k: int) -> float:
+        ring = source.rings[matches[k].source]  # type: ignore[index]
+        return abs(geometry.signed_area(ring - ring.mean(axis=0)))
+
+    matched.sort(key=lambda k: -size(k))
     rotation = None
     for k in matched:
         m = matches[k]
@@ -416,8 +419,6 @@ def prepare_shape(
         if rotation is None:
             rotation = pair.start.rotation if pair.start is not None else pair.global_rotation
         built[k] = pair
-        position[("s", m.source)] = k
-        position[("t", m.target)] = k
     around = _containers(matches, source, target)
 
     def depth(k: int) -> int:
@@ -447,12 +448,11 @@ def prepare_shape(
             built[k] = _Grown(points, anchor, vanishes, None, None, there)
     done = [r for r in built if r is not None]
     assert len(done) == len(built)
-    built = done  # type: ignore[assignment]
-    layout = Layout(tuple(len(_end(r, True)) for r in built), _parents(matches, source, target))
-    ends = (np.concatenate([_end(r, True) for r in built]), np.concatenate([_end(r, False) for r in built]))
+    layout = Layout(tuple(len(_end(r, True)) for r in done), _parents(matches, source, target))
+    ends = (np.concatenate([_end(r, True) for r in done]), np.concatenate([_end(r, False) for r in done]))
     return PreparedShape(params=params, source=source, target=target, matches=tuple(matches),
-                         layout=layout, rings=tuple(built), ends=ends,
-                         weights=_weights(built, layout), carries=_carries(built, layout))
+                         layout=layout, rings=tuple(done), ends=ends,
+                         weights=_weights(done, layout), carries=_carries(done, layout))
 
 
 def _carries(built: list[Prepared | _Grown], layout: Layout) -> tuple[_Carry | None, ...]:
