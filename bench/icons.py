@@ -148,9 +148,16 @@ def filled_area(path: Path) -> shapely.Geometry:
     return unary_union(painted) if painted else Polygon()
 
 
+SLIVER = 1e-6  # rings enclosing less than this fraction of the area are not counted
+
+
 def ring_count(geometry: shapely.Geometry) -> int:
-    polygons = getattr(geometry, "geoms", [geometry])
-    return sum(1 + len(p.interiors) for p in polygons if isinstance(p, Polygon) and not p.is_empty)
+    """Rings of the area, slivers left out: a closing point written a rounding step from the
+    first makes a sliver no renderer shows (and polymorph merges such points)."""
+    polygons = [p for p in getattr(geometry, "geoms", [geometry]) if isinstance(p, Polygon) and not p.is_empty]
+    total = sum(p.area for p in polygons) or 1.0
+    return sum(1 + sum(Polygon(h).area > SLIVER * total for h in p.interiors)
+               for p in polygons if Polygon(p.exterior).area > SLIVER * total)
 
 
 # --- frames files ------------------------------------------------------------------------

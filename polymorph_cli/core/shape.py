@@ -167,6 +167,10 @@ def from_areas(areas: Sequence[tuple[Sequence[FloatArray], str]], name: str = "s
                      f"{MERGE_RELATIVE:g} of the shape's size to their neighbour")
     if not rings:
         raise PolygonError(f"{name}: no area: every sub-path has fewer than 3 distinct points or no area")
+    snapped = _snap_close(rings, MERGE_RELATIVE * diagonal)
+    if snapped:
+        notes.append(f"{name}: snapped {snapped} point{'s' if snapped != 1 else ''} onto others of the shape "
+                     f"closer than {MERGE_RELATIVE:g} of its size (slits and touching rings)")
     rules = [rule for _, rule in areas]
     shape = _nested(rings, owner, rules)
     if shape is None:
@@ -191,6 +195,32 @@ def _merge_close(ring: FloatArray, diagonal: float) -> FloatArray:
     while len(keep) > 1 and np.hypot(*(ring[keep[-1]] - ring[0])) <= tol:
         keep.pop()
     return ring[keep]
+
+
+def _snap_close(rings: list[FloatArray], tol: float) -> int:
+    """Vertices of different places in the outline (other rings, or far along the same
+    ring) closer than `tol` are moved, in place, onto the first of them: a zero-width slit
+    written with rounding noise either side becomes a touch, which the face rebuild removes.
+    Returns how many vertices moved."""
+    import shapely
+
+    points = np.concatenate(rings)
+    tree = shapely.STRtree(shapely.points(points))
+    i, j = tree.query(shapely.points(points), predicate="dwithin", distance=tol)
+    keep = (i < j) & np.any(points[i] != points[j], axis=1)
+    if not keep.any():
+        return 0
+    # Consecutive neighbours within tol were merged already; what is left is far apart
+    # along the outline. Every vertex goes to the smallest index it is close to.
+    target = np.arange(len(points))
+    np.minimum.at(target, j[keep], i[keep])
+    moved = int(np.count_nonzero(np.any(points[target] != points, axis=1)))
+    points = points[target]
+    start = 0
+    for k, ring in enumerate(rings):
+        rings[k] = points[start:start + len(ring)]
+        start += len(ring)
+    return moved
 
 
 def _filled(winding: IntArray, rule: str) -> np.ndarray:

@@ -236,3 +236,16 @@ def test_frame_geometry_leaves_out_rings_shrunk_to_a_point():
     from polymorph_cli.core.geometry import Layout
     g = frame_geometry(layout_frame, Layout((4, 4), (0, 0)))
     assert g.area == pytest.approx(16)
+
+
+def test_a_slit_written_with_rounding_noise_is_snapped_shut():
+    # A square with a zero-width slit cut in from the bottom: its two sides 1e-15 apart, as
+    # a file rounding both sides of one line writes them. Rounded again on output the two
+    # sides would coincide and the ring would touch itself.
+    slit = np.array([[0, 0], [5, 0], [5, 3], [5 + 1e-14, 1e-15], [10, 0], [10, 10], [0, 10]], float)
+    assert shapely.Polygon(slit).is_valid and not shapely.Polygon(np.round(slit, 6)).is_valid
+    s = shape.from_areas([([slit], "nonzero")])
+    geometry_ = area_of(s)
+    assert geometry_.is_valid and geometry_.area == pytest.approx(100)
+    assert any("snapped" in note for note in s.notes)
+    assert all(shapely.Polygon(np.round(r, 6)).is_valid for r in s.rings)
