@@ -40,3 +40,48 @@ def test_a_polygon_into_itself_stands_still(a):
         frames = prepare(a.vertices, a.vertices.copy(), [[0, 0]]).frames(np.linspace(0, 1, 5))
         size = np.ptp(a.vertices, axis=0).max()
         assert np.abs(frames - frames[0]).max() <= 1e-9 * size
+
+
+@st.composite
+def shapes(draw: st.DrawFn):
+    """1-3 star-shaped parts side by side, each with 0-2 star-shaped holes, some with an
+    island in a hole: a valid core Shape."""
+    from polymorph_cli.core import shape as shapes_mod
+
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    parts = []
+    for p in range(draw(st.integers(1, 3))):
+        def star(n, radius, centre, clockwise):
+            angles = 2 * np.pi * (np.arange(n) + rng.uniform(0.1, 0.9, n)) / n
+            radii = radius * (1.0 + 0.25 * rng.uniform(-1, 1, n))
+            ring = np.c_[centre[0] + radii * np.cos(angles), centre[1] + radii * np.sin(angles)]
+            return ring[::-1] if clockwise else ring
+
+        centre = (3.0 * p, rng.uniform(-0.3, 0.3))
+        holes = draw(st.integers(0, 2))
+        rings = [star(int(rng.integers(5, 25)), 1.0, centre, False)]
+        for h in range(holes):
+            offset = (0.0, 0.0) if holes == 1 else ((-1) ** h * 0.38, 0.0)
+            rings.append(star(int(rng.integers(4, 12)), 0.2 if holes == 2 else 0.35,
+                              (centre[0] + offset[0], centre[1] + offset[1]), True))
+        parts.append(rings)
+        if holes == 1 and draw(st.booleans()):
+            parts.append([star(int(rng.integers(4, 10)), 0.12, centre, False)])  # an island
+    return shapes_mod.from_parts(parts)
+
+
+@settings(max_examples=20, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(shapes(), shapes())
+def test_shapes_morph_through_valid_frames(a, b):
+    from polymorph_cli.core.shape import frame_is_valid
+    from polymorph_cli.core.shape_pipeline import prepare_shape
+
+    prepared = prepare_shape(a, b)
+    frames = prepared.frames(np.linspace(0, 1, 9))
+    assert np.isfinite(frames).all()
+    assert [k for k, f in enumerate(frames) if not frame_is_valid(f, prepared.layout)] == []
+    np.testing.assert_array_equal(frames[0], prepared.ends[0])
+    np.testing.assert_array_equal(frames[-1], prepared.ends[1])
+    event(f"{len(a.rings)} -> {len(b.rings)} rings")

@@ -2,18 +2,22 @@
 all sharing one t; rings without a partner grow from or shrink to a point; one fold repair
 over all rings keeps every frame's rings apart and simple.
 
-A frame holds the rings of `PreparedShape.layout` one after another: part by part, the
-outer ring first and then its holes.
+A frame holds the rings of `PreparedShape.layout` one after another, down the nesting: a
+part's outer ring, its holes, then the islands in those holes (parts again).
 
-A matched hole follows its part: a point inside it is carried by mean value coordinates of
-the part's outer ring, and the hole's own frame is moved to keep that point there (at
-t = 0 and 1 the shift is zero; a similar pair stays similar, as the coordinates are).
+A matched ring inside another (a hole in its part, an island in its hole) follows it: a
+point inside it is carried by mean value coordinates of the ring around it, and its own
+frame is moved to keep that point there (zero shift at t = 0 and 1; a similar pair stays
+similar, as the coordinates are).
 
 A ring without a partner shrinks (or grows) by the factor 1 - t (or t) about a point that
-moves with the morph: for a hole of a matched part, the point inside the hole expressed in
-mean value coordinates of its part's outer ring, which carries it along with that ring;
-for a part, its centroid carried from one shape's frame into the other's
-(core.matching.vanishing_point).
+moves with the morph: inside a matched ring, a point of its own carried like the above; a
+part inside no hole, its centroid carried from one shape's frame into the other's
+(core.matching.vanishing_point); inside a ring that goes too, with that ring.
+
+What a repair of crossings cannot see (a ring outside the ring around it, a part inside
+another, without any edges crossing) is decided at probe times k / LIFE_PROBES, which
+depend on the pair only: see `PreparedShape.lifetimes` and `PreparedShape.closures`.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -141,6 +146,7 @@ class PreparedShape:
         probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
         for _ in range(LIFE_ROUNDS):
             frames = list(self._raw(probes, tuple(life[k] for k in grown), {}))
+            parts = [_part_polygons(f, self.layout) for f in frames]
             changed = False
             for k in grown:
                 ring = self.rings[k]
@@ -150,7 +156,7 @@ class PreparedShape:
                     age = probes[i] if ring.vanishes else 1.0 - probes[i]
                     if age >= life[k]:
                         break
-                    if not _clear(frames[i], self.layout, k):
+                    if not _clear(frames[i], self.layout, k, parts[i]):
                         for j in grown:  # a ring goes with the rings inside it
                             if root(j) == root(k):
                                 life[j] = min(life[j], float(age))
@@ -262,9 +268,7 @@ class PreparedShape:
         probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
         outside: dict[int, list[float]] = {k: [] for k in placed}
         for t, frame in zip(probes.tolist(), self._raw(probes, self.lifetimes, {}), strict=True):
-            parts = {o: shapely.Polygon(layout.ring(frame, o), [layout.ring(frame, h) for h in range(len(layout.sizes))
-                                                               if layout.is_inside(h, o) and layout.holes[h]])
-                     for o in range(len(layout.sizes)) if not layout.holes[o]}
+            parts = _part_polygons(frame, layout)
             for k in placed:
                 carry = self.carries[k]
                 assert carry is not None
@@ -324,10 +328,20 @@ def _openness(t: float, spans: list[tuple[float, float]] | None) -> float:
     return min(1.0, gap / step)
 
 
-def _clear(frame: FloatArray, layout: Layout, k: int) -> bool:
+def _part_polygons(frame: FloatArray, layout: Layout) -> dict[int, Any]:
+    """Each part's filled area (outer ring index -> shapely Polygon with its holes)."""
+    import shapely
+
+    count = len(layout.sizes)
+    return {o: shapely.Polygon(layout.ring(frame, o), [layout.ring(frame, h) for h in range(count)
+                                                       if layout.is_inside(h, o) and layout.holes[h]])
+            for o in range(count) if not layout.holes[o]}
+
+
+def _clear(frame: FloatArray, layout: Layout, k: int, parts: dict[int, Any] | None = None) -> bool:
     """Whether ring k of the frame keeps clear of the others: inside the ring directly
     around it, and apart from the other rings in there (a part from the filled area of every
-    other part: it may lie in another part's hole)."""
+    other part: it may lie in another part's hole). `parts`: `_part_polygons(frame)`."""
     import shapely
 
     ring = layout.ring(frame, k)
@@ -341,13 +355,9 @@ def _clear(frame: FloatArray, layout: Layout, k: int) -> bool:
     if layout.holes[k]:
         siblings = [h for h in range(count) if h != k and layout.parents[h] == parent and layout.holes[h]]
         return not any(mine.intersects(shapely.Polygon(layout.ring(frame, h))) for h in siblings)
-    for o in range(count):
-        if o == k or layout.holes[o]:
-            continue
-        holes = [layout.ring(frame, h) for h in range(count) if layout.is_inside(h, o) and layout.holes[h]]
-        if mine.intersects(shapely.Polygon(layout.ring(frame, o), holes)):
-            return False
-    return True
+    parts = _part_polygons(frame, layout) if parts is None else parts
+    others = [polygon for o, polygon in parts.items() if o != k]
+    return not bool(np.any(shapely.intersects(mine, others))) if others else True
 
 
 def _input_order(vertices: object, name: str) -> FloatArray:

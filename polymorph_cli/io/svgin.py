@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,12 +25,28 @@ from xml.etree.ElementTree import Element, ParseError
 import defusedxml.ElementTree as SafeET
 import numpy as np
 from defusedxml import DefusedXmlException
-from svgpathtools import Arc, Line, parse_path
-from svgpathtools import Path as SegmentPath
-from svgpathtools.parser import parse_transform
 
 from ..errors import InputError
 from .geojson import has_3_distinct
+
+
+def _import_svgpathtools() -> None:
+    """svgpathtools imports scipy.integrate (about a second, most of an SVG job) only for arc
+    lengths, which polymorph never asks for, and works without it: hide it while importing."""
+    hidden = "scipy.integrate" not in sys.modules
+    if hidden:
+        sys.modules["scipy.integrate"] = None  # type: ignore[assignment]
+    try:
+        import svgpathtools  # noqa: F401
+    finally:
+        if hidden and sys.modules.get("scipy.integrate", 0) is None:
+            del sys.modules["scipy.integrate"]
+
+
+_import_svgpathtools()
+from svgpathtools import Arc, Line, parse_path  # noqa: E402
+from svgpathtools import Path as SegmentPath  # noqa: E402
+from svgpathtools.parser import parse_transform  # noqa: E402
 
 LABEL = "data-polymorph-label"
 SKIP = {"defs", "clipPath", "mask", "symbol", "marker", "pattern", "metadata", "title", "desc"}
