@@ -481,6 +481,8 @@ def score(frames_file: Path, case_file: Path | None, as_json: bool) -> None:
                                      "one-ring frames files")
         if case_file is not None:
             source, target, _ = jsonio.read_case(case_file)
+            if not (jsonio.is_ring(source) and jsonio.is_ring(target)):
+                raise PolymorphError(f"{case_file}: --case figures are for one-ring morphs")
             corr = np.asarray(doc.get("correspondence", []), dtype=np.float64).reshape(-1, 2)
             if len(corr) != frames.shape[1]:
                 raise PolymorphError(f"{frames_file}: no correspondence matching the frames")
@@ -514,11 +516,14 @@ def _frames_layout(doc: dict, path: Path):
         outer = {int(r["part"]): k for k, r in enumerate(rings) if not r["hole"]}
         parents = tuple(int(r["around"]) if r.get("around") is not None else
                         outer[int(r["part"])] if r["hole"] else k for k, r in enumerate(rings))
-        if not all(0 <= x < len(sizes) for x in parents):
+        if not all(0 <= x < len(sizes) for x in parents) or min(sizes, default=0) < 3:
+            raise ValueError
+        layout = Layout(tuple(sizes), parents)
+        if layout.holes != tuple(bool(r["hole"]) for r in rings):  # also refuses nesting in a cycle
             raise ValueError
     except (ValueError, KeyError, TypeError):
         raise PolymorphError(f"{path}: malformed frames file (its \"rings\" do not describe the frames)") from None
-    return Layout(tuple(sizes), parents)
+    return layout
 
 
 @main.command()

@@ -247,3 +247,26 @@ def test_prepare_refuses_a_shape_of_several_rings(tmp_path):
     res = run("prepare", str(SAMPLES / "svg" / "padlock-open.svg"), "-o", str(tmp_path / "p.rep"))
     assert res.exit_code == 1 and "holds one ring" in res.output
     assert not (tmp_path / "p.rep").exists()
+
+
+def test_version_2_files_that_do_not_describe_their_rings_are_one_line_errors(tmp_path):
+    out = tmp_path / "oq.json"
+    assert run("morph", OQ, "--frames", "3", "-o", str(out)).exit_code == 0
+    doc = json.loads(out.read_text())
+    doc["rings"][0]["around"], doc["rings"][1]["around"] = 1, 0  # nested in a cycle
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    res = run("score", str(bad))
+    assert res.exit_code == 1 and "malformed frames file" in res.output and str(bad) in res.output
+    res = run("score", str(out), "--case", OQ)
+    assert res.exit_code == 1 and "one-ring" in res.output
+
+
+def test_geojson_with_overlapping_holes_takes_the_part_less_its_holes(tmp_path):
+    path = tmp_path / "ov.geojson"
+    path.write_text(json.dumps({"type": "Polygon", "coordinates": [
+        [[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]],
+        [[1, 1], [1, 5], [5, 5], [5, 1], [1, 1]], [[3, 3], [3, 7], [7, 7], [7, 3], [3, 3]]]}))
+    from polymorph_cli.io.inputs import load_shape
+    one = load_shape(path)
+    assert one.shape.hole == (False, True) and any("less its holes" in w for w in one.warnings)

@@ -58,10 +58,22 @@ class Layout:
         start = int(self.starts[r])
         return p[start:start + self.sizes[r]]
 
+    @functools.cached_property
+    def parent_array(self) -> IntArray:
+        return np.asarray(self.parents, dtype=np.int64)
+
+    @functools.cached_property
+    def children(self) -> tuple[tuple[int, ...], ...]:
+        """For each ring, the rings directly inside it."""
+        out: list[list[int]] = [[] for _ in self.sizes]
+        for r, parent in enumerate(self.parents):
+            if parent != r:
+                out[parent].append(r)
+        return tuple(tuple(c) for c in out)
+
     def is_inside(self, inner: IntArray | int, outer: IntArray | int) -> np.ndarray:
         """Elementwise: does ring `outer` directly contain ring `inner`?"""
-        parents = np.asarray(self.parents)
-        return (parents[inner] == outer) & (inner != outer)
+        return (self.parent_array[inner] == outer) & (inner != outer)
 
     @functools.cached_property
     def holes(self) -> tuple[bool, ...]:
@@ -70,6 +82,8 @@ class Layout:
             seen = 0
             while self.parents[r] != r:
                 r, seen = self.parents[r], seen + 1
+                if seen > len(self.parents):
+                    raise ValueError("rings nested in a cycle")
             return seen
 
         return tuple(depth(r) % 2 == 1 for r in range(len(self.parents)))

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -50,11 +51,14 @@ class Shape:
         outers = [r for r in range(len(self.rings)) if not self.hole[r]]
         if not holes or len(outers) < 2:
             return tuple(out)
-        firsts = np.array([self.rings[r][0] for r in outers])
+        # A point of each part's own area (a vertex may touch the hole around it).
+        firsts = np.array([shapely.get_coordinates(shapely.point_on_surface(shapely.Polygon(
+            self.rings[r], [self.rings[h] for h in self.holes_of(r)])))[0] for r in outers])
         best = np.full(len(outers), np.inf)
         for h in holes:
             polygon = shapely.Polygon(self.rings[h])
             inside = shapely.contains_xy(polygon, firsts[:, 0], firsts[:, 1])
+            inside &= np.array([self.part[r] != self.part[h] for r in outers])
             for i in np.flatnonzero(inside & (polygon.area < best)).tolist():
                 best[i] = polygon.area
                 out[outers[i]] = h
@@ -89,12 +93,11 @@ class Shape:
     def holes_of(self, outer: int) -> list[int]:
         return [r for r in range(len(self.rings)) if self.part[r] == self.part[outer] and self.hole[r]]
 
-    def layout(self) -> Layout:
-        return Layout(tuple(len(r) for r in self.rings), tuple(self.outer_of(r) for r in range(len(self.rings))))
-
     def describe_ring(self, ring: int) -> str:
         kind = f"hole {self.holes_of(self.outer_of(ring)).index(ring)} of part" if self.hole[ring] else "part"
-        return f"ring {ring} ({kind} {self.part[ring]}, {len(self.rings[ring])} vertices)"
+        first = int(self.offsets[ring])
+        return (f"ring {ring} ({kind} {self.part[ring]}, {len(self.rings[ring])} vertices, "
+                f"numbers {first}-{first + len(self.rings[ring]) - 1})")
 
 
 def single(vertices: object, name: str = "polygon") -> Shape:
@@ -159,7 +162,7 @@ def from_areas(areas: Sequence[tuple[Sequence[FloatArray], str]], name: str = "s
         for ring in subpaths:
             kept = _merge_close(np.asarray(ring, dtype=np.float64), diagonal)
             merged += len(ring) - len(kept)
-            if len(kept) >= 3 and abs(geometry.signed_area(kept - kept.mean(axis=0))) > 1e-12 * diagonal**2:
+            if _encloses(kept, diagonal):
                 rings.append(kept)
                 owner.append(a)
     if merged:
@@ -167,7 +170,12 @@ def from_areas(areas: Sequence[tuple[Sequence[FloatArray], str]], name: str = "s
                      f"{MERGE_RELATIVE:g} of the shape's size to their neighbour")
     if not rings:
         raise PolygonError(f"{name}: no area: every sub-path has fewer than 3 distinct points or no area")
-    snapped = _snap_close(rings, MERGE_RELATIVE * diagonal)
+    snapped = _snap_close(rings, [_merge_tolerance(r, diagonal) for r in rings])
+    kept_rings = [(_merge_close(r, 0.0), o) for r, o in zip(rings, owner, strict=True)]
+    kept_rings = [(r, o) for r, o in kept_rings if _encloses(r, diagonal)]
+    if not kept_rings:
+        raise PolygonError(f"{name}: no area: every sub-path has fewer than 3 distinct points or no area")
+    rings, owner = [r for r, _ in kept_rings], [o for _, o in kept_rings]
     if snapped:
         notes.append(f"{name}: snapped {snapped} point{'s' if snapped != 1 else ''} onto others of the shape "
                      f"closer than {MERGE_RELATIVE:g} of its size (slits and touching rings)")
@@ -197,23 +205,44 @@ def _merge_close(ring: FloatArray, diagonal: float) -> FloatArray:
     return ring[keep]
 
 
-def _snap_close(rings: list[FloatArray], tol: float) -> int:
+def _encloses(ring: FloatArray, diagonal: float) -> bool:
+    """Whether a drawn ring bounds any area (a figure eight has zero net signed area but
+    fills both lobes)."""
+    import shapely
+
+    if len(ring) < 3:
+        return False
+    if abs(geometry.signed_area(ring - ring.mean(axis=0))) > 1e-12 * diagonal**2:
+        return True
+    return float(shapely.area(shapely.make_valid(shapely.Polygon(ring)))) > 1e-12 * diagonal**2
+
+
+def _merge_tolerance(ring: FloatArray, diagonal: float) -> float:
+    return min(MERGE_RELATIVE * diagonal, MERGE_EDGE * float(np.median(geometry.edge_lengths(ring))))
+
+
+def _snap_close(rings: list[FloatArray], tolerances: list[float]) -> int:
     """Vertices of different places in the outline (other rings, or far along the same
-    ring) closer than `tol` are moved, in place, onto the first of them: a zero-width slit
-    written with rounding noise either side becomes a touch, which the face rebuild removes.
-    Returns how many vertices moved."""
+    ring) closer than both their rings' merge tolerances are moved, in place, onto the
+    first of them: a zero-width slit written with rounding noise either side becomes a
+    touch, which the face rebuild removes. Returns how many vertices moved."""
     import shapely
 
     points = np.concatenate(rings)
+    tol = np.repeat(tolerances, [len(r) for r in rings])
     tree = shapely.STRtree(shapely.points(points))
-    i, j = tree.query(shapely.points(points), predicate="dwithin", distance=tol)
-    keep = (i < j) & np.any(points[i] != points[j], axis=1)
+    i, j = tree.query(shapely.points(points), predicate="dwithin", distance=float(tol.max()))
+    close = np.hypot(*(points[i] - points[j]).T) <= np.minimum(tol[i], tol[j])
+    keep = (i < j) & close & np.any(points[i] != points[j], axis=1)
     if not keep.any():
         return 0
     # Consecutive neighbours within tol were merged already; what is left is far apart
-    # along the outline. Every vertex goes to the smallest index it is close to.
+    # along the outline. Every vertex goes to the smallest index it is close to, through
+    # chains of close vertices.
     target = np.arange(len(points))
     np.minimum.at(target, j[keep], i[keep])
+    while not np.array_equal(target[target], target):
+        target = target[target]
     moved = int(np.count_nonzero(np.any(points[target] != points, axis=1)))
     points = points[target]
     start = 0
@@ -246,8 +275,9 @@ def _nested(rings: list[FloatArray], owner: list[int], rules: list[str]) -> Shap
     areas = np.arange(len(rules))
     owners = np.array(owner)
     # winding[i, a]: winding number of area a just outside ring i.
-    outside_winding = (inside[:, :, None] * (sign[None, :, None] * (owners[None, :, None] == areas[None, None, :]))).sum(axis=1)
-    inside_winding = outside_winding + sign[:, None] * (owners[:, None] == areas[None, :])
+    signed_owner = sign[:, None] * (owners[:, None] == areas[None, :])  # (rings, areas)
+    outside_winding = inside.astype(np.int64) @ signed_owner
+    inside_winding = outside_winding + signed_owner
     fill_in = np.zeros(count, dtype=bool)
     fill_out = np.zeros(count, dtype=bool)
     for a, rule in enumerate(rules):
@@ -299,7 +329,13 @@ def _rebuilt(rings: list[FloatArray], owner: list[int], rules: list[str], name: 
         winding = sum((winding_numbers(probes, r) for r, o in zip(rings, owner, strict=True) if o == a),
                       np.zeros(len(faces), dtype=np.int64))
         filled |= _filled(winding, rule)
-    area = shapely.unary_union([f for f, keep in zip(faces, filled, strict=True) if keep])
+    return from_geometry(shapely.unary_union([f for f, keep in zip(faces, filled, strict=True) if keep]), name)
+
+
+def from_geometry(area: Any, name: str = "shape") -> Shape:
+    """The shape of a shapely (Multi)Polygon area (its polygons' rings, GEOS's order)."""
+    import shapely
+
     polygons = [g for g in shapely.get_parts(area) if isinstance(g, shapely.Polygon) and g.area > 0]
     if not polygons:
         raise PolygonError(f"{name}: the fill rule leaves no area")
@@ -324,7 +360,7 @@ def frame_geometry(frame: FloatArray, layout: Layout):
     polygons = []
     for r, ring in enumerate(rings):
         if not layout.holes[r] and real[r]:
-            holes = [rings[h] for h in range(len(rings)) if layout.is_inside(h, r) and layout.holes[h] and real[h]]
+            holes = [rings[h] for h in layout.children[r] if layout.holes[h] and real[h]]
             polygons.append(shapely.Polygon(ring, holes))
     return shapely.MultiPolygon(polygons) if len(polygons) != 1 else polygons[0]
 

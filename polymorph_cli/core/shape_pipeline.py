@@ -56,11 +56,11 @@ class _Grown:
     gone: FloatArray  # the point it is at the end where it does not exist
     follows: int | None = None  # the ring without a partner around it, whose life it shares
 
-    def at(self, t: float, carried: FloatArray | None, life: float = 1.0) -> FloatArray:
+    def at(self, t: float, carried: FloatArray | None, life: float = 1.0, opened: float = 1.0) -> FloatArray:
         """The ring at time t, if it lives for `life` of the morph (next to the end where it
-        exists): it is a point beyond that."""
+        exists): it is a point beyond that; `opened` scales it too (its carrier's closing)."""
         age = t if self.vanishes else 1.0 - t
-        scale = max(0.0, 1.0 - age / life)
+        scale = max(0.0, 1.0 - age / life) * opened
         if carried is not None and self.weights is not None:
             centre = self.weights @ carried
         else:
@@ -226,16 +226,20 @@ class PreparedShape:
             if not around.contains(shapely.Polygon(layout.ring(out, k))):
                 close(k, shapely.get_coordinates(shapely.point_on_surface(around))[0] if real(parent)
                       else layout.ring(out, parent)[0])
+        # Parts that overlap, and holes of one part that overlap: the smaller closes.
         parts = [o for o in range(count) if not layout.holes[o] and real(o)]
-        polygons = [shapely.Polygon(layout.ring(out, o), [layout.ring(out, h) for h in range(count)
-                                                           if layout.is_inside(h, o) and layout.holes[h] and real(h)])
-                    for o in parts]
-        if len(polygons) > 1:
+        groups = [[(o, shapely.Polygon(layout.ring(out, o), [layout.ring(out, h) for h in layout.children[o]
+                                                             if layout.holes[h] and real(h)])) for o in parts]]
+        groups += [[(h, shapely.Polygon(layout.ring(out, h))) for h in layout.children[o] if real(h)] for o in parts]
+        for group in groups:
+            if len(group) < 2:
+                continue
+            polygons = [g for _, g in group]
             left, right = shapely.STRtree(polygons).query(polygons, predicate="intersects")
             for i, j in zip(left.tolist(), right.tolist(), strict=True):
-                a, b = parts[i], parts[j]
-                if i < j and real(a) and real(b) and polygons[i].intersection(polygons[j]).area > 0:
-                    small, poly = (a, polygons[i]) if polygons[i].area <= polygons[j].area else (b, polygons[j])
+                (a, pa), (b, pb) = group[i], group[j]
+                if i < j and real(a) and real(b) and _overlap(pa, pb):
+                    small, poly = (a, pa) if pa.area <= pb.area else (b, pb)
                     close(small, shapely.get_coordinates(shapely.point_on_surface(poly))[0])
         return frame if np.array_equal(out, frame) else out
 
@@ -277,9 +281,7 @@ class PreparedShape:
                 at = carry.anchor(t, ring, around)
                 if around is not None and not shapely.contains_xy(shapely.Polygon(around), at[0], at[1]):
                     outside[k].append(t)
-                elif not layout.holes[k] and any(
-                        o != k and parts[o].area > parts[k].area and shapely.contains_xy(parts[o], at[0], at[1])
-                        for o in parts):
+                elif _in_larger_sibling(frame, layout, k, at, parts):
                     outside[k].append(t)
         return {k: _spans(ts) for k, ts in outside.items() if ts}
 
@@ -303,7 +305,9 @@ class PreparedShape:
                                           opened[k])
             for k, ring in enumerate(self.rings):
                 if isinstance(ring, _Grown):
-                    made[k] = ring.at(t, made[ring.carrier] if ring.carrier is not None else None, life[k])
+                    carrier = ring.carrier
+                    made[k] = ring.at(t, made[carrier] if carrier is not None else None, life[k],
+                                      opened[carrier] if carrier is not None else 1.0)
             yield np.concatenate(made)  # type: ignore[arg-type]
 
 
@@ -328,14 +332,40 @@ def _openness(t: float, spans: list[tuple[float, float]] | None) -> float:
     return min(1.0, gap / step)
 
 
+def _overlap(a: Any, b: Any) -> bool:
+    """Whether two polygons share area (GEOS may refuse an invalid one: then touching counts)."""
+    import shapely
+
+    try:
+        return float(shapely.area(shapely.intersection(a, b))) > 0.0
+    except shapely.errors.GEOSException:
+        return bool(shapely.intersects(a, b))
+
+
+def _in_larger_sibling(frame: FloatArray, layout: Layout, k: int, at: FloatArray, parts: dict[int, Any]) -> bool:
+    """Whether ring k's point lies inside a larger ring of its kind next to it: for a part,
+    in another part's filled area; for a hole, in another hole of the same part."""
+    import shapely
+
+    if not layout.holes[k]:
+        return any(o != k and parts[o].area > parts[k].area and shapely.contains_xy(parts[o], at[0], at[1])
+                   for o in parts)
+    mine = abs(geometry.signed_area(layout.ring(frame, k)))
+    for h in layout.children[layout.parents[k]]:
+        ring = layout.ring(frame, h)
+        if h != k and abs(geometry.signed_area(ring)) > mine and \
+                shapely.contains_xy(shapely.Polygon(ring), at[0], at[1]):
+            return True
+    return False
+
+
 def _part_polygons(frame: FloatArray, layout: Layout) -> dict[int, Any]:
     """Each part's filled area (outer ring index -> shapely Polygon with its holes)."""
     import shapely
 
-    count = len(layout.sizes)
-    return {o: shapely.Polygon(layout.ring(frame, o), [layout.ring(frame, h) for h in range(count)
-                                                       if layout.is_inside(h, o) and layout.holes[h]])
-            for o in range(count) if not layout.holes[o]}
+    return {o: shapely.Polygon(layout.ring(frame, o), [layout.ring(frame, h) for h in layout.children[o]
+                                                       if layout.holes[h]])
+            for o in range(len(layout.sizes)) if not layout.holes[o]}
 
 
 def _clear(frame: FloatArray, layout: Layout, k: int, parts: dict[int, Any] | None = None) -> bool:

@@ -48,19 +48,18 @@ def _geojson_shape(path: Path, feature: str | None, warnings: list[str]) -> Shap
     try:
         return shapes.from_parts(geo.parts, str(path))
     except PolygonError as exc:
-        # Files in the wild break the rules (touching or crossing rings): take the area
-        # they describe, holes cut out of outer rings (GeoJSON's right-hand rule).
-        rings = [_oriented(ring, positive=(h == 0)) for part in geo.parts for h, ring in enumerate(part)]
-        shape = shapes.from_areas([(rings, "nonzero")], str(path))
-        warnings.append(f"{exc}; taking the area the rings enclose instead")
+        # Files in the wild break the rules (touching or crossing rings, holes sticking
+        # out): take each part's outer area less its holes, all parts together.
+        import shapely
+
+        def area(ring: np.ndarray):
+            return shapely.make_valid(shapely.Polygon(np.asarray(ring, dtype=np.float64)))
+
+        region = shapely.unary_union([shapely.difference(area(part[0]), shapely.unary_union([area(h) for h in part[1:]]))
+                                      for part in geo.parts])
+        shape = shapes.from_geometry(region, str(path))
+        warnings.append(f"{exc}; taking each part's area less its holes instead")
         return shape
-
-
-def _oriented(ring: np.ndarray, positive: bool) -> np.ndarray:
-    ring = np.asarray(ring, dtype=np.float64)
-    x, y = ring[:, 0] - ring[:, 0].mean(), ring[:, 1] - ring[:, 1].mean()
-    area = float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())
-    return ring if (area > 0) == positive else ring[::-1]
 
 
 def load(

@@ -249,3 +249,33 @@ def test_a_slit_written_with_rounding_noise_is_snapped_shut():
     assert geometry_.is_valid and geometry_.area == pytest.approx(100)
     assert any("snapped" in note for note in s.notes)
     assert all(shapely.Polygon(np.round(r, 6)).is_valid for r in s.rings)
+
+
+def test_a_small_ring_beside_a_big_one_keeps_its_vertices():
+    tiny = np.array([[500.0, 500.0], [500.05, 500.0], [500.0, 500.05]])
+    s = shape.from_areas([([square(0, 0, 1000)], "nonzero"), ([tiny + [600, 0]], "nonzero")])
+    assert [len(r) for r in s.rings] == [4, 3]
+
+
+def test_a_figure_eight_fills_both_lobes():
+    eight = np.array([[0, 0], [10, 10], [10, 0], [0, 10]], float)
+    for rule in ("nonzero", "evenodd"):
+        s = shape.from_areas([([eight], rule)])
+        assert area_of(s).area == pytest.approx(50)
+
+
+def test_a_hole_passing_a_bigger_hole_of_its_part_is_never_inside_it():
+    a = shape.from_parts([[square(0, 0, 10), square(3, 1, 4, clockwise=True) * [1, 2] - [0, 1],
+                           square(1, 4.5, 1, clockwise=True)]])
+    b = shape.from_parts([[square(0, 0, 10), square(3, 1, 4, clockwise=True) * [1, 2] - [0, 1],
+                           square(8, 4.5, 1, clockwise=True)]])
+    pr, frames = frames_of(a, b, 41)
+    assert_valid(pr, frames)
+
+
+def test_island_touching_its_hole_at_a_vertex_is_an_island_either_way():
+    outer, lake = square(0, 0, 10), square(2, 2, 6, clockwise=True)
+    island = np.array([[2, 5], [5, 3], [6, 5], [5, 7]], float)  # vertex 0 on the lake's shore
+    for ring in (island, np.roll(island, 1, axis=0)):
+        s = shape.from_parts([[outer, lake], [ring]])
+        assert s.container == (-1, 0, 1)
