@@ -85,16 +85,43 @@ def ring_costs(source: Shape, target: Shape, src: Sequence[int], tgt: Sequence[i
     return cost + (1.0 - overlap)
 
 
+#: Up to this many rings on the larger side the assignment is found by dynamic programming
+#: over subsets: exact, and it spares a small job importing scipy.optimize (a third of a
+#: second, half of an icon's morph).
+SMALL_ASSIGNMENT = 10
+
+
 def _assign(cost: FloatArray) -> list[tuple[int, int]]:
+    """The pairs (row, column) of a least-cost assignment of min(rows, columns) pairs."""
     if cost.size == 0:
         return []
-    if min(cost.shape) == 1:  # one row or column: the cheapest entry (and no scipy to import)
-        k = int(np.argmin(cost))
-        return [divmod(k, cost.shape[1])]
+    if max(cost.shape) <= SMALL_ASSIGNMENT:
+        return _assign_small(cost)
     from scipy.optimize import linear_sum_assignment
 
     rows, cols = linear_sum_assignment(cost)
     return sorted(zip(rows.tolist(), cols.tolist(), strict=True))
+
+
+def _assign_small(cost: FloatArray) -> list[tuple[int, int]]:
+    """Least-cost assignment by dynamic programming over the sets of columns used."""
+    flip = cost.shape[0] > cost.shape[1]
+    c = cost.T if flip else cost
+    rows, cols = c.shape
+    best: dict[int, tuple[float, tuple[int, ...]]] = {0: (0.0, ())}
+    for i in range(rows):
+        step: dict[int, tuple[float, tuple[int, ...]]] = {}
+        for mask, (total, chosen) in best.items():
+            for j in range(cols):
+                if mask >> j & 1:
+                    continue
+                key, value = mask | 1 << j, total + float(c[i, j])
+                if key not in step or value < step[key][0]:
+                    step[key] = (value, (*chosen, j))
+        best = step
+    _, chosen = min(best.values(), key=lambda v: (v[0], v[1]))
+    pairs = [(j, i) if flip else (i, j) for i, j in enumerate(chosen)]
+    return sorted(pairs)
 
 
 def match(source: Shape, target: Shape, forced: Sequence[tuple[int, int]] = ()) -> list[RingMatch]:

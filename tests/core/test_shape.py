@@ -279,3 +279,16 @@ def test_island_touching_its_hole_at_a_vertex_is_an_island_either_way():
     for ring in (island, np.roll(island, 1, axis=0)):
         s = shape.from_parts([[outer, lake], [ring]])
         assert s.container == (-1, 0, 1)
+
+
+def test_the_small_assignment_is_as_cheap_as_scipys():
+    from scipy.optimize import linear_sum_assignment
+
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        n, m = (int(x) for x in rng.integers(1, matching.SMALL_ASSIGNMENT + 1, 2))
+        cost = rng.uniform(0, 3, (n, m))
+        rows, cols = linear_sum_assignment(cost)
+        mine = matching._assign_small(cost)
+        assert len(mine) == min(n, m) and len({j for _, j in mine}) == len({i for i, _ in mine}) == len(mine)
+        assert sum(cost[i, j] for i, j in mine) == pytest.approx(cost[rows, cols].sum(), abs=1e-12)
