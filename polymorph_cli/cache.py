@@ -14,7 +14,6 @@ import hashlib
 import io
 import os
 import sys
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -90,7 +89,11 @@ def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
             arrays = {name: npz[name] for name in _FIELDS}
             extras = {f"extra_{k}": npz[f"extra_{k}"] for k in extra}
             checksum = npz["checksum"].tobytes().decode()
-    except (zipfile.BadZipFile, KeyError, ValueError, OSError, EOFError, UnicodeDecodeError) as exc:
+    except Exception as exc:
+        # Damaged bytes reach zipfile's and numpy's parsers, which raise far more than
+        # BadZipFile and ValueError (one flipped bit: NotImplementedError for an unknown
+        # compression, RuntimeError for an "encrypted" member, tokenize.TokenError from
+        # an array header); whatever they raise, the entry is corrupt.
         raise CorruptEntry(str(exc) or type(exc).__name__) from None
     want = _digest(arrays) + "".join(_digest_one(k, v) for k, v in sorted(extras.items()))
     if checksum != want:

@@ -122,16 +122,21 @@ def write_all(items: Iterable[tuple[Path, bytes]]) -> None:
 
 def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]:
     """Write (name, text) files into `directory`: all are written to a fresh temporary
-    folder first, so a failure leaves nothing new behind, then moved in one by one."""
+    folder first, so a failure leaves nothing new behind. A directory that is not there
+    yet is that folder, renamed into place whole, so even a killed run leaves all the
+    files or none; into an existing directory (never swapped for another) they are moved
+    one by one."""
     directory = Path(directory)
     if directory.exists() and not directory.is_dir():
         raise InputError(f"{directory}: is not a directory (frames go into a directory)")
+    fresh = not os.path.lexists(directory)
     try:
-        directory.mkdir(parents=True, exist_ok=True)
+        (directory.parent if fresh else directory).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise _cannot(directory, exc, "cannot create output directory") from None
     try:
-        staging = Path(tempfile.mkdtemp(dir=directory, prefix=".polymorph-"))
+        staging = Path(tempfile.mkdtemp(dir=directory.parent, prefix=f".{directory.name}.", suffix=".tmp")
+                       if fresh else tempfile.mkdtemp(dir=directory, prefix=".polymorph-"))
     except OSError as exc:
         raise _cannot(directory, exc, "cannot write here") from None
     written = []
@@ -144,6 +149,14 @@ def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]
             except OSError as exc:
                 raise _cannot(directory / name, exc) from None
             staged.append(target)
+        if fresh:
+            try:
+                os.chmod(staging, 0o777 & ~_umask())  # mkdtemp makes 0700
+                # Fails if another run made the directory meanwhile: then file by file.
+                os.replace(staging, directory)
+                return [directory / target.name for target in staged]
+            except OSError:
+                pass
         for target in staged:
             final = directory / target.name
             try:
