@@ -29,7 +29,7 @@ test: $(STAMP) ## install, then run the test suite
 	$(BIN)/python -m pytest
 
 lint: $(STAMP) ## ruff (style, and the core's banned imports) and mypy on the core
-	$(BIN)/pip install --quiet '.[dev]'
+	$(BIN)/pip install --quiet -e '.[dev]'
 	$(BIN)/ruff check polymorph_cli tests bench samples
 	$(BIN)/mypy polymorph_cli/core --ignore-missing-imports
 

@@ -170,7 +170,13 @@ class RepresentationCache:
 def info(directory: Path) -> tuple[int, int]:
     """(entries, bytes) in the cache directory."""
     entries = list(Path(directory).glob(f"*{SUFFIX}")) if Path(directory).is_dir() else []
-    return len(entries), sum(p.stat().st_size for p in entries)
+    sizes = []
+    for p in entries:
+        try:
+            sizes.append(p.stat().st_size)
+        except FileNotFoundError:  # removed meanwhile (a `cache clear` running at once)
+            pass
+    return len(sizes), sum(sizes)
 
 
 def clear(directory: Path) -> int:
