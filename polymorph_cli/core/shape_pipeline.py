@@ -273,16 +273,29 @@ class PreparedShape:
         outside: dict[int, list[float]] = {k: [] for k in placed}
         for t, frame in zip(probes.tolist(), self._raw(probes, self.lifetimes, {}), strict=True):
             parts = _part_polygons(frame, layout)
+            order = list(parts)
+            tree = shapely.STRtree([parts[o] for o in order])
+            areas = {o: float(parts[o].area) for o in order}
+            anchors: dict[int, FloatArray] = {}
             for k in placed:
                 carry = self.carries[k]
                 assert carry is not None
                 ring = layout.ring(frame, k)
                 around = None if carry.carrier is None else layout.ring(frame, carry.carrier)
-                at = carry.anchor(t, ring, around)
+                anchors[k] = at = carry.anchor(t, ring, around)
                 if around is not None and not shapely.contains_xy(shapely.Polygon(around), at[0], at[1]):
                     outside[k].append(t)
-                elif _in_larger_sibling(frame, layout, k, at, parts):
+                elif layout.holes[k] and _in_larger_sibling(frame, layout, k, at):
                     outside[k].append(t)
+            # A part whose point lies in a larger part's filled area (one tree query for all).
+            mine = [k for k in placed if not layout.holes[k] and (not outside[k] or outside[k][-1] != t)]
+            if mine and len(order) > 1:
+                points = shapely.points(np.array([anchors[k] for k in mine]))
+                hit, poly = tree.query(points, predicate="within")
+                for i, j in zip(hit.tolist(), poly.tolist(), strict=True):
+                    k, o = mine[i], order[j]
+                    if o != k and areas[o] > areas[k] and (not outside[k] or outside[k][-1] != t):
+                        outside[k].append(t)
         return {k: _spans(ts) for k, ts in outside.items() if ts}
 
     def _raw(self, times: FloatArray, lifetimes: tuple[float, ...],
@@ -342,14 +355,10 @@ def _overlap(a: Any, b: Any) -> bool:
         return bool(shapely.intersects(a, b))
 
 
-def _in_larger_sibling(frame: FloatArray, layout: Layout, k: int, at: FloatArray, parts: dict[int, Any]) -> bool:
-    """Whether ring k's point lies inside a larger ring of its kind next to it: for a part,
-    in another part's filled area; for a hole, in another hole of the same part."""
+def _in_larger_sibling(frame: FloatArray, layout: Layout, k: int, at: FloatArray) -> bool:
+    """Whether hole k's point lies inside a larger hole of the same part."""
     import shapely
 
-    if not layout.holes[k]:
-        return any(o != k and parts[o].area > parts[k].area and shapely.contains_xy(parts[o], at[0], at[1])
-                   for o in parts)
     mine = abs(geometry.signed_area(layout.ring(frame, k)))
     for h in layout.children[layout.parents[k]]:
         ring = layout.ring(frame, h)
