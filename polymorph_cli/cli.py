@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -284,8 +285,13 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         if verbose:
             for note in loaded.notes:
                 click.echo(note, err=True)
-        _check_memory(frame_count * (2 if pingpong and fmt in ANIMATED else 1),
-                      max(loaded.source.vertex_count, loaded.target.vertex_count), fmt, pixels,
+        to_file = fmt == "json" and output is not None and str(output) != "-"
+        # A JSON file is written a frame at a time, as the frames are made (memory does not
+        # grow with --frames); standard output and devices get the whole text at the end,
+        # so a failure on the way leaves nothing half-written there either.
+        streaming = to_file and not atomic.writes_through(output)  # type: ignore[arg-type]
+        held = 1 if streaming else frame_count * (2 if pingpong and fmt in ANIMATED else 1)
+        _check_memory(held, max(loaded.source.vertex_count, loaded.target.vertex_count), fmt, pixels,
                       ", ".join(map(str, inputs)))
         if user_pairs is not None:
             jsonio.check_index_size(user_pairs, "--pairs")
@@ -301,7 +307,17 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         sizes = None if one_ring else prepared.layout.sizes
         prepared_at = time.perf_counter()
         times = _ease(np.linspace(0.0, 1.0, frame_count), ease)
-        frames = _frames_with_progress(prepared, times, quiet)
+        if to_file:
+            _not_an_input(output, inputs)  # type: ignore[arg-type]
+        meta = None
+        if fmt == "json":
+            meta = _metadata(prepared.pairs[0], use_pairs) if one_ring else _shape_metadata(prepared, use_pairs)
+        if streaming:
+            chunks = jsonio.frames_chunks(times, _iter_with_progress(prepared, times, quiet), precision, meta, sizes)
+            atomic.write_stream(output, (c.encode("utf-8") for c in chunks))  # type: ignore[arg-type]
+            frames = None
+        else:
+            frames = _frames_with_progress(prepared, times, quiet)
         done = time.perf_counter()
         if verbose:
             for k, ring in enumerate(prepared.pairs):
@@ -314,16 +330,17 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             _report_matching(prepared)
         style = render.Style(fill=fill, stroke=stroke, background=background, y_down=loaded.y_down)
         stem = inputs[0].stem
-        if fmt in ANIMATED and pingpong:
+        if frames is not None and fmt in ANIMATED and pingpong:
             frames = np.concatenate([frames, frames[-2:0:-1]])
-        if fmt == "json":
-            meta = _metadata(prepared.pairs[0], use_pairs) if one_ring else _shape_metadata(prepared, use_pairs)
+        if streaming:
+            pass  # written already, frame by frame
+        elif fmt == "json":
+            assert frames is not None and meta is not None
             text = jsonio.frames_document(times, frames, precision, meta, sizes)
-            if output is None or str(output) == "-":
+            if not to_file:
                 _to_stdout(text)
                 return
-            _not_an_input(output, inputs)
-            atomic.write_text(output, text)
+            atomic.write_text(output, text)  # type: ignore[arg-type]
         elif fmt == "svg":
             from .io.svgframes import frame_svgs  # svgwrite only when it is needed
 
@@ -561,17 +578,25 @@ def check(frames_file: Path, reference: Path, tolerance: float) -> None:
     sys.exit(1)
 
 
-def _frames_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool) -> np.ndarray:
-    """Frames, with a progress bar on stderr when it is a terminal and the job is long."""
+def _iter_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool) -> Iterator[np.ndarray]:
+    """The frames one by one, with a progress bar on stderr when it is a terminal and the
+    job is long."""
     depth = max((ring.depth for ring in prepared.pairs), default=0)
     big = len(times) * prepared.layout.total * (depth + 1) > 5e6
     if quiet or not big or not sys.stderr.isatty():
-        return prepared.frames(times)
-    out = np.empty((len(times), prepared.layout.total, 2))
+        yield from prepared.iter_frames(times)
+        return
     with click.progressbar(length=len(times), label="frames", file=sys.stderr) as bar:
-        for k, frame in enumerate(prepared.iter_frames(times)):
-            out[k] = frame
+        for frame in prepared.iter_frames(times):
+            yield frame
             bar.update(1)
+
+
+def _frames_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool) -> np.ndarray:
+    """All frames, (F, N, 2)."""
+    out = np.empty((len(times), prepared.layout.total, 2))
+    for k, frame in enumerate(_iter_with_progress(prepared, times, quiet)):
+        out[k] = frame
     return out
 
 

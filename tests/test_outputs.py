@@ -141,3 +141,29 @@ def test_check_passes_and_fails_with_a_summary(tmp_path):
     assert res.exit_code == 1
     assert "1 vertices in 1 of 4 frames" in res.output and "frame 2, vertex 3" in res.output
     assert CliRunner().invoke(main, ["check", str(moved), str(ref), "--tolerance", "0.1"]).exit_code == 0
+
+
+def test_a_json_file_is_written_frame_by_frame_and_whole_or_not_at_all(tmp_path, monkeypatch):
+    out = tmp_path / "f.json"
+    assert run("morph", CASE, "--frames", "9", "-o", str(out)).exit_code == 0
+    assert out.read_bytes() == run("morph", CASE, "--frames", "9").stdout_bytes  # the same text
+
+    from polymorph_cli.core import shape_pipeline
+
+    made = []
+    real = shape_pipeline.PreparedShape.iter_frames
+
+    def failing(self, times):
+        for k, frame in enumerate(real(self, times)):
+            if k == 4:
+                raise shape_pipeline.CorrespondenceError("made up failure half way")
+            made.append(k)
+            yield frame
+
+    monkeypatch.setattr(shape_pipeline.PreparedShape, "iter_frames", failing)
+    before = out.read_bytes()
+    res = CliRunner().invoke(main, ["morph", CASE, "--frames", "9", "-o", str(out)])
+    assert res.exit_code == 1 and "made up failure" in res.stderr
+    assert made == [0, 1, 2, 3]  # frames were being written when it failed ...
+    assert out.read_bytes() == before  # ... yet the old file is untouched
+    assert [p.name for p in tmp_path.iterdir()] == ["f.json"]  # and no temporary file is left

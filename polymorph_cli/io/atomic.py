@@ -67,8 +67,9 @@ def _write_through(path: Path, data: bytes) -> None:
         os.close(fd)
 
 
-def _stage(path: Path, data: bytes) -> str:
-    """A temporary file beside `path` holding `data`, with a normal file's mode."""
+def _stage(path: Path, data: bytes | Iterable[bytes]) -> str:
+    """A temporary file beside `path` holding `data` (bytes, or pieces written as they
+    come), with a normal file's mode."""
     directory = path.parent if str(path.parent) else Path(".")
     try:
         fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
@@ -76,7 +77,8 @@ def _stage(path: Path, data: bytes) -> str:
         raise _cannot(path, exc, "cannot write here") from None
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            for piece in ([data] if isinstance(data, bytes) else data):
+                fh.write(piece)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
@@ -95,6 +97,23 @@ def write_text(path: Path, text: str) -> None:
 def write_bytes(path: Path, data: bytes) -> None:
     """Write `data` to `path`: atomically for a regular file, through it otherwise."""
     write_all([(Path(path), data)])
+
+
+def write_stream(path: Path, pieces: Iterable[bytes]) -> None:
+    """Write `pieces` to `path` as they come (memory does not hold them all): into a
+    temporary file renamed over a regular file at the end, so a failure or a kill on the way
+    leaves the old file; a device or FIFO gets them all at the end, as `write_bytes` does."""
+    path = Path(path)
+    if writes_through(path):
+        _write_through(path, b"".join(pieces))
+        return
+    tmp = _stage(path, pieces)
+    try:
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise _cannot(path, exc) from None
+    finally:
+        Path(tmp).unlink(missing_ok=True)
 
 
 def write_all(items: Iterable[tuple[Path, bytes]]) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -124,41 +125,56 @@ def rounded(a: FloatArray, precision: int) -> list:
     return (np.round(np.asarray(a, dtype=np.float64), precision) + 0.0).tolist()
 
 
+def _frame_text(frame: FloatArray, precision: int | str, sizes: tuple[int, ...] | None) -> str:
+    """One (M, 2) frame as JSON text: a list of [x, y], or of rings with `sizes`."""
+    if precision == EXACT:
+        # Python's float repr is the shortest round-trip decimal, the same everywhere.
+        exact = np.asarray(frame, dtype=np.float64) + 0.0
+        nested = exact.tolist() if sizes is None else [r.tolist() for r in np.split(exact, np.cumsum(sizes)[:-1])]
+        return json.dumps(nested, separators=(",", ":"), allow_nan=False)
+    assert isinstance(precision, int)
+    fixed = np.round(np.asarray(frame, dtype=np.float64), precision) + 0.0
+    num = f"%.{precision}f"
+    if sizes is None:
+        row = "[" + ",".join([f"[{num},{num}]"] * len(fixed)) + "]"
+    else:
+        row = "[" + ",".join("[" + ",".join([f"[{num},{num}]"] * n) + "]" for n in sizes) + "]"
+    return row % tuple(fixed.ravel())
+
+
 def format_frames(frames: FloatArray, precision: int | str, sizes: tuple[int, ...] | None = None) -> str:
     """(F, M, 2) frames as a JSON array with exactly `precision` decimals per number, or
     with precision EXACT the shortest decimal of each that reads back to the same double.
 
     One %-format per frame keeps this fast for large frames; rounding first (and adding
     0.0, which turns -0.0 into 0.0) makes the text the same on every machine."""
-    cuts = np.cumsum(sizes)[:-1] if sizes is not None else None
-    if precision == EXACT:
-        # Python's float repr is the shortest round-trip decimal, the same everywhere.
-        exact = np.asarray(frames, dtype=np.float64) + 0.0
-        nested = exact.tolist() if cuts is None else [[r.tolist() for r in np.split(f, cuts)] for f in exact]
-        return json.dumps(nested, separators=(",", ":"), allow_nan=False)
-    assert isinstance(precision, int)
-    frames = np.round(np.asarray(frames, dtype=np.float64), precision) + 0.0
-    num = f"%.{precision}f"
-    if sizes is None:
-        row = "[" + ",".join([f"[{num},{num}]"] * frames.shape[1]) + "]"
-    else:
-        row = "[" + ",".join("[" + ",".join([f"[{num},{num}]"] * n) + "]" for n in sizes) + "]"
-    return "[" + ",".join(row % tuple(f.ravel()) for f in frames) + "]"
+    return "[" + ",".join(_frame_text(f, precision, sizes) for f in frames) + "]"
 
 
-def frames_document(
-    times: FloatArray, frames: FloatArray, precision: int | str, extra: dict[str, Any],
+def frames_chunks(
+    times: FloatArray, frames: Iterable[FloatArray], precision: int | str, extra: dict[str, Any],
     sizes: tuple[int, ...] | None = None,
-) -> str:
-    """The frames file: version 1 for one ring, version 2 (rings nested) with `sizes`."""
+) -> Iterator[str]:
+    """The frames file piece by piece, a frame at a time (so it can be written while the
+    frames are made): version 1 for one ring, version 2 (rings nested) with `sizes`."""
     head = {
         "format": FRAMES_FORMAT,
         "version": FRAMES_VERSION if sizes is None else RINGS_VERSION,
         **extra,
         "t": (np.asarray(times, dtype=np.float64) + 0.0).tolist() if precision == EXACT else rounded(times, 12),
     }
-    text = json.dumps(head, separators=(",", ":"))
-    return text[:-1] + ',"frames":' + format_frames(frames, precision, sizes) + "}\n"
+    yield json.dumps(head, separators=(",", ":"))[:-1] + ',"frames":['
+    for k, frame in enumerate(frames):
+        yield ("," if k else "") + _frame_text(frame, precision, sizes)
+    yield "]}\n"
+
+
+def frames_document(
+    times: FloatArray, frames: Iterable[FloatArray], precision: int | str, extra: dict[str, Any],
+    sizes: tuple[int, ...] | None = None,
+) -> str:
+    """The whole frames file (see `frames_chunks`)."""
+    return "".join(frames_chunks(times, frames, precision, extra, sizes))
 
 
 def read_frames(path: Path) -> tuple[FloatArray, FloatArray, dict[str, Any]]:
