@@ -283,12 +283,15 @@ def test_read_only_directory(tmp_path):
 
 
 def test_frames_that_cannot_fit_in_memory_are_refused_with_the_estimate(tmp_path, monkeypatch):
-    monkeypatch.setattr(cli, "available_memory", lambda: 10_000_000)
+    monkeypatch.setattr(cli, "available_memory", lambda: 1_000_000)
     bad = tmp_path / "case.json"
     bad.write_text(GOOD)
-    result = invoke(["morph", str(bad), "--frames", "50000", "-o", str(tmp_path / "out.json")])
-    assert_one_clean_line(result, 1, "GiB, more than the 0.01 GiB available", str(bad))
-    assert not (tmp_path / "out.json").exists()
+    # Standard output and SVG frames hold every frame (a JSON file is written frame by frame).
+    result = invoke(["morph", str(bad), "--frames", "50000"])
+    assert_one_clean_line(result, 1, "GiB, more than the 0.00 GiB available", str(bad))
+    result = invoke(["morph", str(bad), "--frames", "50000", "--format", "svg", "-o", str(tmp_path / "out")])
+    assert_one_clean_line(result, 1, "GiB, more than the 0.00 GiB available", str(bad))
+    assert not (tmp_path / "out").exists()
     assert invoke(["morph", str(bad), "--frames", "20", "-o", str(tmp_path / "out.json")]).exit_code == 0
 
 
