@@ -28,6 +28,7 @@ EASES = ("linear", "in-out")
 DEFAULTS = MorphParams()
 MAX_FRAMES = 100_000  # a hard cap whatever the memory; more is never a sensible animation
 MAX_SIDE = 8192  # raster width or height in pixels (supersampled 4x while drawing)
+SVG_HELD_POINTS = 2_000_000  # SVG frames of more points than this are made twice, not held
 
 
 def parse_pairs(text: str | None, hint: str = "--pairs") -> list[list[int]] | None:
@@ -290,7 +291,11 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         # grow with --frames); standard output and devices get the whole text at the end,
         # so a failure on the way leaves nothing half-written there either.
         streaming = to_file and not atomic.writes_through(output)  # type: ignore[arg-type]
-        held = 1 if streaming else frame_count * (2 if pingpong and fmt in ANIMATED else 1)
+        # SVG frames share the union's viewBox: a big job makes its frames twice (the box,
+        # then the files) rather than holding them all.
+        vertices = max(loaded.source.vertex_count, loaded.target.vertex_count)
+        two_passes = fmt == "svg" and frame_count * vertices > SVG_HELD_POINTS
+        held = 1 if streaming or two_passes else frame_count * (2 if pingpong and fmt in ANIMATED else 1)
         _check_memory(held, max(loaded.source.vertex_count, loaded.target.vertex_count), fmt, pixels,
                       ", ".join(map(str, inputs)))
         if user_pairs is not None:
@@ -312,11 +317,11 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         meta = None
         if fmt == "json":
             meta = _metadata(prepared.pairs[0], use_pairs) if one_ring else _shape_metadata(prepared, use_pairs)
+        frames: np.ndarray | None = None
         if streaming:
             chunks = jsonio.frames_chunks(times, _iter_with_progress(prepared, times, quiet), precision, meta, sizes)
             atomic.write_stream(output, (c.encode("utf-8") for c in chunks))  # type: ignore[arg-type]
-            frames = None
-        else:
+        elif not two_passes:
             frames = _frames_with_progress(prepared, times, quiet)
         done = time.perf_counter()
         if verbose:
@@ -346,8 +351,14 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
 
             output = output or Path(f"{stem}-frames")
             digits = max(3, len(str(frame_count - 1)))
-            svgs = frame_svgs(frames, precision=precision, fill=fill, stroke=stroke, y_down=loaded.y_down,
-                              sizes=sizes)
+            box = None
+            if frames is None:  # two passes: the union's box, then each frame as it is made
+                from .io.render import frame_box
+
+                box = frame_box(prepared.iter_frames(times))
+            svgs = frame_svgs(frames if frames is not None else _iter_with_progress(prepared, times, quiet),
+                              precision=precision, fill=fill, stroke=stroke, y_down=loaded.y_down,
+                              sizes=sizes, box=box)
             atomic.write_files(output, ((f"frame-{k:0{digits}d}.svg", svg) for k, svg in enumerate(svgs)))
         elif fmt == "smil":
             output = output or Path(f"{stem}-morph.svg")

@@ -167,3 +167,15 @@ def test_a_json_file_is_written_frame_by_frame_and_whole_or_not_at_all(tmp_path,
     assert made == [0, 1, 2, 3]  # frames were being written when it failed ...
     assert out.read_bytes() == before  # ... yet the old file is untouched
     assert [p.name for p in tmp_path.iterdir()] == ["f.json"]  # and no temporary file is left
+
+
+def test_svg_frames_made_twice_rather_than_held_are_the_same_files(tmp_path, monkeypatch):
+    from polymorph_cli import cli
+
+    held, twice = tmp_path / "held", tmp_path / "twice"
+    assert run("morph", str(SAMPLES / "B-to-8.json"), "--frames", "6", "--format", "svg", "-o", str(held)).exit_code == 0
+    monkeypatch.setattr(cli, "SVG_HELD_POINTS", 0)
+    assert run("morph", str(SAMPLES / "B-to-8.json"), "--frames", "6", "--format", "svg", "-o", str(twice)).exit_code == 0
+    names = sorted(p.name for p in held.iterdir())
+    assert len(names) == 6 and names == sorted(p.name for p in twice.iterdir())
+    assert all((held / n).read_bytes() == (twice / n).read_bytes() for n in names)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,10 +31,15 @@ def fmt_number(v: float, precision: int) -> str:
 _fmt = fmt_number
 
 
-def frame_box(frames: FloatArray) -> tuple[float, float, float, float]:
-    """(x, y, width, height) of the union of the frames, padded by 3 %."""
-    pts = frames.reshape(-1, 2)
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
+def frame_box(frames: FloatArray | Iterable[FloatArray]) -> tuple[float, float, float, float]:
+    """(x, y, width, height) of the union of the frames ((F, M, 2), or frames one by one),
+    padded by 3 %."""
+    if isinstance(frames, np.ndarray):
+        pts = frames.reshape(-1, 2)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+    else:
+        boxes = np.array([(f.min(axis=0), f.max(axis=0)) for f in frames])
+        lo, hi = boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)
     pad = 0.03 * float(max((hi - lo).max(), 1e-12))
     return float(lo[0] - pad), float(lo[1] - pad), float(hi[0] - lo[0] + 2 * pad), float(hi[1] - lo[1] + 2 * pad)
 

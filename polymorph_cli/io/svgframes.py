@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
+
 import numpy as np
 import svgwrite
 
@@ -11,19 +13,21 @@ from .render import fmt_number as _fmt
 
 
 def frame_svgs(
-    frames: FloatArray,
+    frames: FloatArray | Iterable[FloatArray],
     precision: int = 3,
     fill: str = "#4a7bd0",
     stroke: str = "#1b2f59",
     y_down: bool = False,
     sizes: Sizes = None,
-) -> list[str]:
-    """SVG documents for (F, M, 2) frames.
+    box: tuple[float, float, float, float] | None = None,
+) -> Iterator[str]:
+    """SVG documents for (F, M, 2) frames, one by one; with `box` (the union's, see
+    render.frame_box) the frames may come one by one too.
 
     Coordinates keep the input's system; with y_down False (JSON input is taken as y-up)
     a transform flips the picture so it does not show upside down.
     """
-    x0, y0, w, h = frame_box(frames)
+    x0, y0, w, h = frame_box(frames) if box is None else box
     if y_down:
         view = (x0, y0, w, h)
         transform = None
@@ -33,7 +37,6 @@ def frame_svgs(
     width = 400.0
     height = width * h / w
     stroke_width = 0.004 * float(max(w, h))
-    out = []
     for frame in frames:
         dwg = svgwrite.Drawing(
             size=(_fmt(width, 1), _fmt(height, 1)),
@@ -56,6 +59,5 @@ def frame_svgs(
             dwg.add(dwg.polygon(points=points, **attrs))
         else:  # holes render as holes: one path, a sub-path per ring, even-odd
             dwg.add(dwg.path(d=path_d(frame, precision, sizes), fill_rule="evenodd", **attrs))
-        out.append(dwg.tostring() + "\n")
-    return out
+        yield dwg.tostring() + "\n"
 
