@@ -296,8 +296,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         vertices = max(loaded.source.vertex_count, loaded.target.vertex_count)
         two_passes = fmt == "svg" and frame_count * vertices > SVG_HELD_POINTS
         held = 1 if streaming or two_passes else frame_count * (2 if pingpong and fmt in ANIMATED else 1)
-        _check_memory(held, max(loaded.source.vertex_count, loaded.target.vertex_count), fmt, pixels,
-                      ", ".join(map(str, inputs)))
+        _check_memory(held, vertices, fmt, pixels, ", ".join(map(str, inputs)))
         if user_pairs is not None:
             jsonio.check_index_size(user_pairs, "--pairs")
         use_pairs = user_pairs if user_pairs is not None else loaded.pairs

@@ -106,10 +106,26 @@ def single(vertices: object, name: str = "polygon") -> Shape:
     return Shape((np.asarray(vertices, dtype=np.float64),), (0,), (False,))
 
 
-def from_parts(parts: Sequence[Sequence[object]], name: str = "shape") -> Shape:
+def from_parts(parts: Sequence[Sequence[object]], name: str = "shape", lenient: bool = False) -> Shape:
     """A shape given as data (JSON, GeoJSON): parts, each [outer ring, hole, ...]. Rings
     are kept exactly as given, and must form a valid shape: every ring simple, holes inside
-    their part, no two rings crossing (PolygonError naming the first problem)."""
+    their part, no two rings crossing (PolygonError naming the first problem). `lenient`:
+    instead of that error, the area each part's outer ring encloses less its holes, all
+    parts together (files in the wild break the rules), said in the shape's notes."""
+    if lenient:
+        try:
+            return from_parts(parts, name)
+        except PolygonError as exc:
+            import shapely
+
+            def area(ring: object) -> Any:
+                return shapely.make_valid(shapely.Polygon(np.asarray(ring, dtype=np.float64)))
+
+            region = shapely.unary_union([shapely.difference(area(part[0]), shapely.unary_union([area(h) for h in part[1:]]))
+                                          for part in parts])
+            shape = from_geometry(region, name)
+            return Shape(shape.rings, shape.part, shape.hole,
+                         (f"{exc}; taking each part's area less its holes instead",))
     import shapely
 
     rings, part, hole = [], [], []

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..core import shape as shapes
 from ..core.shape import Shape
-from ..errors import InputError, PolygonError
+from ..errors import InputError
 from . import jsonio
 
 
@@ -45,21 +45,9 @@ def _geojson_shape(path: Path, feature: str | None, warnings: list[str]) -> Shap
 
     geo = read_geojson(path, feature)
     warnings += geo.warnings
-    try:
-        return shapes.from_parts(geo.parts, str(path))
-    except PolygonError as exc:
-        # Files in the wild break the rules (touching or crossing rings, holes sticking
-        # out): take each part's outer area less its holes, all parts together.
-        import shapely
-
-        def area(ring: np.ndarray):
-            return shapely.make_valid(shapely.Polygon(np.asarray(ring, dtype=np.float64)))
-
-        region = shapely.unary_union([shapely.difference(area(part[0]), shapely.unary_union([area(h) for h in part[1:]]))
-                                      for part in geo.parts])
-        shape = shapes.from_geometry(region, str(path))
-        warnings.append(f"{exc}; taking each part's area less its holes instead")
-        return shape
+    shape = shapes.from_parts(geo.parts, str(path), lenient=True)
+    warnings += shape.notes
+    return shape
 
 
 def load(
@@ -94,7 +82,7 @@ def load(
         found.append(one.shape)
         labels.append(one.labels)
         warnings += one.warnings
-        notes += one.shape.notes
+        notes += [n for n in one.shape.notes if n not in one.warnings]  # a warning says it already
     common = sorted(set(labels[0]) & set(labels[1]))
     pairs = [[labels[0][k], labels[1][k]] for k in common] or None
     return Inputs(
