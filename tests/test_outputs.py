@@ -179,3 +179,11 @@ def test_svg_frames_made_twice_rather_than_held_are_the_same_files(tmp_path, mon
     names = sorted(p.name for p in held.iterdir())
     assert len(names) == 6 and names == sorted(p.name for p in twice.iterdir())
     assert all((held / n).read_bytes() == (twice / n).read_bytes() for n in names)
+
+
+@pytest.mark.parametrize("sample", ["B-to-8.json", "i-to-l.json", "c-to-e.json"])
+def test_a_shapes_frame_does_not_depend_on_how_many_are_asked_for(sample):
+    few = json.loads(run("morph", str(SAMPLES / sample), "--frames", "3").stdout)
+    many = json.loads(run("morph", str(SAMPLES / sample), "--frames", "21").stdout)
+    assert few["t"][1] == many["t"][10] == 0.5
+    assert few["frames"][1] == many["frames"][10]
