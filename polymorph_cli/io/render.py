@@ -70,8 +70,6 @@ def path_d(frame: FloatArray, precision: int, sizes: Sizes = None) -> str:
     return " ".join(subpaths)
 
 
-_path_d = path_d
-
 
 def _svg_open(frames: FloatArray, precision: int, style: Style, width_px: float = 400.0) -> tuple[str, str]:
     x0, y0, w, h = frame_box(frames)
@@ -101,11 +99,11 @@ def smil_svg(
     head, transform = _svg_open(frames, precision, style)
     x0, y0, w, h = frame_box(frames)
     stroke_w = _fmt(0.004 * max(w, h), precision)
-    values = ";".join(_path_d(f, precision, sizes) for f in frames)
+    values = ";".join(path_d(f, precision, sizes) for f in frames)
     repeat = "indefinite" if loop else "1"
     return (
         head
-        + f'<path d="{_path_d(frames[0], precision, sizes)}" fill="{style.fill}"{fill_rule(sizes)} stroke="{style.stroke}" '
+        + f'<path d="{path_d(frames[0], precision, sizes)}" fill="{style.fill}"{fill_rule(sizes)} stroke="{style.stroke}" '
         f'stroke-width="{stroke_w}" stroke-linejoin="round"{transform}>\n'
         f'<animate attributeName="d" dur="{_fmt(duration, 3)}s" repeatCount="{repeat}" '
         f'calcMode="linear" fill="freeze" values="{values}"/>\n'
