@@ -29,7 +29,10 @@ rounded coordinates decide it. So:
   finer levels, in full up to an eighth of a turn relative to the coarser level, fading to
   nothing at a quarter turn; a larger turn without decided, agreeing flags takes the
   second option. So neither noise nor a second-option turn of -t pi nor a stray half turn
-  spins the levels below, and neighbours either side of a threshold pass nearly the same.
+  spins the levels below, and neighbours either side of a threshold pass nearly the same;
+* a vector much shorter than its partner (each in its own shape's scale) does not decide
+  their turn: between SHORT_PARTNER's bounds the turn fades smoothly towards the coarser
+  level's, and the pair is interpolated linearly in that turned frame.
 """
 
 from __future__ import annotations
@@ -52,6 +55,23 @@ PASSED_TURN = 0.5 * np.pi
 #: ... and it passes its full turn only up to this, fading to nothing at PASSED_TURN, so
 #: neighbouring vertices whose turns lie either side of a threshold pass nearly the same.
 FADE_FROM = 0.25 * np.pi
+
+
+#: A vector pair turns (and passes its turn on) in full only where the shorter vector, each
+#: measured in its own shape's scale, is at least the upper part of the longer one, and not
+#: at all below the lower part: the direction of a vector much shorter than its partner is
+#: an accident of its level (a motion about to change sign), yet the polar form would turn
+#: their whole interpolation, as long as the longer one, by it. Such a pair is interpolated
+#: linearly in the frame turned by the coarser level, and neighbours whose short vectors
+#: point every which way no longer shoot spikes (a 20k-vertex flower into a blob: 153
+#: crossing edge pairs at t = 0.5 before, 4 after).
+SHORT_PARTNER = (0.05, 0.25)
+
+
+def _ramp(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """0 up to lo, rising smoothly to 1 at hi."""
+    y = np.clip((x - lo) / (hi - lo), 0.0, 1.0)
+    return y * y * (3.0 - 2.0 * y)
 
 
 def _fade(size: np.ndarray) -> np.ndarray:
@@ -107,6 +127,8 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
     # (rows of the transposed, contiguous arrays) it is unwrapped next to the coarser turn
     # that trusted, agreeing vectors pass down.
     turn = np.angle(v1 * np.conj(v0)).T.copy()
+    size0, size1 = a / r0.noise, b / r1.noise  # each in its own shape's scale
+    trust_t = _ramp(np.minimum(size0, size1) / np.maximum(np.maximum(size0, size1), 1e-300), *SHORT_PARTNER).T
     vague_t, flip_t, loose_t = vague.T, flip.T.copy(), (~settled & ~flip & ~vague).T
     omega_t = np.empty_like(turn)
     previous = np.full(v0.shape[0], global_rotation)
@@ -116,13 +138,13 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
         # the second option, as its neighbours whose flags differ do.
         flip_t[k] |= loose_t[k] & (np.abs(delta) > PASSED_TURN)
         delta = np.where(flip_t[k], _wrap(delta - np.pi), delta)
-        own = previous + delta
+        own = previous + trust_t[k] * delta
         omega_t[k] = np.where(vague_t[k], previous, own)
-        passed = previous + delta * _fade(np.abs(delta))
+        passed = previous + trust_t[k] * delta * _fade(np.abs(delta))
         previous = np.where(vague_t[k] | flip_t[k], previous, passed)
     omega = omega_t.T
     flip = flip_t.T
     unit0 = v0 / np.where(a > 0, a, 1.0)
     polar_b = np.where(flip, -b, b) * unit0
-    B = np.where(vague, v1 * np.exp(-1j * omega), polar_b)
+    B = np.where(vague | (trust_t.T < 1.0), v1 * np.exp(-1j * omega), polar_b)  # exact at t = 1 either way
     return Interpolator(v0, B, omega, r0.centroid, r1.centroid, global_rotation)

@@ -234,3 +234,22 @@ def test_inserted_points_lie_on_real_input_edges(source):
     assert np.all(np.abs(src[(base + 1) % len(src)] - src[base]).sum(axis=1) > 0)
     diag = diameter_bound(src)
     assert np.abs(prepared.frame(1e-9) - prepared.frame(0.0)).max() <= 1e-6 * diag
+
+
+def test_a_short_vector_does_not_turn_its_long_partner():
+    # Three neighbours with the same long target vector; their short source vectors point
+    # every which way (a motion about to change sign). The polar form turned each long
+    # interpolated vector by its short partner's direction: neighbours a spike apart.
+    from polymorph_cli.core.interpolate import make_interpolator
+    from polymorph_cli.core.reconstruct import reconstruct
+    from polymorph_cli.core.representation import Representation
+
+    root = np.array([1.0, 1.0 + 0.01j, 1.0 + 0.02j])
+    short = 0.002 * np.exp(1j * np.array([-1.5, 0.0, 1.5]))
+    long_ = np.full(3, 0.3j)
+    along = np.ones((3, 2))
+    r0 = Representation(0j, np.stack([root, short], axis=1), along, noise=1e-5, steps=1)
+    r1 = Representation(0j, np.stack([root, long_], axis=1), along, noise=1e-5, steps=1)
+    frame = reconstruct(make_interpolator(r0, r1), 0.5)
+    spread = np.ptp(frame - np.stack([root.real, root.imag], axis=1), axis=0).max()
+    assert spread <= 0.01  # the long halves, 0.15, agree; the short ones differ by 0.002
