@@ -15,10 +15,12 @@ only, never on the frames asked for:
   vertices climbs its own geometric ladder of strengths while crossings remain within its
   reach, each spread over a smooth bump in index; at a simple probe (and at t = 0 and 1)
   nothing;
-* between consecutive probes each probe's per-vertex amounts hold for three quarters of the
-  interval and fade smoothly over the last quarter, the larger winning, in log-strength
-  (the look of a smoothing changes with the log of its strength, so a linear fade would
-  jump);
+* each probe's per-vertex amounts fade in and out around it, smoothly (smoothstep in the
+  diffusion length, the square root of the strength), over a time that grows with that
+  length (FADE_PER_EDGE, at least FADE_MIN, never reaching t = 0 or 1); the largest wins.
+  A strong repair so comes and goes over several frames, where a fade over a fixed part of
+  the probe interval came and went within one frame step (popping 0.34 of the diagonal on
+  spiral-to-comb, 0.05 on hand-to-turned-comb);
 * where this blend leaves the frame at the half or quarter points of an interval next to a
   fold crossing, that frame becomes a probe too (VERIFY levels).
 
@@ -49,7 +51,8 @@ GROWTH = 2.0  # each rung this many times the last
 RUNGS = 28
 CLUSTER_GAP = 8  # fold vertices further apart than this (in vertices) climb ladders of their own
 SAFETY = 1.25  # a probe's need times this: frames between probes may need a little more
-FLOOR = FIRST_STRENGTH / GROWTH**2  # log-strength blending is linear below this strength
+FADE_PER_EDGE = 1 / 200  # a need fades out over this much of t per mean edge of its diffusion length ...
+FADE_MIN = 1 / 32  # ... and over at least this much
 
 
 @dataclass(frozen=True)
@@ -260,11 +263,6 @@ def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, 
     return repaired, amount, False
 
 
-def _smoothstep(x: float) -> float:
-    x = min(max(x, 0.0), 1.0)
-    return x * x * (3.0 - 2.0 * x)
-
-
 def _differ(a: Need | None, b: Need | None) -> bool:
     if a is None or b is None:
         return (a is None) != (b is None)
@@ -313,6 +311,15 @@ class FoldRepair:
     def _settle(self, found: dict[float, Need | None]) -> None:
         self.times = np.array(sorted(found))
         self.needs = [found[t] for t in self.times.tolist()]
+        crossing = [(t, need) for t, need in zip(self.times.tolist(), self.needs, strict=True) if need is not None]
+        self._at = np.array([t for t, _ in crossing])[:, None]
+        # A need fades in and out over a time that grows with its diffusion length (the
+        # square root of its strength: how far it smooths), so a strong repair comes and goes
+        # over several frames; it never reaches t = 0 or 1.
+        self._lengths = np.sqrt(np.stack([need.amount for _, need in crossing])) if crossing else None
+        if self._lengths is not None:
+            self._fade = np.minimum(np.maximum(self._lengths * FADE_PER_EDGE, FADE_MIN),
+                                    np.minimum(self._at, 1.0 - self._at))
 
     def _intervals(self) -> list[tuple[float, float, Need | None, Need | None]]:
         t = self.times.tolist()
@@ -334,25 +341,14 @@ class FoldRepair:
     def crossing_probes(self) -> list[Need]:
         return [n for n in self.needs if n is not None]  # type: ignore[misc]
 
-    def _level(self, k: int, m: int) -> FloatArray:
-        need = self.needs[k]
-        if need is None:
-            return np.zeros(m)
-        return np.log1p(need.amount / FLOOR)
-
     def amount(self, t: float, m: int) -> FloatArray:
-        """(N,) strengths at time t: continuous in t, zero at t = 0 and 1 and wherever the
-        probes either side are simple."""
-        k = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2))
-        if self.needs[k] is None and self.needs[k + 1] is None:
+        """(N,) strengths at time t: smooth in t, zero at t = 0 and 1 and far from every
+        crossing probe, and at a probe at least its need."""
+        if self._lengths is None:
             return np.zeros(m)
-        x = float(np.clip((t - self.times[k]) / (self.times[k + 1] - self.times[k]), 0.0, 1.0))
-        # Each probe's level holds for three quarters of the interval and fades smoothly over
-        # the last; the larger wins, so between two folding probes both are fully repaired.
-        keep = 1.0 - _smoothstep(4.0 * x - 3.0)
-        rise = _smoothstep(4.0 * x)
-        level = np.maximum(keep * self._level(k, m), rise * self._level(k + 1, m))
-        return FLOOR * np.expm1(level)
+        x = np.clip(np.abs(t - self._at) / self._fade, 0.0, 1.0)
+        length = (self._lengths * (1.0 - x * x * (3.0 - 2.0 * x))).max(axis=0)
+        return length * length
 
     def __call__(self, frame: FloatArray, t: float) -> FloatArray:
         layout = self._layout(frame)

@@ -44,22 +44,22 @@ def test_repair_is_zero_at_the_ends_and_continuous_in_t(name):
         assert near <= 0.2 * far + 1e-12 * top
         if name != "spiral-to-comb":  # its amounts ramp steeply between probes 1/128 apart
             assert far <= 1e-4 * top
-    # Local: away from the folds nothing moves, bit for bit.
-    t = fix.crossing_probes[0].t
+    # Local: away from the folds nothing moves, bit for bit (at the crossing probe where
+    # most stays still: a strong need fading in or out covers a small ring for a while).
+    def still_at(t):
+        amount = fix.amount(t, m)
+        return (amount == 0) & (np.roll(amount, 1) == 0) & (np.roll(amount, -1) == 0)
+
+    t = max((need.t for need in fix.crossing_probes), key=lambda t: still_at(t).sum())
     raw = _raw(pr, t)
     fixed = pr.repair(raw, t)
-    amount = fix.amount(t, m)
-    still = (amount == 0) & (np.roll(amount, 1) == 0) & (np.roll(amount, -1) == 0)
-    assert still.any()
+    still = still_at(t)
+    assert still.sum() >= 0.1 * m
     np.testing.assert_array_equal(fixed[still], raw[still])
     assert geometry.is_simple(fixed)
 
 
-@pytest.mark.parametrize("name", [
-    "hand-to-turned-comb", "S-to-2",
-    pytest.param("coast-to-2", marks=pytest.mark.xfail(
-        strict=True, reason="known weakness: a fold between probes near t = 0.49 needs a repair of its own")),
-])
+@pytest.mark.parametrize("name", ["hand-to-turned-comb", "S-to-2", "coast-to-2"])
 def test_repaired_frames_move_continuously(name):
     pr = _prepared(name)
     diag = geometry.diameter_bound(np.concatenate(pr.ends))
