@@ -218,15 +218,17 @@ def segments_meet(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) ->
     return proper | touch
 
 
-def fold_backs(p: FloatArray, layout: Layout | None = None) -> IntArray:
+def fold_backs(p: FloatArray, layout: Layout | None = None, at: IntArray | None = None) -> IntArray:
     """Pairs of neighbouring edges (i - 1, i) that are collinear and point back at each other:
-    they meet beyond their shared vertex. Edge i joins vertex i to the next round its ring."""
+    they meet beyond their shared vertex. Edge i joins vertex i to the next round its ring.
+    `at`: only these vertices i are looked at (all by default)."""
     layout = layout or Layout.single(len(p))
-    e_out = p[layout.succ] - p
-    e_in = p - p[layout.pred]
+    at = np.arange(len(p)) if at is None else at
+    e_out = p[layout.succ[at]] - p[at]
+    e_in = p[at] - p[layout.pred[at]]
     cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
     dot = (e_in * e_out).sum(axis=1)
-    fold = np.flatnonzero((cross == 0) & (dot < 0))
+    fold = at[(cross == 0) & (dot < 0)]
     prev = layout.pred[fold]
     return np.stack([np.minimum(prev, fold), np.maximum(prev, fold)], axis=1)
 

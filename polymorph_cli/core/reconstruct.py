@@ -16,8 +16,7 @@ REANCHOR = 16
 
 def reconstruct(interpolator: Interpolator, t: float) -> FloatArray:
     """(M, 2) polygon at time t: the centroid plus the sum of each path's vectors."""
-    turned = np.exp(1j * t * interpolator.omega)
-    return _sum_paths(interpolator, t, turned)
+    return _sum_paths(interpolator, t, _turn(interpolator.omega, t))
 
 
 def reconstruct_even(interpolator: Interpolator, t0: float, dt: float, count: int) -> Iterator[FloatArray]:
@@ -28,10 +27,19 @@ def reconstruct_even(interpolator: Interpolator, t0: float, dt: float, count: in
     for k in range(count):
         t = t0 + k * dt
         if k % REANCHOR == 0:
-            turned = np.exp(1j * t * interpolator.omega)
+            turned = _turn(interpolator.omega, t)
         else:
             turned *= step
         yield _sum_paths(interpolator, t, turned)
+
+
+def _turn(omega: FloatArray, t: float) -> np.ndarray:
+    """exp(i t omega), from a real cos and sin (half the time of numpy's complex exp)."""
+    angle = t * omega
+    turned = np.empty(omega.shape, dtype=np.complex128)
+    turned.real = np.cos(angle)
+    turned.imag = np.sin(angle)
+    return turned
 
 
 def _sum_paths(it: Interpolator, t: float, turned: np.ndarray) -> FloatArray:

@@ -39,7 +39,7 @@ import numpy as np
 
 from ..types import BoolArray, FloatArray, IntArray
 from . import geometry
-from .evolution import implicit_step
+from .evolution import _solve_tridiagonal_spd, implicit_step
 from .geometry import Layout
 
 PROBES = 16  # probe times k / PROBES
@@ -129,7 +129,8 @@ class _Crossings:
         apart = (i < j) & ~geometry.neighbours(i, j, layout)
         i, j = i[apart], j[apart]
         hit = geometry.segments_meet(repaired[i], nxt[i], repaired[j], nxt[j])
-        pairs = np.concatenate([np.stack([i[hit], j[hit]], axis=1), geometry.fold_backs(repaired, layout)])
+        near = np.unique(np.concatenate([moved, layout.succ[moved]]))
+        pairs = np.concatenate([np.stack([i[hit], j[hit]], axis=1), geometry.fold_backs(repaired, layout, near)])
         return _ends(pairs, layout)
 
 
@@ -145,17 +146,35 @@ def smooth(frame: FloatArray, amount: FloatArray, layout: Layout | None = None) 
         if not ring_amount.any():
             continue
         ring = frame[start:stop]
-        tau_edge = 0.5 * (ring_amount + np.roll(ring_amount, -1))
-        moving = (tau_edge > 0) | (np.roll(tau_edge, 1) > 0)
         lengths = geometry.edge_lengths(ring)
         mean = float(lengths.mean())
         if not mean > 0:  # a ring shrunk to a point has nothing to smooth
             continue
-        stepped = implicit_step(ring, tau_edge * mean * mean, np.maximum(lengths, 1e-9 * mean))
+        tau_edge = 0.5 * (ring_amount + np.roll(ring_amount, -1)) * (mean * mean)
+        moving, stepped = _masked_step(ring, tau_edge, np.maximum(lengths, 1e-9 * mean))
         if out is frame:
             out = frame.copy()
-        out[start:stop][moving] = stepped[moving]
+        out[start:stop][moving] = stepped
     return out
+
+
+def _masked_step(ring: FloatArray, tau: FloatArray, lengths: FloatArray) -> tuple[IntArray, FloatArray]:
+    """`implicit_step` with per-edge flow times `tau`, solved only where it moves anything:
+    (vertices on an edge with tau > 0, their new positions). A vertex whose edges both have
+    tau = 0 keeps its place exactly, so the system splits into the runs of moving vertices,
+    each a tridiagonal system of its own; they are solved as one, joined by zeros."""
+    m = len(ring)
+    if tau.all():
+        return np.arange(m), implicit_step(ring, tau, lengths)
+    still_edge = int(np.flatnonzero(tau == 0)[0])
+    order = np.roll(np.arange(m), -(still_edge + 1))  # no positive edge joins its last and first
+    stiff = tau / lengths
+    on = (stiff[order] > 0) | (stiff[order - 1] > 0)
+    v = order[on]
+    mass = 0.5 * (lengths[v - 1] + lengths[v])
+    diag = mass + stiff[v] + stiff[v - 1]
+    off = np.where(np.diff(np.flatnonzero(on)) == 1, -stiff[v[:-1]], 0.0)
+    return v, _solve_tridiagonal_spd(diag, off, ring[v] * mass[:, None])
 
 
 @dataclass(frozen=True)
@@ -316,8 +335,11 @@ class FoldRepair:
         # A need fades in and out over a time that grows with its diffusion length (the
         # square root of its strength: how far it smooths), so a strong repair comes and goes
         # over several frames; it never reaches t = 0 or 1.
-        self._lengths = np.sqrt(np.stack([need.amount for _, need in crossing])) if crossing else None
-        if self._lengths is not None:
+        self._lengths = None
+        if crossing:
+            lengths = np.sqrt(np.stack([need.amount for _, need in crossing]))
+            self._support = np.flatnonzero(lengths.any(axis=0))
+            self._lengths = lengths[:, self._support]
             self._fade = np.minimum(np.maximum(self._lengths * FADE_PER_EDGE, FADE_MIN),
                                     np.minimum(self._at, 1.0 - self._at))
 
@@ -344,11 +366,13 @@ class FoldRepair:
     def amount(self, t: float, m: int) -> FloatArray:
         """(N,) strengths at time t: smooth in t, zero at t = 0 and 1 and far from every
         crossing probe, and at a probe at least its need."""
+        out = np.zeros(m)
         if self._lengths is None:
-            return np.zeros(m)
+            return out
         x = np.clip(np.abs(t - self._at) / self._fade, 0.0, 1.0)
         length = (self._lengths * (1.0 - x * x * (3.0 - 2.0 * x))).max(axis=0)
-        return length * length
+        out[self._support] = length * length
+        return out
 
     def __call__(self, frame: FloatArray, t: float) -> FloatArray:
         layout = self._layout(frame)
