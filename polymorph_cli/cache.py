@@ -10,6 +10,7 @@ renamed, so concurrent runs (make -j) never see half an entry.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import io
 import os
@@ -25,6 +26,7 @@ from .io import atomic
 from .types import ALGORITHM_VERSION, FloatArray, MorphParams
 
 SUFFIX = ".rep.npz"
+REPAIR_SUFFIX = ".fold.npz"
 #: Bumped when the entry layout changes, so old entries are misses, not corrupt entries.
 FORMAT = 2
 # Every field of Representation is stored as "rep_<name>", whatever the fields are, so a
@@ -167,9 +169,70 @@ class RepresentationCache:
         return rep
 
 
+_REPAIR_FIELDS = ("times", "crossing", "support", "amounts", "unresolved")
+
+
+@functools.cache
+def _code_digest() -> str:
+    """Digest of the core's source: a fold-repair entry depends on all of stages 1-5 and the
+    repair, so any change of that code (not only a bumped version) makes its entries misses."""
+    h = hashlib.sha256()
+    here = Path(__file__).resolve().parent
+    for path in sorted([*(here / "core").glob("*.py"), here / "types.py"]):
+        h.update(path.name.encode() + path.read_bytes())
+    return h.hexdigest()
+
+
+class RepairCache:
+    """A pair's fold-repair findings (FoldRepair.state) on disk in `directory`, keyed by the
+    pair's identity (a digest of its inputs) and the core's code: a rerun of a folding pair
+    skips the probing, most of its cost. Entries are checksummed and written atomically, as
+    representations are; `warn` receives one-line warnings."""
+
+    def __init__(self, directory: Path, warn: Callable[[str], None] = lambda m: None) -> None:
+        self.directory = Path(directory)
+        self.warn = warn
+
+    def path_for(self, identity: str) -> Path:
+        key = hashlib.sha256(f"polymorph-repair/{_code_digest()}/{identity}".encode()).hexdigest()[:32]
+        return self.directory / f"{key}{REPAIR_SUFFIX}"
+
+    def load(self, identity: str) -> dict[str, np.ndarray] | None:
+        path = self.path_for(identity)
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            return None
+        except OSError as exc:
+            self.warn(f"cache entry {path} unreadable ({exc.strerror}); recomputing")
+            return None
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+                arrays = {name: npz[name] for name in _REPAIR_FIELDS}
+                checksum = npz["checksum"].tobytes().decode()
+            if checksum != "".join(_digest_one(k, arrays[k]) for k in _REPAIR_FIELDS):
+                raise CorruptEntry("checksum mismatch")
+        except Exception as exc:  # whatever damaged bytes make the parsers raise (see decode)
+            self.warn(f"cache entry {path} is corrupt ({str(exc) or type(exc).__name__}); recomputing")
+            return None
+        return arrays
+
+    def save(self, identity: str, state: dict[str, np.ndarray]) -> None:
+        arrays = {k: np.asarray(state[k]) for k in _REPAIR_FIELDS}
+        checksum = "".join(_digest_one(k, arrays[k]) for k in _REPAIR_FIELDS)
+        buf = io.BytesIO()
+        np.savez(buf, checksum=np.frombuffer(checksum.encode(), dtype=np.uint8), **arrays)
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            atomic.write_bytes(self.path_for(identity), buf.getvalue())
+        except Exception as exc:  # a cache that cannot be written must not fail the morph
+            self.warn(f"cannot write cache entry in {self.directory}: {exc}")
+
+
 def info(directory: Path) -> tuple[int, int]:
     """(entries, bytes) in the cache directory."""
-    entries = list(Path(directory).glob(f"*{SUFFIX}")) if Path(directory).is_dir() else []
+    entries = ([p for suffix in (SUFFIX, REPAIR_SUFFIX) for p in Path(directory).glob(f"*{suffix}")]
+               if Path(directory).is_dir() else [])
     sizes = []
     for p in entries:
         try:
@@ -184,9 +247,10 @@ def clear(directory: Path) -> int:
     if not Path(directory).is_dir():
         return 0
     removed = 0
-    for p in Path(directory).glob(f"*{SUFFIX}"):
-        p.unlink(missing_ok=True)
-        removed += 1
+    for suffix in (SUFFIX, REPAIR_SUFFIX):
+        for p in Path(directory).glob(f"*{suffix}"):
+            p.unlink(missing_ok=True)
+            removed += 1
     for p in Path(directory).glob(".*.tmp"):
         p.unlink(missing_ok=True)
     return removed

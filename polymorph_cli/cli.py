@@ -305,8 +305,9 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             store.preload(rep, points, key)
         represent_fn = store.represent
         started = time.perf_counter()
+        repairs = None if no_cache else cache.RepairCache(cache_dir or cache.default_dir(), warn)
         prepared = prepare_shape(loaded.source, loaded.target, use_pairs, params, ring_pairs=ring_pairs,
-                                 names=loaded.names, represent_fn=represent_fn)
+                                 names=loaded.names, represent_fn=represent_fn, repairs=repairs)
         one_ring = len(loaded.source.rings) == 1 and len(loaded.target.rings) == 1
         sizes = None if one_ring else prepared.layout.sizes
         prepared_at = time.perf_counter()
@@ -330,6 +331,9 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
                 _report(ring, prepared_at - started, done - prepared_at, prepared if k == 0 else None)
             where = store.directory or "memory (--no-cache)"
             click.echo(f"cache: {store.hits} hits, {store.misses} misses in {where}", err=True)
+            if repairs is not None and params.corrections[1]:
+                kept = "from the cache" if prepared.repair.restored else "probed, and kept in the cache"
+                click.echo(f"fold repair: {kept}", err=True)
         if verbose and not one_ring:
             _report_matching(prepared)
         style = render.Style(fill=fill, stroke=stroke, background=background, y_down=loaded.y_down)

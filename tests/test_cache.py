@@ -56,11 +56,11 @@ def test_cli_uses_the_cache_and_reports_it(tmp_path):
     first = runner.invoke(main, args)
     second = runner.invoke(main, args)
     assert "0 hits, 2 misses" in first.output and "2 hits, 0 misses" in second.output
-    assert info(tmp_path)[0] == 2
+    assert info(tmp_path)[0] == 3  # two representations and the pair's fold repair
     res = runner.invoke(main, ["cache", "info", "--cache-dir", str(tmp_path)])
-    assert "2 entries" in res.output
+    assert "3 entries" in res.output
     res = runner.invoke(main, ["cache", "clear", "--cache-dir", str(tmp_path)])
-    assert "removed 2 entries" in res.output and info(tmp_path)[0] == 0
+    assert "removed 3 entries" in res.output and info(tmp_path)[0] == 0
     runner.invoke(main, [*args, "--no-cache"])
     assert info(tmp_path)[0] == 0
 
@@ -68,7 +68,7 @@ def test_cli_uses_the_cache_and_reports_it(tmp_path):
 def test_cache_dir_from_environment(tmp_path, monkeypatch):
     monkeypatch.setenv("POLYMORPH_CACHE_DIR", str(tmp_path / "env-cache"))
     CliRunner().invoke(main, ["morph", CASE, "-o", str(tmp_path / "a.json")])
-    assert info(tmp_path / "env-cache")[0] == 2
+    assert info(tmp_path / "env-cache")[0] == 3
 
 
 def test_prepare_writes_a_rep_that_morph_takes_in_place_of_the_shape(tmp_path):
@@ -96,3 +96,28 @@ def test_corrupt_rep_file_is_one_line(tmp_path):
     bad.write_bytes(b"not a zip")
     res = CliRunner().invoke(main, ["morph", str(bad), str(SAMPLES / "svg" / "hand.svg")])
     assert res.exit_code == 1 and "not a valid representation file" in res.output
+
+
+def test_a_rerun_of_a_folding_pair_takes_its_fold_repair_from_the_cache(tmp_path):
+    from polymorph_cli.cache import REPAIR_SUFFIX
+
+    runner = CliRunner()
+    case = str(SAMPLES / "hand-to-turned-comb.json")
+
+    def run(out, *extra):
+        res = runner.invoke(main, ["morph", case, "-v", "--cache-dir", str(tmp_path), "-o", str(tmp_path / out), *extra])
+        assert res.exit_code == 0, res.output
+        return res.output
+
+    assert "fold repair: probed, and kept in the cache" in run("a.json", "--frames", "5")
+    # The findings depend on the pair alone: another frame count reuses them.
+    assert "fold repair: from the cache" in run("b.json")
+    (entry,) = tmp_path.glob(f"*{REPAIR_SUFFIX}")
+    runner.invoke(main, ["morph", case, "--no-cache", "-q", "-o", str(tmp_path / "fresh.json")])
+    assert (tmp_path / "b.json").read_bytes() == (tmp_path / "fresh.json").read_bytes()
+    data = entry.read_bytes()
+    entry.write_bytes(data[:100] + bytes([data[100] ^ 0xFF]) + data[101:])
+    output = run("c.json")
+    assert "is corrupt" in output and "probed, and kept in the cache" in output
+    assert (tmp_path / "c.json").read_bytes() == (tmp_path / "fresh.json").read_bytes()
+    assert entry.read_bytes() == data  # rewritten whole

@@ -42,7 +42,7 @@ LONG, SHORT = 400, 4  # frames: runs to kill at a delay; runs to kill at each wr
 OUTPUTS = {"json": "frames.json", "svg": "frames", "sheet": "sheet.svg"}
 #: What a killed run may leave beside its outputs and in the cache.
 TEMPORARY = re.compile(r"\..+\.tmp|\.polymorph-.+")
-CACHE_TEMPORARY = re.compile(r"\..+\.rep\.npz\..+\.tmp")
+CACHE_TEMPORARY = re.compile(r"\..+\.(rep|fold)\.npz\..+\.tmp")
 
 # Runs the CLI and SIGKILLs it at the Nth call of one function: "replace N" just before
 # the Nth os.replace (its file complete, not yet renamed), "mkstemp N" and "mkdtemp N"
@@ -93,6 +93,9 @@ def visible(folder: Path) -> dict[str, bytes]:
             if p.is_file() and not any(part.startswith(".") for part in p.relative_to(folder).parts)}
 
 
+ENTRY_SUFFIXES = (cache.SUFFIX, cache.REPAIR_SUFFIX)
+
+
 def hidden(folder: Path) -> list[Path]:
     """Hidden names in `folder` and in the folders it holds (where frames go)."""
     found = []
@@ -126,8 +129,9 @@ def reference(tmp_path_factory):
     with ThreadPoolExecutor(2) as pool:
         files = dict(pool.map(run, jobs))
     entries = {p.name: p.read_bytes() for p in (base / f"cache-json-{SHORT}").iterdir()}
-    assert len(entries) == 2 and all(name.endswith(cache.SUFFIX) for name in entries)
-    for fmt, frames in jobs:  # every run found the same two entries
+    # Two representations and the pair's fold repair.
+    assert len(entries) == 3 and all(name.endswith(ENTRY_SUFFIXES) for name in entries)
+    for fmt, frames in jobs:  # every run found the same three entries
         assert {p.name: p.read_bytes() for p in (base / f"cache-{fmt}-{frames}").iterdir()} == entries
     return files, entries
 
@@ -145,7 +149,7 @@ def check_after_kill(out: Path, cache_dir: Path, fmt: str, want: dict[str, bytes
         assert TEMPORARY.fullmatch(p.name), f"{what}: {p} left beside the output"
     if cache_dir.is_dir():
         for p in cache_dir.iterdir():
-            if p.name.endswith(cache.SUFFIX):
+            if p.name.endswith(ENTRY_SUFFIXES):
                 assert entries.get(p.name) == p.read_bytes(), f"{what}: cache entry {p.name} is not whole"
             else:
                 assert CACHE_TEMPORARY.fullmatch(p.name), f"{what}: {p.name} in the cache"
@@ -241,8 +245,8 @@ def test_a_run_killed_at_every_write_leaves_whole_files_or_none(tmp_path, refere
         return res
 
     calls = int(re.findall(r"planted calls: (\d+)", trial(0).stderr)[-1])
-    assert calls >= (3 if function != "mkdtemp" else 1)  # two cache entries and the output
-    # The two cache entries come first, as in every format: json-replace kills there.
+    assert calls >= (4 if function != "mkdtemp" else 1)  # three cache entries and the output
+    # The representations' entries come first, as in every format: json-replace kills there.
     points = range(3 if function == "replace" and fmt != "json" else 1, calls + 1)
     if existing:  # the frames are moved one by one: the first move and the last
         points = (points[0], points[-1])

@@ -299,6 +299,7 @@ class FoldRepair:
         self.layout = layout
         self.unresolved = 0  # probes no rung could untangle
         self.fallbacks = 0  # frames that needed a repair of their own
+        self.restored = False  # made by `restore`, not by probing
         grid = np.arange(1, PROBES) / PROBES
         found: dict[float, Need | None] = {0.0: None, 1.0: None}
         found.update(zip(grid.tolist(), (self._need(t, f) for t, f in zip(grid, raw(grid), strict=True)),
@@ -326,6 +327,44 @@ class FoldRepair:
                 self._settle(found)
             if depth + 1 < VERIFY:
                 todo += [(lo, mid, depth + 1), (mid, hi, depth + 1)]
+
+    def state(self) -> dict[str, np.ndarray]:
+        """What the probes found, as plain arrays (for a cache): `restore` makes the same
+        repair from them, bit for bit."""
+        crossing = [k for k, need in enumerate(self.needs) if need is not None]
+        support = self._support if self._lengths is not None else np.zeros(0, dtype=np.int64)
+        amounts = np.array([self.needs[k].amount[support] for k in crossing])  # type: ignore[union-attr]
+        return {"times": self.times, "crossing": np.array(crossing, dtype=np.int64),
+                "support": support.astype(np.int64), "amounts": amounts.reshape(len(crossing), len(support)),
+                "unresolved": np.array(self.unresolved, dtype=np.int64)}
+
+    @classmethod
+    def restore(cls, state: dict[str, np.ndarray], total: int, layout: Layout | None = None) -> FoldRepair:
+        """The repair whose `state` this is, for frames of `total` vertices; ValueError if
+        the arrays do not make one."""
+        times, crossing, support, amounts, unresolved = (
+            np.asarray(state[k]) for k in ("times", "crossing", "support", "amounts", "unresolved"))
+        ok = (unresolved.shape == () and unresolved.dtype.kind == "i" and times.dtype.kind == "f" and times.ndim == 1 and len(times) >= 2 and times[0] == 0.0 and times[-1] == 1.0
+              and bool(np.all(np.diff(times) > 0)) and crossing.ndim == 1 and support.ndim == 1
+              and crossing.dtype.kind == "i" and support.dtype.kind == "i"
+              and bool(np.all((crossing > 0) & (crossing < len(times) - 1))) and bool(np.all(np.diff(crossing) > 0))
+              and bool(np.all((support >= 0) & (support < total))) and bool(np.all(np.diff(support) > 0))
+              and amounts.shape == (len(crossing), len(support)) and amounts.dtype.kind == "f"
+              and bool(np.all(np.isfinite(amounts) & (amounts >= 0))))
+        if not ok:
+            raise ValueError("not a fold repair of this pair")
+        self = cls.__new__(cls)
+        self.layout = layout
+        self.unresolved = int(unresolved)
+        self.fallbacks = 0
+        self.restored = True
+        found: dict[float, Need | None] = dict.fromkeys(times.tolist())
+        for k, row in zip(crossing.tolist(), amounts, strict=True):
+            amount = np.zeros(total)
+            amount[support] = row
+            found[float(times[k])] = Need(float(times[k]), amount)
+        self._settle(found)
+        return self
 
     def _settle(self, found: dict[float, Need | None]) -> None:
         self.times = np.array(sorted(found))

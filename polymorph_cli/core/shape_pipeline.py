@@ -23,9 +23,11 @@ depend on the pair only: see `PreparedShape.lifetimes` and `PreparedShape.closur
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -100,6 +102,14 @@ class _Carry:
         return self.anchor(t, ring, carrier) + openness * (ring - self.own @ ring)
 
 
+class RepairStore(Protocol):
+    """Where a pair's fold-repair findings are kept between runs (see FoldRepair.state)."""
+
+    def load(self, identity: str) -> dict[str, np.ndarray] | None: ...
+
+    def save(self, identity: str, state: dict[str, np.ndarray]) -> None: ...
+
+
 @dataclass(frozen=True)
 class PreparedShape:
     """A source and a target shape ready for interpolation.
@@ -120,6 +130,8 @@ class PreparedShape:
     ends: tuple[FloatArray, FloatArray]
     weights: FloatArray
     carries: tuple[_Carry | None, ...] = ()
+    repairs: RepairStore | None = None
+    identity: str = ""  # digest of everything the frames depend on (with `repairs` only)
 
     @property
     def pairs(self) -> list[Prepared]:
@@ -168,7 +180,18 @@ class PreparedShape:
 
     @functools.cached_property
     def repair(self) -> FoldRepair:
-        return FoldRepair(self.raw_frames, self.layout)
+        """The fold repair; its probes (most of a folding pair's cost) are kept in `repairs`."""
+        if self.repairs is not None:
+            state = self.repairs.load(self.identity)
+            if state is not None:
+                try:
+                    return FoldRepair.restore(state, self.layout.total, self.layout)
+                except (KeyError, ValueError):
+                    pass  # a stored state that does not fit: probe again, and replace it
+        fix = FoldRepair(self.raw_frames, self.layout)
+        if self.repairs is not None:
+            self.repairs.save(self.identity, fix.state())
+        return fix
 
     def frame(self, t: float) -> FloatArray:
         return next(self.iter_frames([t]))
@@ -435,12 +458,14 @@ def prepare_shape(
     ring_pairs: Sequence[tuple[int, int]] = (),
     names: tuple[str, str] = ("source", "target"),
     represent_fn: Represent = represent,
+    repairs: RepairStore | None = None,
 ) -> PreparedShape:
     """Match the rings, prepare every matched pair, place the rest.
 
     pairs : (k, 2) vertex numbers (through all rings, see core.shape); a pair binds the
         rings it touches, and its vertices are paired within them.
     ring_pairs : (source ring, target ring) pairs given by hand.
+    repairs : where the fold repair's findings are kept, by a digest of the inputs.
     """
     params = params or MorphParams()
     vertex_pairs = _vertex_pairs(source, target, pairs)
@@ -499,9 +524,23 @@ def prepare_shape(
     assert len(done) == len(built)
     layout = Layout(tuple(len(_end(r, True)) for r in done), _parents(matches, source, target))
     ends = (np.concatenate([_end(r, True) for r in done]), np.concatenate([_end(r, False) for r in done]))
+    identity = _identity(source, target, vertex_pairs, ring_pairs, params) if repairs is not None else ""
     return PreparedShape(params=params, source=source, target=target, matches=tuple(matches),
                          layout=layout, rings=tuple(done), ends=ends,
-                         weights=_weights(done, layout), carries=_carries(done, layout))
+                         weights=_weights(done, layout), carries=_carries(done, layout),
+                         repairs=repairs, identity=identity)
+
+
+def _identity(source: Shape, target: Shape, vertex_pairs: object, ring_pairs: Sequence[tuple[int, int]],
+              params: MorphParams) -> str:
+    """Digest of every input the frames depend on (the code's version is the store's part)."""
+    h = hashlib.sha256(json.dumps({"params": params.as_dict(), "pairs": repr(vertex_pairs),
+                                   "ring_pairs": repr(list(ring_pairs))}, sort_keys=True).encode())
+    for shape in (source, target):
+        h.update(repr((len(shape.rings), shape.part, shape.hole)).encode())
+        for ring in shape.rings:
+            h.update(np.ascontiguousarray(ring, dtype="<f8").tobytes())
+    return h.hexdigest()
 
 
 def _carries(built: list[Prepared | _Grown], layout: Layout) -> tuple[_Carry | None, ...]:

@@ -86,3 +86,26 @@ def test_probes_depend_on_the_pair_only():
     b = _prepared("S-to-2").repair
     np.testing.assert_array_equal(a.times, b.times)
     assert [n.strength for n in a.crossing_probes] == [n.strength for n in b.crossing_probes]
+
+
+def test_a_restored_repair_makes_the_same_frames_and_bad_states_are_refused():
+    pr = _prepared("hand-to-turned-comb")
+    m = len(pr.source_index)
+    state = pr.repair.state()
+    again = repair.FoldRepair.restore(state, m)
+    assert again.restored and not pr.repair.restored
+    for t in np.linspace(0.0, 1.0, 41):
+        raw = _raw(pr, float(t))
+        np.testing.assert_array_equal(again(raw, float(t)), pr.repair(raw, float(t)))
+    bad = [
+        {"times": state["times"][::-1]},
+        {"support": state["support"] + m},
+        {"amounts": -state["amounts"]},
+        {"amounts": np.full_like(state["amounts"], np.nan)},
+        {"amounts": state["amounts"][:, :-1]},
+        {"crossing": np.append(state["crossing"], len(state["times"]) - 1)},
+        {"unresolved": np.array([1, 2])},
+    ]
+    for change in bad:
+        with pytest.raises(ValueError):
+            repair.FoldRepair.restore({**state, **change}, m)
