@@ -37,6 +37,7 @@ rounded coordinates decide it. So:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -102,6 +103,19 @@ class Interpolator:
     @property
     def depth(self) -> int:
         return self.A.shape[1] - 1
+
+    @functools.cached_property
+    def grouped(self) -> tuple[np.ndarray, np.ndarray, FloatArray, np.ndarray]:
+        """The paths with each run of consecutive levels that turn alike summed before it is
+        turned (the finer levels of a path often all take the coarser turn): A, B and omega
+        per run, flat, and the first run of each path. Frames are sums over runs, not
+        levels: a 20k-vertex flower into a blob has 0.56 as many runs as vectors."""
+        m, d = self.omega.shape
+        first = np.ones((m, d), dtype=bool)
+        first[:, 1:] = self.omega[:, 1:] != self.omega[:, :-1]
+        starts = np.flatnonzero(first.ravel())
+        return (np.add.reduceat(self.A.ravel(), starts), np.add.reduceat(self.B.ravel(), starts),
+                self.omega.ravel()[starts], np.searchsorted(starts, np.arange(m) * d))
 
     def centroid(self, t: float) -> complex:
         return (1.0 - t) * self.centroid0 + t * self.centroid1

@@ -16,18 +16,19 @@ REANCHOR = 16
 
 def reconstruct(interpolator: Interpolator, t: float) -> FloatArray:
     """(M, 2) polygon at time t: the centroid plus the sum of each path's vectors."""
-    return _sum_paths(interpolator, t, _turn(interpolator.omega, t))
+    return _sum_paths(interpolator, t, _turn(interpolator.grouped[2], t))
 
 
 def reconstruct_even(interpolator: Interpolator, t0: float, dt: float, count: int) -> Iterator[FloatArray]:
     """Polygons at t0, t0 + dt, ...: the same as `reconstruct`, about six times cheaper per
     frame, since exp(i (t + dt) w) = exp(i t w) * exp(i dt w) needs no cos or sin."""
-    step = np.exp(1j * dt * interpolator.omega)
+    omega = interpolator.grouped[2]
+    step = _turn(omega, dt)
     turned = None
     for k in range(count):
         t = t0 + k * dt
         if k % REANCHOR == 0:
-            turned = _turn(interpolator.omega, t)
+            turned = _turn(omega, t)
         else:
             turned *= step
         yield _sum_paths(interpolator, t, turned)
@@ -43,7 +44,8 @@ def _turn(omega: FloatArray, t: float) -> np.ndarray:
 
 
 def _sum_paths(it: Interpolator, t: float, turned: np.ndarray) -> FloatArray:
-    # sum_k ((1-t) A_k + t B_k) turned_k, as two weighted sums (no (M, D) temporaries).
-    z = (1.0 - t) * np.einsum("ij,ij->i", it.A, turned) + t * np.einsum("ij,ij->i", it.B, turned)
+    # sum over each path's runs of ((1-t) A + t B) turned (see Interpolator.grouped).
+    a, b, _, first = it.grouped
+    z = np.add.reduceat(((1.0 - t) * a + t * b) * turned, first)
     z += it.centroid(t)
     return np.stack([z.real, z.imag], axis=1)
