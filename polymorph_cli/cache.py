@@ -173,32 +173,45 @@ _REPAIR_FIELDS = ("times", "crossing", "support", "amounts", "unresolved")
 
 
 @functools.cache
-def _code_digest() -> str:
-    """Digest of the core's source: a fold-repair entry depends on all of stages 1-5 and the
-    repair, so any change of that code (not only a bumped version) makes its entries misses."""
-    h = hashlib.sha256()
+def _code_digest() -> str | None:
+    """Digest of the core's source and of the numerical libraries' versions: a fold-repair
+    entry depends on all of stages 1-5 and the repair, so any change of that code (not only
+    a bumped version) makes its entries misses. None where the source cannot be read (an
+    installation without .py files): no such entries then."""
+    import shapely
+
+    h = hashlib.sha256(f"{np.__version__}/{shapely.__version__}/{shapely.geos_version_string}/".encode())
     here = Path(__file__).resolve().parent
-    for path in sorted([*(here / "core").glob("*.py"), here / "types.py"]):
-        h.update(path.name.encode() + path.read_bytes())
+    try:
+        for path in sorted([*(here / "core").glob("*.py"), here / "types.py"]):
+            h.update(path.name.encode() + path.read_bytes())
+    except OSError:
+        return None
     return h.hexdigest()
 
 
 class RepairCache:
     """A pair's fold-repair findings (FoldRepair.state) on disk in `directory`, keyed by the
-    pair's identity (a digest of its inputs) and the core's code: a rerun of a folding pair
-    skips the probing, most of its cost. Entries are checksummed and written atomically, as
-    representations are; `warn` receives one-line warnings."""
+    pair's identity (a digest of what its raw frames are made from) and the core's code: a
+    rerun of a folding pair skips the probing, most of its cost. Entries carry their
+    identity and a checksum and are written atomically, as representations are; `warn`
+    receives one-line warnings."""
 
     def __init__(self, directory: Path, warn: Callable[[str], None] = lambda m: None) -> None:
         self.directory = Path(directory)
         self.warn = warn
 
-    def path_for(self, identity: str) -> Path:
-        key = hashlib.sha256(f"polymorph-repair/{_code_digest()}/{identity}".encode()).hexdigest()[:32]
+    def path_for(self, identity: str) -> Path | None:
+        code = _code_digest()
+        if code is None:
+            return None
+        key = hashlib.sha256(f"polymorph-repair/{code}/{identity}".encode()).hexdigest()[:32]
         return self.directory / f"{key}{REPAIR_SUFFIX}"
 
     def load(self, identity: str) -> dict[str, np.ndarray] | None:
         path = self.path_for(identity)
+        if path is None:
+            return None
         try:
             data = path.read_bytes()
         except FileNotFoundError:
@@ -208,23 +221,30 @@ class RepairCache:
             return None
         try:
             with np.load(io.BytesIO(data), allow_pickle=False) as npz:
-                arrays = {name: npz[name] for name in _REPAIR_FIELDS}
+                arrays = {name: npz[name] for name in (*_REPAIR_FIELDS, "identity")}
                 checksum = npz["checksum"].tobytes().decode()
-            if checksum != "".join(_digest_one(k, arrays[k]) for k in _REPAIR_FIELDS):
+            if checksum != "".join(_digest_one(k, arrays[k]) for k in (*_REPAIR_FIELDS, "identity")):
                 raise CorruptEntry("checksum mismatch")
         except Exception as exc:  # whatever damaged bytes make the parsers raise (see decode)
             self.warn(f"cache entry {path} is corrupt ({str(exc) or type(exc).__name__}); recomputing")
             return None
+        if arrays.pop("identity").tobytes().decode(errors="replace") != identity:
+            self.warn(f"cache entry {path} does not match its key; recomputing")
+            return None
         return arrays
 
     def save(self, identity: str, state: dict[str, np.ndarray]) -> None:
+        path = self.path_for(identity)
+        if path is None:
+            return
         arrays = {k: np.asarray(state[k]) for k in _REPAIR_FIELDS}
-        checksum = "".join(_digest_one(k, arrays[k]) for k in _REPAIR_FIELDS)
+        arrays["identity"] = np.frombuffer(identity.encode(), dtype=np.uint8)
+        checksum = "".join(_digest_one(k, arrays[k]) for k in (*_REPAIR_FIELDS, "identity"))
         buf = io.BytesIO()
         np.savez(buf, checksum=np.frombuffer(checksum.encode(), dtype=np.uint8), **arrays)
         try:
             self.directory.mkdir(parents=True, exist_ok=True)
-            atomic.write_bytes(self.path_for(identity), buf.getvalue())
+            atomic.write_bytes(path, buf.getvalue())
         except Exception as exc:  # a cache that cannot be written must not fail the morph
             self.warn(f"cannot write cache entry in {self.directory}: {exc}")
 

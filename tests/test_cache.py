@@ -121,3 +121,59 @@ def test_a_rerun_of_a_folding_pair_takes_its_fold_repair_from_the_cache(tmp_path
     assert "is corrupt" in output and "probed, and kept in the cache" in output
     assert (tmp_path / "c.json").read_bytes() == (tmp_path / "fresh.json").read_bytes()
     assert entry.read_bytes() == data  # rewritten whole
+
+
+class _Store:
+    """A RepairStore in memory."""
+
+    def __init__(self):
+        self.entries = {}
+
+    def load(self, identity):
+        return self.entries.get(identity)
+
+    def save(self, identity, state):
+        self.entries[identity] = state
+
+
+def test_a_pair_identity_covers_ring_sizes_and_the_representations_used():
+    from polymorph_cli.core.shape import from_parts
+    from polymorph_cli.core.shape_pipeline import prepare_shape
+
+    square = [[0, 0], [4, 0], [4, 4], [0, 4]]
+    beside = [[-1, 2], [-3, 4], [-5, 2], [-3, 0]]
+    one = from_parts([[square], [beside]])
+    # The same points, one ring's vertex moved into the other: the same bytes in a row.
+    other = from_parts([[[*square, beside[0]]], [beside[1:]]])
+    target = from_parts([[[[0, 0], [3, 0], [3, 3]]], [[[-2, 0], [-6, 0], [-6, 1], [-2, 1]]]])
+    store = _Store()
+    a = prepare_shape(one, target, repairs=store)
+    b = prepare_shape(other, target, repairs=store)
+    assert a.identity and a.identity != b.identity
+    assert prepare_shape(one, target, repairs=store).identity == a.identity  # and it is stable
+
+    def shifted(points, params):  # a representation that is not the computed one
+        rep = represent(points, params)
+        return type(rep)(rep.centroid, rep.vectors * 1.001, rep.along, rep.noise, rep.steps)
+
+    c = prepare_shape(one, target, repairs=store, represent_fn=shifted)
+    assert c.identity != a.identity
+
+
+def test_a_fold_repair_entry_under_another_pairs_name_is_not_used(tmp_path):
+    from polymorph_cli.cache import REPAIR_SUFFIX
+
+    runner = CliRunner()
+    out = []
+    for name in ("hand-to-turned-comb", "spiral-to-comb"):
+        res = runner.invoke(main, ["morph", str(SAMPLES / f"{name}.json"), "-q", "--cache-dir", str(tmp_path / name),
+                                   "-o", str(tmp_path / f"{name}.json")])
+        assert res.exit_code == 0, res.output
+        (entry,) = (tmp_path / name).glob(f"*{REPAIR_SUFFIX}")
+        out.append(entry)
+    out[1].write_bytes(out[0].read_bytes())  # hand's findings under spiral's name
+    case = str(SAMPLES / "spiral-to-comb.json")
+    res = runner.invoke(main, ["morph", case, "-v", "--cache-dir", str(tmp_path / "spiral-to-comb"),
+                               "-o", str(tmp_path / "again.json")])
+    assert "does not match its key" in res.output and "probed, and kept in the cache" in res.output
+    assert (tmp_path / "again.json").read_bytes() == (tmp_path / "spiral-to-comb.json").read_bytes()

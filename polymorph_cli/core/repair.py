@@ -344,14 +344,20 @@ class FoldRepair:
         the arrays do not make one."""
         times, crossing, support, amounts, unresolved = (
             np.asarray(state[k]) for k in ("times", "crossing", "support", "amounts", "unresolved"))
-        ok = (unresolved.shape == () and unresolved.dtype.kind == "i" and times.dtype.kind == "f" and times.ndim == 1 and len(times) >= 2 and times[0] == 0.0 and times[-1] == 1.0
-              and bool(np.all(np.diff(times) > 0)) and crossing.ndim == 1 and support.ndim == 1
-              and crossing.dtype.kind == "i" and support.dtype.kind == "i"
-              and bool(np.all((crossing > 0) & (crossing < len(times) - 1))) and bool(np.all(np.diff(crossing) > 0))
-              and bool(np.all((support >= 0) & (support < total))) and bool(np.all(np.diff(support) > 0))
-              and amounts.shape == (len(crossing), len(support)) and amounts.dtype.kind == "f"
-              and bool(np.all(np.isfinite(amounts) & (amounts >= 0))))
-        if not ok:
+        def fits() -> bool:
+            if not (unresolved.shape == () and unresolved.dtype.kind == "i" and int(unresolved) >= 0):
+                return False
+            if times.dtype != np.float64 or times.ndim != 1 or len(times) < 2 or not times[0] == 0.0 == 1.0 - times[-1]:
+                return False
+            if not (crossing.ndim == support.ndim == 1 and crossing.dtype.kind == support.dtype.kind == "i"):
+                return False
+            return (bool(np.all(np.diff(times) > 0) and np.all((crossing > 0) & (crossing < len(times) - 1)))
+                    and bool(np.all(np.diff(crossing) > 0) and np.all((support >= 0) & (support < total)))
+                    and bool(np.all(np.diff(support) > 0)) and amounts.dtype == np.float64
+                    and amounts.shape == (len(crossing), len(support))
+                    and bool(np.all(np.isfinite(amounts) & (amounts >= 0))))
+
+        if not fits():
             raise ValueError("not a fold repair of this pair")
         self = cls.__new__(cls)
         self.layout = layout
@@ -403,8 +409,9 @@ class FoldRepair:
         return [n for n in self.needs if n is not None]  # type: ignore[misc]
 
     def amount(self, t: float, m: int) -> FloatArray:
-        """(N,) strengths at time t: smooth in t, zero at t = 0 and 1 and far from every
-        crossing probe, and at a probe at least its need."""
+        """(N,) strengths at time t: smooth in t, zero at t = 0 and 1 and beyond every
+        need's fade (which for a strong need reaches frames that do not fold), and at a
+        probe at least its need."""
         out = np.zeros(m)
         if self._lengths is None:
             return out

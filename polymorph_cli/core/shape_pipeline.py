@@ -22,6 +22,7 @@ depend on the pair only: see `PreparedShape.lifetimes` and `PreparedShape.closur
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import json
@@ -131,7 +132,7 @@ class PreparedShape:
     weights: FloatArray
     carries: tuple[_Carry | None, ...] = ()
     repairs: RepairStore | None = None
-    identity: str = ""  # digest of everything the frames depend on (with `repairs` only)
+    identity: str = ""  # digest of what the raw frames are made from (with `repairs` only)
 
     @property
     def pairs(self) -> list[Prepared]:
@@ -524,22 +525,43 @@ def prepare_shape(
     assert len(done) == len(built)
     layout = Layout(tuple(len(_end(r, True)) for r in done), _parents(matches, source, target))
     ends = (np.concatenate([_end(r, True) for r in done]), np.concatenate([_end(r, False) for r in done]))
-    identity = _identity(source, target, vertex_pairs, ring_pairs, params) if repairs is not None else ""
-    return PreparedShape(params=params, source=source, target=target, matches=tuple(matches),
-                         layout=layout, rings=tuple(done), ends=ends,
-                         weights=_weights(done, layout), carries=_carries(done, layout),
-                         repairs=repairs, identity=identity)
+    prepared = PreparedShape(params=params, source=source, target=target, matches=tuple(matches),
+                             layout=layout, rings=tuple(done), ends=ends,
+                             weights=_weights(done, layout), carries=_carries(done, layout), repairs=repairs)
+    if repairs is not None:
+        prepared = dataclasses.replace(prepared, identity=_identity(prepared))
+    return prepared
 
 
-def _identity(source: Shape, target: Shape, vertex_pairs: object, ring_pairs: Sequence[tuple[int, int]],
-              params: MorphParams) -> str:
-    """Digest of every input the frames depend on (the code's version is the store's part)."""
-    h = hashlib.sha256(json.dumps({"params": params.as_dict(), "pairs": repr(vertex_pairs),
-                                   "ring_pairs": repr(list(ring_pairs))}, sort_keys=True).encode())
-    for shape in (source, target):
-        h.update(repr((len(shape.rings), shape.part, shape.hole)).encode())
-        for ring in shape.rings:
-            h.update(np.ascontiguousarray(ring, dtype="<f8").tobytes())
+def _identity(prepared: PreparedShape) -> str:
+    """Digest of everything the raw frames are made from: the parameters, the layout, each
+    ring pair's interpolator (so representations however obtained, computed, cached or
+    read from .rep files, count by their values) and each unmatched ring and carry."""
+    h = hashlib.blake2b(digest_size=32)
+
+    def feed(value: object) -> None:
+        if isinstance(value, np.ndarray):
+            a = np.ascontiguousarray(value)
+            h.update(f"a{a.dtype.str}{a.shape}".encode())
+            h.update(a.tobytes())
+        elif isinstance(value, (tuple, list)):
+            h.update(f"s{len(value)}".encode())
+            for item in value:
+                feed(item)
+        elif isinstance(value, Prepared):
+            it = value.interpolator
+            feed([it.A, it.B, it.omega, it.centroid0, it.centroid1, value._output_order, *value.ends])
+        elif isinstance(value, (_Grown, _Carry)):
+            feed([getattr(value, f.name) for f in dataclasses.fields(value)])
+        elif isinstance(value, np.generic):
+            feed(value.item())
+        elif value is None or isinstance(value, (bool, int, float, complex, str)):
+            h.update(f"v{type(value).__name__}:{value!r}".encode())
+        else:  # pragma: no cover - a new kind of ring needs a line here
+            raise TypeError(f"cannot digest {type(value).__name__}")
+
+    feed([json.dumps(prepared.params.as_dict(), sort_keys=True), list(prepared.layout.sizes),
+          list(prepared.layout.parents), list(prepared.rings), list(prepared.carries)])
     return h.hexdigest()
 
 
