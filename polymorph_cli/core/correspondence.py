@@ -12,6 +12,7 @@ import numpy as np
 from ..errors import CorrespondenceError
 from ..types import FloatArray, IntArray
 from . import geometry
+from .evolution import sorted_unique
 
 #: A best rotation-aware fit at least this good means "the same shape, turned": the start
 #: pair follows the rotation. Below it the shapes differ and the start pair is chosen
@@ -148,10 +149,18 @@ def _closest(u: FloatArray, w: FloatArray) -> tuple[IntArray, IntArray, FloatArr
     a, b = len(u) - 1, len(w) - 1
     pa = np.concatenate([[0], np.arange(1, a), _nearest(u, w[1:-1])])
     pb = np.concatenate([[0], _nearest(w, u[1:-1]), np.arange(1, b)])
-    key = np.unique(pa * (b + 1) + pb)  # sorted lexicographically by (pa, pb)
+    key = sorted_unique(pa * (b + 1) + pb)  # sorted lexicographically by (pa, pb)
     pa, pb = key // (b + 1), key % (b + 1)
     zero = np.zeros(len(pa))
     return pa, pb, zero, zero
+
+
+def _without(a: int, anchors: IntArray) -> IntArray:
+    """1 .. a - 1 without the anchors (in 0 .. a), in order."""
+    free = np.ones(a + 1, dtype=bool)
+    free[anchors] = False
+    free[0] = free[a] = False
+    return np.flatnonzero(free)
 
 
 def _inserted(u: FloatArray, w: FloatArray) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
@@ -170,8 +179,8 @@ def _inserted(u: FloatArray, w: FloatArray) -> tuple[IntArray, IntArray, FloatAr
     mutual[mutual] = near_u[near_w[mutual] - 1] == i[mutual]
     anchor_p = np.concatenate([[0], i[mutual], [a]])
     anchor_q = np.concatenate([[0], near_w[mutual], [b]])
-    free_p = np.setdiff1d(np.arange(1, a), anchor_p)
-    free_q = np.setdiff1d(np.arange(1, b), anchor_q)
+    free_p = _without(a, anchor_p)
+    free_q = _without(b, anchor_q)
     # Every output point as (arc length on P, arc length on Q); the anchors map between them.
     sp = np.concatenate([u[anchor_p], u[free_p], np.interp(w[free_q], w[anchor_q], u[anchor_p])])
     sq = np.concatenate([w[anchor_q], np.interp(u[free_p], u[anchor_p], w[anchor_q]), w[free_q]])
@@ -337,7 +346,7 @@ def _refine_equal_counts(
     n = len(q)
     zp, zq = _as_complex(p), _as_complex(q)
     shifts = (j0 + np.arange(-window, window + 1)) % n
-    shifts = np.unique(shifts)
+    shifts = sorted_unique(shifts)
     if len(shifts) * n <= 4_000_000:
         idx = (shifts[:, None] + np.arange(n)[None, :]) % n
         corr = (zq[idx] * np.conj(zp)[None, :]).sum(axis=1)

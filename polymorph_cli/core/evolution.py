@@ -194,6 +194,20 @@ def explicit_displacement(p: FloatArray) -> tuple[FloatArray, float]:
     return move, EXPLICIT_STEP * float((short * reach).min())
 
 
+def sorted_unique(a: np.ndarray) -> np.ndarray:
+    """np.unique of a 1-d array without NaNs, minus its masked-array check, whose import
+    (numpy.ma) costs a small job ~15 ms."""
+    s = np.sort(a, axis=None)
+    return s[np.concatenate([[True], s[1:] != s[:-1]])]
+
+
+def _median(x: FloatArray) -> float:
+    """np.median of a 1-d array without NaNs, bit for bit (np.median imports numpy.ma)."""
+    s = np.sort(x)
+    k = len(s) // 2
+    return float(s[k]) if len(s) % 2 else float(np.mean(s[k - 1:k + 1]))
+
+
 class _LevelBuffer:
     """Keeps evenly spaced snapshots (every `stride` steps, stride doubling when full), so
     memory stays O(n * max_levels) however many steps the flow takes."""
@@ -226,7 +240,7 @@ class _LevelBuffer:
         if depth == 0:
             return final[None]
         want = np.round(np.arange(depth + 1) * (final_step / depth))
-        pick = np.unique(np.abs(steps[None, :] - want[:, None]).argmin(axis=1))
+        pick = sorted_unique(np.abs(steps[None, :] - want[:, None]).argmin(axis=1))
         return np.stack([states[k] for k in pick])
 
 
@@ -252,7 +266,7 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
     # spiral shrinks to a point first), are evolved with their long edges cut to the median
     # edge; if even that collapses, the cut is halved, up to REFINEMENTS times.
     lengths = geometry.edge_lengths(q)
-    median = float(np.median(lengths))
+    median = _median(lengths)
     # ... or a first step that alone would sweep COARSE_STEP times the (unit) area.
     coarse = 2 * np.pi * params.first_step * float(lengths.mean()) ** 2 > COARSE_STEP
     long_edges = float(lengths.mean()) > LONG_EDGES * median or coarse
@@ -334,7 +348,7 @@ def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> t
     step = 0
     edges = geometry.edge_vectors(active)
     while True:
-        kept = active if spacing is None else active[np.unique(owner)]
+        kept = active if spacing is None else active[sorted_unique(owner)]
         if len(kept) < 3:
             raise _Collapsed(
                 f"polygon evolution ({params.scheme}) collapsed to {len(kept)} vertices at step "
