@@ -128,15 +128,25 @@ def _solve_cyclic_spd(diag: FloatArray, off: FloatArray, rhs: FloatArray) -> Flo
     d[0] -= gamma
     d[-1] -= corner * corner / gamma
     e = off[:-1]
-    y = _solve_tridiagonal_spd(d, e, rhs)
     z = _corner_response(d, e, gamma, corner)
+    if z is None:  # needs a full solve: as one more column of the main one (same bits)
+        u = np.zeros((len(d), 1))
+        u[0, 0], u[-1, 0] = gamma, corner
+        y = _solve_tridiagonal_spd(d, e, np.concatenate([rhs, u], axis=1))
+        y, z = y[:, :-1], y[:, -1]
+    else:
+        y = _solve_tridiagonal_spd(d, e, rhs)
     scale = corner / gamma
     factor = (y[0] + y[-1] * scale) / (1.0 + z[0] + z[-1] * scale)
-    return y - z[:, None] * factor
+    # Column by column: numpy broadcasts (n, 1) against (n, k) in inner loops of length k.
+    for j in range(y.shape[1]):
+        y[:, j] -= z * factor[j]
+    return y
 
 
-def _corner_response(d: FloatArray, e: FloatArray, top: float, bottom: float) -> FloatArray:
-    """T^-1 (top e_0 + bottom e_{n-1}) for the tridiagonal SPD matrix T = (d, e).
+def _corner_response(d: FloatArray, e: FloatArray, top: float, bottom: float) -> FloatArray | None:
+    """T^-1 (top e_0 + bottom e_{n-1}) for the tridiagonal SPD matrix T = (d, e), or None
+    where it has to be solved in full.
 
     The answer decays geometrically away from both ends; solving it in full would run
     through thousands of subnormal numbers (several times slower), so each end is solved
@@ -159,8 +169,7 @@ def _corner_response(d: FloatArray, e: FloatArray, top: float, bottom: float) ->
             z[-rows:] += far
             return z
         rows *= 4
-    z[0], z[-1] = top, bottom
-    return _solve_tridiagonal_spd(d, e, z[:, None])[:, 0]
+    return None
 
 
 def implicit_step(p: FloatArray, tau: float | FloatArray, lengths: FloatArray | None = None) -> FloatArray:
@@ -171,7 +180,10 @@ def implicit_step(p: FloatArray, tau: float | FloatArray, lengths: FloatArray | 
     stiffness = tau / lengths
     mass = 0.5 * (np.roll(lengths, 1) + lengths)
     diag = mass + stiffness + np.roll(stiffness, 1)
-    return _solve_cyclic_spd(diag, -stiffness, p * mass[:, None])
+    rhs = np.empty(p.shape, order="F")  # LAPACK's layout, and contiguous columns (see above)
+    for j in range(p.shape[1]):
+        np.multiply(p[:, j], mass, out=rhs[:, j])
+    return _solve_cyclic_spd(diag, -stiffness, rhs)
 
 
 def explicit_displacement(p: FloatArray) -> tuple[FloatArray, float]:
@@ -208,9 +220,19 @@ def _median(x: FloatArray) -> float:
     return float(s[k]) if len(s) % 2 else float(np.mean(s[k - 1:k + 1]))
 
 
+def _rows(a: FloatArray, index: IntArray) -> FloatArray:
+    """a[index] for an (n, k) array, gathered column by column (fancy indexing copies
+    rows of k numbers one at a time, ten times slower)."""
+    out = np.empty((len(index), a.shape[1]), order="F")
+    for j in range(a.shape[1]):
+        np.take(a[:, j], index, out=out[:, j])
+    return out
+
+
 class _LevelBuffer:
     """Keeps evenly spaced snapshots (every `stride` steps, stride doubling when full), so
-    memory stays O(n * max_levels) however many steps the flow takes."""
+    memory stays O(n * max_levels) however many steps the flow takes. A snapshot is kept
+    as it is given (the flow makes a new array every step, never changing an old one)."""
 
     def __init__(self, capacity: int) -> None:
         self.capacity = max(2 * capacity, 2)
@@ -233,15 +255,20 @@ class _LevelBuffer:
             self.states = [x for _, x in kept]
 
     def levels(self, final_step: int, final: FloatArray, max_levels: int) -> FloatArray:
-        """At most max_levels + 1 snapshots, evenly spaced in step index, ending at final."""
+        """At most max_levels + 1 snapshots, evenly spaced in step index, ending at final
+        (a new (levels, n, 2) array)."""
         steps = np.array(self.steps + [final_step])
         states = self.states + [final]
         depth = min(final_step, max_levels)
         if depth == 0:
-            return final[None]
+            return final[None].copy()
         want = np.round(np.arange(depth + 1) * (final_step / depth))
         pick = sorted_unique(np.abs(steps[None, :] - want[:, None]).argmin(axis=1))
-        return np.stack([states[k] for k in pick])
+        out = np.empty((len(pick), *final.shape))
+        for i, k in enumerate(pick.tolist()):
+            for j in range(final.shape[1]):
+                out[i, :, j] = states[k][:, j]
+        return out
 
 
 def evolve(p: FloatArray, params: MorphParams) -> Evolution:
@@ -259,7 +286,9 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
     scale = np.sqrt(abs(geometry.signed_area((p - centre) * unit))) / unit
     if not scale > 0:  # make_ring refuses such rings; evolve may be called directly
         raise ConvergenceError("polygon evolution: the polygon has no area")
-    q = (p - centre) / scale
+    q = np.empty_like(p)
+    for j in range(2):  # by column, as everywhere here: (n, 2) broadcasts run 2-long loops
+        q[:, j] = (p[:, j] - centre[j]) / scale
     # A few long edges (a needle spike on a small body) make the mean edge, and with it the
     # first step and the merge distance, far too large for the rest: the body vanishes in
     # one step and the polygon collapses. Such rings, and any ring that collapses (a coarse
@@ -285,7 +314,9 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
         raise ConvergenceError(
             f"{collapsed}, even with its edges cut to 1/{2 ** (len(finer) - 1)} of the median edge"
         )
-    levels = levels * scale + centre
+    levels *= scale
+    for j in range(2):
+        levels[..., j] += centre[j]
     levels[0] = p  # exactly, so the paths telescope back to the input
     return Evolution(levels=levels, steps=steps)
 
@@ -330,6 +361,11 @@ def _subdivide(q: FloatArray, spacing: float) -> tuple[FloatArray, IntArray]:
     return np.repeat(q, pieces, axis=0) + frac * np.repeat(e, pieces, axis=0), owner
 
 
+def _turns_too_little(p: FloatArray, i: int) -> bool:
+    """Whether vertex i fails geometry.is_strictly_convex's turning test (margin 1e-9)."""
+    return bool(geometry.turning_cross(p[[i - 1, i, (i + 1) % len(p)]])[1] <= 1e-9)
+
+
 def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> tuple[FloatArray, int]:
     """The evolution loop shared by both schemes: step, merge collapsing vertices, stop at
     convexity, keep evenly spaced snapshots.
@@ -345,6 +381,8 @@ def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> t
     mean_edge = float(geometry.edge_lengths(active).mean())
     tau = params.first_step * mean_edge**2
     buffer = _LevelBuffer(params.max_levels)
+    unmerged = spacing is None  # owner is the identity
+    concave_at: int | None = None
     step = 0
     edges = geometry.edge_vectors(active)
     while True:
@@ -354,14 +392,18 @@ def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> t
                 f"polygon evolution ({params.scheme}) collapsed to {len(kept)} vertices at step "
                 f"{step} before becoming convex"
             )
-        if geometry.is_strictly_convex(kept, edges=edges if spacing is None else None):
-            break
+        # A vertex that turned too little last time usually still does: testing it alone
+        # settles most steps (the same arithmetic as the full test, so the same answer).
+        if concave_at is None or concave_at >= len(kept) or not _turns_too_little(kept, concave_at):
+            if geometry.is_strictly_convex(kept, edges=edges if spacing is None else None):
+                break
+            concave_at = int(np.argmin(geometry.turning_cross(kept)))
         if step >= params.max_steps:
             raise ConvergenceError(
                 f"polygon evolution ({params.scheme}) did not become convex within {params.max_steps} steps"
             )
         if buffer.wants(step):
-            buffer.offer(step, active[owner])
+            buffer.offer(step, active if unmerged else _rows(active, owner))
         with np.errstate(all="ignore"):  # a breakdown is caught just below, not warned about
             if params.scheme == "implicit":
                 active = implicit_step(active, tau, edges[1])
@@ -380,6 +422,7 @@ def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> t
         below = params.merge_below * float(edges[1].mean())
         merged, owner = _merge_short_edges(active, owner, edges[1], below)
         if merged is not active:
+            unmerged = False
             active = merged
             edges = geometry.edge_vectors(active)
-    return buffer.levels(step, active[owner], params.max_levels), step
+    return buffer.levels(step, active if unmerged else _rows(active, owner), params.max_levels), step
