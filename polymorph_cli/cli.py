@@ -277,7 +277,6 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
     from . import cache
     from .core.shape_pipeline import prepare_shape
     from .io import inputs as inputs_io
-    from .io import render
 
     try:
         loaded = inputs_io.load(inputs, source_id, target_id, tolerance)
@@ -332,7 +331,10 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             click.echo(f"cache: {store.hits} hits, {store.misses} misses in {where}", err=True)
         if verbose and not one_ring:
             _report_matching(prepared)
-        style = render.Style(fill=fill, stroke=stroke, background=background, y_down=loaded.y_down)
+        if fmt not in ("json", "svg"):  # the renderers only where they are used
+            from .io import render
+
+            style = render.Style(fill=fill, stroke=stroke, background=background, y_down=loaded.y_down)
         stem = inputs[0].stem
         if frames is not None and fmt in ANIMATED and pingpong:
             frames = np.concatenate([frames, frames[-2:0:-1]])

@@ -53,7 +53,11 @@ import atexit, os, runpy, signal, sys, tempfile
 name, at = sys.argv[1], int(sys.argv[2])
 del sys.argv[1:3]
 atexit.register(lambda: print(f"planted calls: {calls}", file=sys.stderr))
-owner = os if name == "replace" else tempfile
+if name == "mkstemp":  # the atomic writer's own mkstemp (it does not import tempfile)
+    import polymorph_cli.io.atomic as owner
+    name = "_mkstemp"
+else:
+    owner = os if name == "replace" else tempfile
 real = getattr(owner, name)
 calls = 0
 def planted(*args, **kwargs):

@@ -12,9 +12,7 @@ one line naming the path.
 from __future__ import annotations
 
 import os
-import shutil
 import stat
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -67,12 +65,26 @@ def _write_through(path: Path, data: bytes) -> None:
         os.close(fd)
 
 
+def _mkstemp(directory: Path, prefix: str, suffix: str) -> tuple[int, str]:
+    """tempfile.mkstemp's file (new, private, opened for writing), without importing
+    tempfile (with shutil, bz2, lzma and random: milliseconds of every small job)."""
+    flags = (os.O_RDWR | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
+             | getattr(os, "O_BINARY", 0) | getattr(os, "O_CLOEXEC", 0))
+    for _ in range(100):
+        name = os.path.join(directory, f"{prefix}{os.urandom(6).hex()}{suffix}")
+        try:
+            return os.open(name, flags, 0o600), name
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no unused temporary name in {directory}")
+
+
 def _stage(path: Path, data: bytes | Iterable[bytes]) -> str:
     """A temporary file beside `path` holding `data` (bytes, or pieces written as they
     come), with a normal file's mode."""
     directory = path.parent if str(path.parent) else Path(".")
     try:
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
+        fd, tmp = _mkstemp(directory, f".{path.name}.", ".tmp")
     except OSError as exc:
         raise _cannot(path, exc, "cannot write here") from None
     try:
@@ -153,6 +165,9 @@ def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]
         (directory.parent if fresh else directory).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise _cannot(directory, exc, "cannot create output directory") from None
+    import shutil
+    import tempfile
+
     try:
         staging = Path(tempfile.mkdtemp(dir=directory.parent, prefix=f".{directory.name}.", suffix=".tmp")
                        if fresh else tempfile.mkdtemp(dir=directory, prefix=".polymorph-"))
