@@ -85,10 +85,14 @@ def _inward_component(rings: np.ndarray, step: np.ndarray) -> FloatArray:
     bisector). Same normal as geometry.inward_normals, in complex form for a stack of levels."""
     e_out = np.roll(rings, -1, axis=1) - rings
     t_out = e_out / np.maximum(np.abs(e_out), 1e-300)
-    tangent = np.roll(t_out, 1, axis=1) + t_out
-    flat = np.abs(tangent) < 1e-12  # a spike turning back: the incoming edge's normal
-    tangent[flat] = np.roll(t_out, 1, axis=1)[flat]
-    return (1j * tangent * np.conj(step)).real / np.maximum(np.abs(tangent), 1e-300)
+    t_in = np.roll(t_out, 1, axis=1)
+    tangent = t_in + t_out
+    size = np.abs(tangent)
+    flat = size < 1e-12  # a spike turning back: the incoming edge's normal
+    if flat.any():
+        tangent[flat] = t_in[flat]
+        size[flat] = np.abs(tangent[flat])
+    return (1j * tangent * np.conj(step)).real / np.maximum(size, 1e-300)
 
 
 def noise_floor(points: FloatArray) -> float:
