@@ -54,14 +54,22 @@ def entry_key(points: FloatArray, params: MorphParams) -> str:
 def _digest(arrays: dict[str, np.ndarray]) -> str:
     h = hashlib.sha256()
     for name in _FIELDS:
-        a = np.ascontiguousarray(arrays[name])
-        h.update(name.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes())
+        _feed(h, name, arrays[name])
     return h.hexdigest()
 
 
 def _digest_one(name: str, a: np.ndarray) -> str:
+    h = hashlib.sha256()
+    _feed(h, name, a)
+    return h.hexdigest()
+
+
+def _feed(h: "hashlib._Hash", name: str, a: np.ndarray) -> None:
+    """Hash the name, dtype, shape and bytes of `a`, its buffer read in place (a large
+    entry's copies cost as much as the hash)."""
     a = np.ascontiguousarray(a)
-    return hashlib.sha256(name.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes()).hexdigest()
+    h.update(name.encode() + str(a.dtype).encode() + str(a.shape).encode())
+    h.update(memoryview(a.reshape(-1)).cast("B"))
 
 
 def encode(rep: Representation, points: FloatArray, key: str, extra: dict | None = None) -> bytes:
