@@ -1,6 +1,8 @@
-"""A rerun on a large pair with a warm representation cache against a cold one.
+"""A rerun on a large pair with a warm representation cache against a cold one, for the
+default method and for gg-plain (no fold repair, whose probes no cache holds), and the
+representation of one ring (stage 2, what the cache saves).
 
-    python bench/cache.py [--n 20000]
+    python bench/cache.py [--n 20000] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -27,23 +29,36 @@ def main() -> None:
         case.write_text(json.dumps({"source": flower(args.n).tolist(), "target": blob(args.n).tolist(),
                                     "correspondence": [[0, 0]]}))
         cache = Path(tmp) / "cache"
-        cmd = [sys.executable, "-m", "polymorph_cli", "morph", str(case), "-q", "--cache-dir", str(cache),
-               "-o", str(Path(tmp) / "out.json")]
-        cold, warm = [], []
-        for _ in range(args.repeat):
-            subprocess.run([sys.executable, "-m", "polymorph_cli", "cache", "clear", "--cache-dir", str(cache)],
-                           check=True, capture_output=True)
-            t0 = time.perf_counter()
-            subprocess.run(cmd, check=True)
-            cold.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            subprocess.run(cmd, check=True)
-            warm.append(time.perf_counter() - t0)
+        for method in ("gg", "gg-plain"):
+            cmd = [sys.executable, "-m", "polymorph_cli", "morph", str(case), "-q", "--cache-dir", str(cache),
+                   "--method", method, "-o", str(Path(tmp) / "out.json")]
+            cold, warm = [], []
+            for _ in range(args.repeat):
+                subprocess.run([sys.executable, "-m", "polymorph_cli", "cache", "clear", "--cache-dir", str(cache)],
+                               check=True, capture_output=True)
+                t0 = time.perf_counter()
+                subprocess.run(cmd, check=True)
+                cold.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                subprocess.run(cmd, check=True)
+                warm.append(time.perf_counter() - t0)
+            print(f"n = {args.n}: whole command --method {method}, cold cache {min(cold) * 1e3:.0f} ms, "
+                  f"warm cache {min(warm) * 1e3:.0f} ms, ratio {min(cold) / min(warm):.2f}")
         # In process: stages 1-3 alone.
         from polymorph_cli import MorphParams, prepare
         from polymorph_cli.cache import RepresentationCache, clear
+        from polymorph_cli.core.pipeline import represent
+        from polymorph_cli.core.ring import make_ring
 
         p, q = flower(args.n), blob(args.n)
+        for name, ring in (("flower", p), ("blob", q)):
+            points = make_ring(ring).points
+            took = []
+            for _ in range(max(args.repeat, 5)):
+                t0 = time.perf_counter()
+                represent(points, MorphParams())
+                took.append(time.perf_counter() - t0)
+            print(f"n = {args.n}: representation of the {name} ring (stage 2) {min(took) * 1e3:.0f} ms")
         cold_p, warm_p = [], []
         for _ in range(args.repeat):
             clear(cache)
@@ -55,8 +70,6 @@ def main() -> None:
             warm_p.append(time.perf_counter() - t0)
         print(f"n = {args.n}: prepare, cold cache {min(cold_p) * 1e3:.0f} ms, "
               f"warm cache {min(warm_p) * 1e3:.0f} ms, ratio {min(cold_p) / min(warm_p):.2f}")
-        print(f"n = {args.n}: whole command, cold cache {min(cold) * 1e3:.0f} ms, "
-              f"warm cache {min(warm) * 1e3:.0f} ms, ratio {min(cold) / min(warm):.2f}")
 
 
 if __name__ == "__main__":
