@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import asdict, dataclass
 from typing import Literal
@@ -123,12 +122,16 @@ class MorphParams:
 
     def cache_key(self) -> str:
         """Hash of every field and the algorithm version."""
+        import hashlib  # here: loading OpenSSL costs ~5 ms, and --help needs no hash
+
         blob = json.dumps({"v": ALGORITHM_VERSION, **self.as_dict()}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def representation_key(self) -> str:
         """Hash of the fields that change a polygon's representation (stage 2) and the
         algorithm version: what a cached representation is keyed on."""
+        import hashlib
+
         fields = ("scheme", "max_levels", "first_step", "step_growth", "max_steps")
         blob = json.dumps({"v": ALGORITHM_VERSION, "merge": self.merge_below,
                            **{k: getattr(self, k) for k in fields}}, sort_keys=True)
