@@ -15,7 +15,7 @@ import numpy as np
 
 from ..types import FloatArray, IntArray
 from . import geometry
-from .evolution import Evolution
+from .evolution import Evolution, sorted_unique
 
 #: Noise floor of a representation, as a fraction of its input's mean edge length: an
 #: in/out component or a vector shorter than this is not trusted to have a direction.
@@ -85,10 +85,14 @@ def _inward_component(rings: np.ndarray, step: np.ndarray) -> FloatArray:
     bisector). Same normal as geometry.inward_normals, in complex form for a stack of levels."""
     e_out = np.roll(rings, -1, axis=1) - rings
     t_out = e_out / np.maximum(np.abs(e_out), 1e-300)
-    tangent = np.roll(t_out, 1, axis=1) + t_out
-    flat = np.abs(tangent) < 1e-12  # a spike turning back: the incoming edge's normal
-    tangent[flat] = np.roll(t_out, 1, axis=1)[flat]
-    return (1j * tangent * np.conj(step)).real / np.maximum(np.abs(tangent), 1e-300)
+    t_in = np.roll(t_out, 1, axis=1)
+    tangent = t_in + t_out
+    size = np.abs(tangent)
+    flat = size < 1e-12  # a spike turning back: the incoming edge's normal
+    if flat.any():
+        tangent[flat] = t_in[flat]
+        size[flat] = np.abs(tangent[flat])
+    return (1j * tangent * np.conj(step)).real / np.maximum(size, 1e-300)
 
 
 def noise_floor(points: FloatArray) -> float:
@@ -103,18 +107,21 @@ def build(evolution: Evolution) -> Representation:
     d = evolution.depth
     convex = levels[-1]
     centroid = geometry.area_centroid(convex)
-    z = _to_complex(levels)  # (d+1, n)
     c = complex(centroid[0], centroid[1])
-    n = levels.shape[1]
-    vectors = np.empty((n, d + 1), dtype=np.complex128)
-    along = np.empty((n, d + 1))
-    vectors[:, 0] = z[d] - c
-    along[:, 0] = np.abs(vectors[:, 0])
-    if d:
-        # Column j holds level d-j minus level d-j+1: the fine levels reversed.
-        vectors[:, 1:] = (z[:-1] - z[1:])[::-1].T
-        along[:, 1:] = _inward_component(z[:-1], z[1:] - z[:-1])[::-1].T
-    return Representation(c, vectors, along, noise_floor(levels[0]), evolution.steps)
+    # Built level by level, (d+1, n), then transposed: the temporaries of one level stay in
+    # cache, which halves the time on a large ring.
+    vectors = np.empty((d + 1, levels.shape[1]), dtype=np.complex128)
+    along = np.empty(vectors.shape)
+    coarser = _to_complex(convex)
+    vectors[0] = coarser - c
+    along[0] = np.abs(vectors[0])
+    for j in range(1, d + 1):  # level d-j minus level d-j+1
+        finer = _to_complex(levels[d - j])
+        vectors[j] = finer - coarser
+        along[j] = _inward_component(finer[None], (coarser - finer)[None])[0]
+        coarser = finer
+    return Representation(c, np.ascontiguousarray(vectors.T), np.ascontiguousarray(along.T),
+                          noise_floor(levels[0]), evolution.steps)
 
 
 def correlated_depth(d1: int, d2: int) -> int:
@@ -133,7 +140,7 @@ def correlate(a: Representation, b: Representation) -> tuple[Representation, Rep
     if d1 == 0 or d2 == 0:
         return _pad(a, max(d1, d2)), _pad(b, max(d1, d2))
     # Boundaries in units of 1 / (d1 * d2): multiples of d2 (from a) and of d1 (from b).
-    cuts = np.union1d(np.arange(d1 + 1) * d2, np.arange(d2 + 1) * d1)
+    cuts = sorted_unique(np.concatenate([np.arange(d1 + 1) * d2, np.arange(d2 + 1) * d1]))
     lo, hi = cuts[:-1], cuts[1:]
     return _resample(a, lo, hi, d2), _resample(b, lo, hi, d1)
 
