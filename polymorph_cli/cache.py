@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
 import io
 import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +24,9 @@ from .core.pipeline import represent
 from .core.representation import Representation
 from .io import atomic
 from .types import ALGORITHM_VERSION, FloatArray, MorphParams
+
+if TYPE_CHECKING:
+    import hashlib
 
 SUFFIX = ".rep.npz"
 REPAIR_SUFFIX = ".fold.npz"
@@ -47,6 +50,8 @@ def default_dir() -> Path:
 
 
 def entry_key(points: FloatArray, params: MorphParams) -> str:
+    import hashlib  # here: loading OpenSSL costs a --no-cache run 5 ms of start-up
+
     h = hashlib.sha256()
     h.update(f"polymorph-representation/{ALGORITHM_VERSION}/{FORMAT}/{params.representation_key()}/".encode())
     h.update(np.ascontiguousarray(points, dtype="<f8").tobytes())
@@ -54,6 +59,8 @@ def entry_key(points: FloatArray, params: MorphParams) -> str:
 
 
 def _digest(arrays: dict[str, np.ndarray]) -> str:
+    import hashlib
+
     h = hashlib.sha256()
     for name in _FIELDS:
         _feed(h, name, arrays[name])
@@ -61,6 +68,8 @@ def _digest(arrays: dict[str, np.ndarray]) -> str:
 
 
 def _digest_one(name: str, a: np.ndarray) -> str:
+    import hashlib
+
     h = hashlib.sha256()
     _feed(h, name, a)
     return h.hexdigest()
@@ -143,6 +152,9 @@ class RepresentationCache:
         return self.directory / f"{key}{SUFFIX}"
 
     def represent(self, points: FloatArray, params: MorphParams) -> Representation:
+        if self.directory is None and not self.preloaded:
+            self.misses += 1
+            return represent(points, params)
         key = entry_key(points, params)
         if key in self.preloaded:
             self.hits += 1
@@ -186,6 +198,8 @@ def _code_digest() -> str | None:
     entry depends on all of stages 1-5 and the repair, so any change of that code (not only
     a bumped version) makes its entries misses. None where the source cannot be read (an
     installation without .py files): no such entries then."""
+    import hashlib
+
     import shapely
 
     h = hashlib.sha256(f"{np.__version__}/{shapely.__version__}/{shapely.geos_version_string}/".encode())
@@ -213,6 +227,8 @@ class RepairCache:
         code = _code_digest()
         if code is None:
             return None
+        import hashlib
+
         key = hashlib.sha256(f"polymorph-repair/{code}/{identity}".encode()).hexdigest()[:32]
         return self.directory / f"{key}{REPAIR_SUFFIX}"
 

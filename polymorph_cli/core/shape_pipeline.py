@@ -24,8 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
-import json
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -537,6 +535,9 @@ def _identity(prepared: PreparedShape) -> str:
     """Digest of everything the raw frames are made from: the parameters, the layout, each
     ring pair's interpolator (so representations however obtained, computed, cached or
     read from .rep files, count by their values) and each unmatched ring and carry."""
+    import hashlib
+    import json
+
     h = hashlib.blake2b(digest_size=32)
 
     def feed(value: object) -> None:
