@@ -331,7 +331,9 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             where = store.directory or "memory (--no-cache)"
             click.echo(f"cache: {store.hits} hits, {store.misses} misses in {where}", err=True)
             if repairs is not None and params.corrections[1]:
-                kept = "from the cache" if prepared.repair.restored else "probed, and kept in the cache"
+                fix = prepared.repair
+                kept = ("from the cache" if fix.restored else "probed, and kept in the cache"
+                        if fix.crossing_probes else "no fold at the probes, nothing to keep")
                 click.echo(f"fold repair: {kept}", err=True)
         if verbose and not one_ring:
             _report_matching(prepared)

@@ -56,11 +56,11 @@ def test_cli_uses_the_cache_and_reports_it(tmp_path):
     first = runner.invoke(main, args)
     second = runner.invoke(main, args)
     assert "0 hits, 2 misses" in first.output and "2 hits, 0 misses" in second.output
-    assert info(tmp_path)[0] == 3  # two representations and the pair's fold repair
+    assert info(tmp_path)[0] == 2  # two representations; S-to-2 does not fold at the probes, so no fold entry
     res = runner.invoke(main, ["cache", "info", "--cache-dir", str(tmp_path)])
-    assert "3 entries" in res.output
+    assert "2 entries" in res.output
     res = runner.invoke(main, ["cache", "clear", "--cache-dir", str(tmp_path)])
-    assert "removed 3 entries" in res.output and info(tmp_path)[0] == 0
+    assert "removed 2 entries" in res.output and info(tmp_path)[0] == 0
     runner.invoke(main, [*args, "--no-cache"])
     assert info(tmp_path)[0] == 0
 
@@ -68,7 +68,7 @@ def test_cli_uses_the_cache_and_reports_it(tmp_path):
 def test_cache_dir_from_environment(tmp_path, monkeypatch):
     monkeypatch.setenv("POLYMORPH_CACHE_DIR", str(tmp_path / "env-cache"))
     CliRunner().invoke(main, ["morph", CASE, "-o", str(tmp_path / "a.json")])
-    assert info(tmp_path / "env-cache")[0] == 3
+    assert info(tmp_path / "env-cache")[0] == 2
 
 
 def test_prepare_writes_a_rep_that_morph_takes_in_place_of_the_shape(tmp_path):

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -282,6 +283,14 @@ def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, 
     return repaired, amount, False
 
 
+class Store(Protocol):
+    """Where one pair's findings (`FoldRepair.state`) are kept between runs."""
+
+    def load(self) -> dict[str, np.ndarray] | None: ...
+
+    def save(self, state: dict[str, np.ndarray]) -> None: ...
+
+
 def _differ(a: Need | None, b: Need | None) -> bool:
     if a is None or b is None:
         return (a is None) != (b is None)
@@ -295,15 +304,29 @@ class FoldRepair:
     layout : the rings of a frame (one ring by default).
     """
 
-    def __init__(self, raw: Callable[[FloatArray], Iterable[FloatArray]], layout: Layout | None = None) -> None:
+    def __init__(self, raw: Callable[[FloatArray], Iterable[FloatArray]], layout: Layout | None = None,
+                 store: Store | None = None) -> None:
         self.layout = layout
         self.unresolved = 0  # probes no rung could untangle
         self.fallbacks = 0  # frames that needed a repair of their own
         self.restored = False  # made by `restore`, not by probing
         grid = np.arange(1, PROBES) / PROBES
+        frames = list(raw(grid))
+        crossing = [not geometry.is_simple(f, self._layout(f)) for f in frames]
+        # Only a pair that folds somewhere has findings worth keeping (a fold between grid
+        # probes is never looked for), so only then is the store asked.
+        if store is not None and any(crossing):
+            state = store.load()
+            if state is not None:
+                try:
+                    self.__dict__.update(FoldRepair.restore(state, len(frames[0]), layout).__dict__)
+                    return
+                except (KeyError, ValueError):
+                    pass  # a stored state that does not fit: probe, and replace it
         found: dict[float, Need | None] = {0.0: None, 1.0: None}
-        found.update(zip(grid.tolist(), (self._need(t, f) for t, f in zip(grid, raw(grid), strict=True)),
-                         strict=True))
+        for t, frame, folds in zip(grid.tolist(), frames, crossing, strict=True):
+            found[t] = self._need(t, frame) if folds else None
+        del frames
         # Where a fold begins or ends between two probes, or its need changes more than
         # JUMP-fold, bisect towards the change.
         times = sorted(found)
@@ -327,6 +350,8 @@ class FoldRepair:
                 self._settle(found)
             if depth + 1 < VERIFY:
                 todo += [(lo, mid, depth + 1), (mid, hi, depth + 1)]
+        if store is not None and self.crossing_probes:
+            store.save(self.state())
 
     def state(self) -> dict[str, np.ndarray]:
         """What the probes found, as plain arrays (for a cache): `restore` makes the same

@@ -130,7 +130,6 @@ class PreparedShape:
     weights: FloatArray
     carries: tuple[_Carry | None, ...] = ()
     repairs: RepairStore | None = None
-    identity: str = ""  # digest of what the raw frames are made from (with `repairs` only)
 
     @property
     def pairs(self) -> list[Prepared]:
@@ -179,18 +178,14 @@ class PreparedShape:
 
     @functools.cached_property
     def repair(self) -> FoldRepair:
-        """The fold repair; its probes (most of a folding pair's cost) are kept in `repairs`."""
-        if self.repairs is not None:
-            state = self.repairs.load(self.identity)
-            if state is not None:
-                try:
-                    return FoldRepair.restore(state, self.layout.total, self.layout)
-                except (KeyError, ValueError):
-                    pass  # a stored state that does not fit: probe again, and replace it
-        fix = FoldRepair(self.raw_frames, self.layout)
-        if self.repairs is not None:
-            self.repairs.save(self.identity, fix.state())
-        return fix
+        """The fold repair; a folding pair's findings (most of its cost) are kept in
+        `repairs`, by `identity`."""
+        return FoldRepair(self.raw_frames, self.layout, None if self.repairs is None else _Kept(self))
+
+    @functools.cached_property
+    def identity(self) -> str:
+        """Digest of what the raw frames are made from (see `_identity`)."""
+        return _identity(self)
 
     def frame(self, t: float) -> FloatArray:
         return next(self.iter_frames([t]))
@@ -523,12 +518,24 @@ def prepare_shape(
     assert len(done) == len(built)
     layout = Layout(tuple(len(_end(r, True)) for r in done), _parents(matches, source, target))
     ends = (np.concatenate([_end(r, True) for r in done]), np.concatenate([_end(r, False) for r in done]))
-    prepared = PreparedShape(params=params, source=source, target=target, matches=tuple(matches),
-                             layout=layout, rings=tuple(done), ends=ends,
-                             weights=_weights(done, layout), carries=_carries(done, layout), repairs=repairs)
-    if repairs is not None:
-        prepared = dataclasses.replace(prepared, identity=_identity(prepared))
-    return prepared
+    return PreparedShape(params=params, source=source, target=target, matches=tuple(matches),
+                         layout=layout, rings=tuple(done), ends=ends,
+                         weights=_weights(done, layout), carries=_carries(done, layout), repairs=repairs)
+
+
+@dataclass(frozen=True)
+class _Kept:
+    """A pair's place in a RepairStore (FoldRepair's Store)."""
+
+    prepared: PreparedShape
+
+    def load(self) -> dict[str, np.ndarray] | None:
+        assert self.prepared.repairs is not None
+        return self.prepared.repairs.load(self.prepared.identity)
+
+    def save(self, state: dict[str, np.ndarray]) -> None:
+        assert self.prepared.repairs is not None
+        self.prepared.repairs.save(self.prepared.identity, state)
 
 
 def _identity(prepared: PreparedShape) -> str:
