@@ -29,6 +29,9 @@ if TYPE_CHECKING:
     import hashlib
 
 SUFFIX = ".rep.npz"
+#: Rings with fewer vertices are computed, not stored: that takes less time than reading
+#: an entry and the imports reading one needs.
+CACHED_FROM = 300
 REPAIR_SUFFIX = ".fold.npz"
 #: Bumped when the entry layout changes, so old entries are misses, not corrupt entries.
 FORMAT = 2
@@ -142,6 +145,7 @@ class RepresentationCache:
         self.warn = warn
         self.hits = 0
         self.misses = 0
+        self.small = 0  # rings computed without the store (fewer than CACHED_FROM vertices)
         self.preloaded: dict[str, Representation] = {}
 
     def preload(self, rep: Representation, points: FloatArray, key: str) -> None:
@@ -154,6 +158,9 @@ class RepresentationCache:
     def represent(self, points: FloatArray, params: MorphParams) -> Representation:
         if self.directory is None and not self.preloaded:
             self.misses += 1
+            return represent(points, params)
+        if len(points) < CACHED_FROM and not self.preloaded:
+            self.small += 1
             return represent(points, params)
         key = entry_key(points, params)
         if key in self.preloaded:

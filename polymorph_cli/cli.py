@@ -329,7 +329,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
                     click.echo(f"ring pair {k}:", err=True)
                 _report(ring, prepared_at - started, done - prepared_at, prepared if k == 0 else None)
             where = store.directory or "memory (--no-cache)"
-            click.echo(f"cache: {store.hits} hits, {store.misses} misses in {where}", err=True)
+            small = f", {store.small} small rings computed (not stored)" if store.small else ""
+            click.echo(f"cache: {store.hits} hits, {store.misses} misses{small} in {where}", err=True)
             if repairs is not None and params.corrections[1]:
                 fix = prepared.repair
                 kept = ("from the cache" if fix.restored else "probed, and kept in the cache"

@@ -9,11 +9,11 @@ from polymorph_cli.cli import main
 from polymorph_cli.core.pipeline import represent
 from tests.conftest import SAMPLES, star_polygon
 
-CASE = str(SAMPLES / "S-to-2.json")
+CASE = str(SAMPLES / "outline3000-turned.json")  # rings large enough to be stored
 
 
 def test_second_run_hits_and_gives_the_same_representation(tmp_path, rng):
-    p = star_polygon(rng, 200)
+    p = star_polygon(rng, 400)
     store = RepresentationCache(tmp_path)
     first = store.represent(p, MorphParams())
     again = RepresentationCache(tmp_path).represent(p, MorphParams())
@@ -36,7 +36,7 @@ def test_key_covers_vertices_and_parameters(rng):
 
 
 def test_corrupt_or_truncated_entries_are_reported_and_recomputed(tmp_path, rng):
-    p = star_polygon(rng, 100)
+    p = star_polygon(rng, 400)
     RepresentationCache(tmp_path).represent(p, MorphParams())
     (entry,) = tmp_path.glob("*.rep.npz")
     data = entry.read_bytes()
@@ -56,12 +56,22 @@ def test_cli_uses_the_cache_and_reports_it(tmp_path):
     first = runner.invoke(main, args)
     second = runner.invoke(main, args)
     assert "0 hits, 2 misses" in first.output and "2 hits, 0 misses" in second.output
-    assert info(tmp_path)[0] == 2  # two representations; S-to-2 does not fold at the probes, so no fold entry
+    assert info(tmp_path)[0] == 2  # two representations; the pair does not fold, so no fold entry
     res = runner.invoke(main, ["cache", "info", "--cache-dir", str(tmp_path)])
     assert "2 entries" in res.output
     res = runner.invoke(main, ["cache", "clear", "--cache-dir", str(tmp_path)])
     assert "removed 2 entries" in res.output and info(tmp_path)[0] == 0
     runner.invoke(main, [*args, "--no-cache"])
+    assert info(tmp_path)[0] == 0
+
+
+def test_small_rings_are_computed_not_stored(tmp_path):
+    from polymorph_cli.cache import CACHED_FROM
+
+    case = SAMPLES / "S-to-2.json"  # 148 and 79 vertices
+    assert max(len(r) for r in json.loads(case.read_text()).values() if isinstance(r, list)) < CACHED_FROM
+    res = CliRunner().invoke(main, ["morph", str(case), "-v", "--cache-dir", str(tmp_path), "-o", str(tmp_path / "a.json")])
+    assert res.exit_code == 0 and "0 hits, 0 misses, 2 small rings computed" in res.output
     assert info(tmp_path)[0] == 0
 
 

@@ -133,9 +133,10 @@ def reference(tmp_path_factory):
     with ThreadPoolExecutor(2) as pool:
         files = dict(pool.map(run, jobs))
     entries = {p.name: p.read_bytes() for p in (base / f"cache-json-{SHORT}").iterdir()}
-    # Two representations and the pair's fold repair.
-    assert len(entries) == 3 and all(name.endswith(ENTRY_SUFFIXES) for name in entries)
-    for fmt, frames in jobs:  # every run found the same three entries
+    # The source ring's representation (the 79-vertex target is computed, not stored) and
+    # the pair's fold repair.
+    assert len(entries) == 2 and all(name.endswith(ENTRY_SUFFIXES) for name in entries)
+    for fmt, frames in jobs:  # every run found the same two entries
         assert {p.name: p.read_bytes() for p in (base / f"cache-{fmt}-{frames}").iterdir()} == entries
     return files, entries
 
@@ -249,8 +250,8 @@ def test_a_run_killed_at_every_write_leaves_whole_files_or_none(tmp_path, refere
         return res
 
     calls = int(re.findall(r"planted calls: (\d+)", trial(0).stderr)[-1])
-    assert calls >= (4 if function != "mkdtemp" else 1)  # three cache entries and the output
-    # The representations' entries come first, as in every format: json-replace kills there.
+    assert calls >= (3 if function != "mkdtemp" else 1)  # two cache entries and the output
+    # The cache entries come first, as in every format: json-replace kills there.
     points = range(3 if function == "replace" and fmt != "json" else 1, calls + 1)
     if existing:  # the frames are moved one by one: the first move and the last
         points = (points[0], points[-1])
@@ -258,7 +259,7 @@ def test_a_run_killed_at_every_write_leaves_whole_files_or_none(tmp_path, refere
         list(pool.map(trial, points))
 
 
-BATCH = ("S-to-2", "star-to-cross", "L-to-T")
+BATCH = ("coast-to-2", "circle30-to-flower800", "star-to-cross")  # rings stored, and not
 
 
 def batch_jobs(root: Path, cache_dir: Path) -> list[list[str]]:
@@ -353,7 +354,7 @@ def test_a_damaged_cache_entry_is_never_read_as_valid(rng):
 def test_an_entry_zipfile_cannot_open_is_a_warning_and_recomputed(tmp_path, rng):
     """One flipped bit in a member's compression method: zipfile raises
     NotImplementedError, which used to end the run as an internal error."""
-    p = star_polygon(rng, 50)
+    p = star_polygon(rng, 400)
     store = cache.RepresentationCache(tmp_path)
     store.represent(p, MorphParams())
     (entry,) = tmp_path.glob(f"*{cache.SUFFIX}")
