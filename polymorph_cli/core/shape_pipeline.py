@@ -459,7 +459,7 @@ def prepare_shape(
     pairs : (k, 2) vertex numbers (through all rings, see core.shape); a pair binds the
         rings it touches, and its vertices are paired within them.
     ring_pairs : (source ring, target ring) pairs given by hand.
-    repairs : where the fold repair's findings are kept, by a digest of the inputs.
+    repairs : where a folding pair's fold-repair findings are kept (see `_identity`).
     """
     params = params or MorphParams()
     vertex_pairs = _vertex_pairs(source, target, pairs)
@@ -551,7 +551,7 @@ def _identity(prepared: PreparedShape) -> str:
         if isinstance(value, np.ndarray):
             a = np.ascontiguousarray(value)
             h.update(f"a{a.dtype.str}{a.shape}".encode())
-            h.update(a.tobytes())
+            h.update(a.reshape(-1).view(np.uint8))  # the buffer in place, not a copy
         elif isinstance(value, (tuple, list)):
             h.update(f"s{len(value)}".encode())
             for item in value:
