@@ -551,7 +551,7 @@ def _identity(prepared: PreparedShape) -> str:
         if isinstance(value, np.ndarray):
             a = np.ascontiguousarray(value)
             h.update(f"a{a.dtype.str}{a.shape}".encode())
-            h.update(memoryview(a.reshape(-1).view(np.uint8)))  # the buffer in place, not a copy
+            h.update(a.reshape(-1).view(np.uint8).data)  # the buffer in place, not a copy
         elif isinstance(value, (tuple, list)):
             h.update(f"s{len(value)}".encode())
             for item in value:
