@@ -76,7 +76,7 @@ class Evolution:
 PYTHON_SOLVE_UP_TO = 2000
 
 
-def _solve_tridiagonal_spd(d: FloatArray, e: FloatArray, rhs: FloatArray) -> FloatArray:
+def solve_tridiagonal_spd(d: FloatArray, e: FloatArray, rhs: FloatArray) -> FloatArray:
     """Solve the symmetric positive definite tridiagonal system with diagonal d (n,) and
     off-diagonal e (n - 1,) for rhs (n, k)."""
     # LAPACK for large systems, and for small ones once a large ring has imported it (the
@@ -132,10 +132,10 @@ def _solve_cyclic_spd(diag: FloatArray, off: FloatArray, rhs: FloatArray) -> Flo
     if z is None:  # needs a full solve: as one more column of the main one (same bits)
         u = np.zeros((len(d), 1))
         u[0, 0], u[-1, 0] = gamma, corner
-        y = _solve_tridiagonal_spd(d, e, np.concatenate([rhs, u], axis=1))
+        y = solve_tridiagonal_spd(d, e, np.concatenate([rhs, u], axis=1))
         y, z = y[:, :-1], y[:, -1]
     else:
-        y = _solve_tridiagonal_spd(d, e, rhs)
+        y = solve_tridiagonal_spd(d, e, rhs)
     scale = corner / gamma
     factor = (y[0] + y[-1] * scale) / (1.0 + z[0] + z[-1] * scale)
     # Column by column: numpy broadcasts (n, 1) against (n, k) in inner loops of length k.
@@ -159,10 +159,10 @@ def _corner_response(d: FloatArray, e: FloatArray, top: float, bottom: float) ->
     while 2 * rows < n:
         head = np.zeros((rows, 1))
         head[0, 0] = top
-        near = _solve_tridiagonal_spd(d[:rows], e[: rows - 1], head)[:, 0]
+        near = solve_tridiagonal_spd(d[:rows], e[: rows - 1], head)[:, 0]
         tail = np.zeros((rows, 1))
         tail[-1, 0] = bottom
-        far = _solve_tridiagonal_spd(d[-rows:], e[-(rows - 1):], tail)[:, 0]
+        far = solve_tridiagonal_spd(d[-rows:], e[-(rows - 1):], tail)[:, 0]
         mid = rows // 2
         if abs(near[mid]) <= 1e-18 * abs(near[0]) and abs(far[-mid - 1]) <= 1e-18 * abs(far[-1]):
             z[:rows] = near

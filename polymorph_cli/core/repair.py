@@ -40,7 +40,7 @@ import numpy as np
 
 from ..types import BoolArray, FloatArray, IntArray
 from . import geometry
-from .evolution import _solve_tridiagonal_spd, implicit_step
+from .evolution import implicit_step, solve_tridiagonal_spd
 from .geometry import Layout
 
 PROBES = 16  # probe times k / PROBES
@@ -175,7 +175,7 @@ def _masked_step(ring: FloatArray, tau: FloatArray, lengths: FloatArray) -> tupl
     mass = 0.5 * (lengths[v - 1] + lengths[v])
     diag = mass + stiff[v] + stiff[v - 1]
     off = np.where(np.diff(np.flatnonzero(on)) == 1, -stiff[v[:-1]], 0.0)
-    return v, _solve_tridiagonal_spd(diag, off, ring[v] * mass[:, None])
+    return v, solve_tridiagonal_spd(diag, off, ring[v] * mass[:, None])
 
 
 @dataclass(frozen=True)

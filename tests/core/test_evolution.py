@@ -177,7 +177,7 @@ def test_large_systems_go_to_lapack_with_the_same_answer(rng):
     off = -rng.uniform(0.1, 30, n - 1)
     diag = rng.uniform(0.5, 1, n) + np.abs(np.r_[off, 0]) + np.abs(np.r_[0, off])
     rhs = rng.normal(size=(n, 2))
-    np.testing.assert_array_equal(evolution._solve_tridiagonal_spd(diag, off, rhs),
+    np.testing.assert_array_equal(evolution.solve_tridiagonal_spd(diag, off, rhs),
                                   evolution._ldlt_solve(diag, off, rhs))
 
 
