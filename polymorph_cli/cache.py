@@ -131,6 +131,11 @@ def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
         if a.ndim and len(a) != n:
             raise CorruptEntry(f"{name} has {len(a)} rows for {n} vertices")
         values[name] = a.item() if a.ndim == 0 else a  # scalars back to Python numbers
+    vectors, along = np.asarray(values["vectors"]), np.asarray(values["along"])
+    if vectors.ndim != 2 or vectors.shape[1] < 1 or along.shape != vectors.shape:
+        raise CorruptEntry(f"vectors {vectors.shape} and along {along.shape} do not make levels")
+    if not (isinstance(values["noise"], float) and values["noise"] > 0):
+        raise CorruptEntry("noise is not a positive length")  # turns would divide by it
     rep = Representation(**values)
     return (rep, arrays["points"], arrays["key"].tobytes().decode(),
             *(extras[f"extra_{k}"] for k in extra))

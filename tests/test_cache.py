@@ -187,3 +187,19 @@ def test_a_fold_repair_entry_under_another_pairs_name_is_not_used(tmp_path):
                                "-o", str(tmp_path / "again.json")])
     assert "does not match its key" in res.output and "probed, and kept in the cache" in res.output
     assert (tmp_path / "again.json").read_bytes() == (tmp_path / "spiral-to-comb.json").read_bytes()
+
+
+def test_a_made_up_rep_file_with_a_valid_checksum_is_refused(tmp_path, rng):
+    # A .rep is a file anyone can write: a checksum proves nothing about its values.
+    from polymorph_cli.cache import encode
+
+    p = star_polygon(rng, 60)
+    rep = represent(p, MorphParams())
+    key = entry_key(p, MorphParams())
+    for bad, says in (({"noise": 0.0}, "noise"), ({"along": rep.along[:, :1]}, "along")):
+        made = type(rep)(**{**{f: getattr(rep, f) for f in ("centroid", "vectors", "along", "noise", "steps")}, **bad})
+        path = tmp_path / "made.rep"
+        path.write_bytes(encode(made, p, key, {"input": p}))
+        res = CliRunner().invoke(main, ["morph", str(path), str(SAMPLES / "svg" / "hand.svg"), "-o", str(tmp_path / "x.json")])
+        assert res.exit_code == 1 and "not a valid representation file" in res.output and says in res.output
+        assert not (tmp_path / "x.json").exists()
