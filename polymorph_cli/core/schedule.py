@@ -19,8 +19,7 @@ def scale_to_area(frame: FloatArray, area: float, orientation: float) -> FloatAr
     current = orientation * geometry.signed_area(frame)
     if current <= 0 or area <= 0:
         return frame
-    centre = geometry.area_centroid(frame)
-    return centre + (frame - centre) * np.sqrt(area / current)
+    return _scaled(frame, geometry.area_centroid(frame), np.sqrt(area / current))
 
 
 def filled_area(frame: FloatArray, layout: Layout, weights: FloatArray) -> float:
@@ -40,4 +39,13 @@ def scale_shape_to_area(frame: FloatArray, layout: Layout, weights: FloatArray, 
     if current <= 0 or area <= 0:
         return frame
     centre = sum(w * a * geometry.area_centroid(ring) for w, a, ring in parts if a != 0) / current
-    return centre + (frame - centre) * np.sqrt(area / current)
+    return _scaled(frame, centre, np.sqrt(area / current))
+
+
+def _scaled(frame: FloatArray, centre: FloatArray, factor: float) -> FloatArray:
+    """centre + (frame - centre) * factor, column by column (the same bits; numpy runs the
+    (n, 2) broadcast as inner loops of length 2, several times slower)."""
+    out = np.empty_like(frame)
+    for j in range(frame.shape[1]):
+        out[:, j] = centre[j] + (frame[:, j] - centre[j]) * factor
+    return out
