@@ -199,10 +199,15 @@ def test_verbose_lists_the_ring_matching_and_match_overrides_it(tmp_path):
     assert not (tmp_path / "c.json").exists()
 
 
-def test_score_and_check_read_frames_of_several_rings(tmp_path):
+def _oq_frames(tmp_path, count):
+    """O-to-Q morphed into `count` frames: the file and its document."""
     out = tmp_path / "oq.json"
-    assert run("morph", OQ, "--frames", "7", "-o", str(out)).exit_code == 0
-    doc = json.loads(out.read_text())
+    assert run("morph", OQ, "--frames", str(count), "-o", str(out)).exit_code == 0
+    return out, json.loads(out.read_text())
+
+
+def test_score_and_check_read_frames_of_several_rings(tmp_path):
+    out, doc = _oq_frames(tmp_path, 7)
     assert doc["version"] == 2 and len(doc["frames"][0]) == len(doc["rings"]) == 2
     res = run("score", str(out), "--json")
     figures = json.loads(res.stdout)
@@ -250,9 +255,7 @@ def test_prepare_refuses_a_shape_of_several_rings(tmp_path):
 
 
 def test_version_2_files_that_do_not_describe_their_rings_are_one_line_errors(tmp_path):
-    out = tmp_path / "oq.json"
-    assert run("morph", OQ, "--frames", "3", "-o", str(out)).exit_code == 0
-    doc = json.loads(out.read_text())
+    out, doc = _oq_frames(tmp_path, 3)
     doc["rings"][0]["around"], doc["rings"][1]["around"] = 1, 0  # nested in a cycle
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(doc))
