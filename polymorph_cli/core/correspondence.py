@@ -12,7 +12,6 @@ import numpy as np
 from ..errors import CorrespondenceError
 from ..types import FloatArray, IntArray
 from . import geometry
-from .evolution import sorted_unique
 
 #: A best rotation-aware fit at least this good means "the same shape, turned": the start
 #: pair follows the rotation. Below it the shapes differ and the start pair is chosen
@@ -149,7 +148,7 @@ def _closest(u: FloatArray, w: FloatArray) -> tuple[IntArray, IntArray, FloatArr
     a, b = len(u) - 1, len(w) - 1
     pa = np.concatenate([[0], np.arange(1, a), _nearest(u, w[1:-1])])
     pb = np.concatenate([[0], _nearest(w, u[1:-1]), np.arange(1, b)])
-    key = sorted_unique(pa * (b + 1) + pb)  # sorted lexicographically by (pa, pb)
+    key = geometry.sorted_unique(pa * (b + 1) + pb)  # sorted lexicographically by (pa, pb)
     pa, pb = key // (b + 1), key % (b + 1)
     zero = np.zeros(len(pa))
     return pa, pb, zero, zero
@@ -346,7 +345,7 @@ def _refine_equal_counts(
     n = len(q)
     zp, zq = _as_complex(p), _as_complex(q)
     shifts = (j0 + np.arange(-window, window + 1)) % n
-    shifts = sorted_unique(shifts)
+    shifts = geometry.sorted_unique(shifts)
     if len(shifts) * n <= 4_000_000:
         idx = (shifts[:, None] + np.arange(n)[None, :]) % n
         corr = (zq[idx] * np.conj(zp)[None, :]).sum(axis=1)

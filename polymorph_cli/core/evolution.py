@@ -206,13 +206,6 @@ def explicit_displacement(p: FloatArray) -> tuple[FloatArray, float]:
     return move, EXPLICIT_STEP * float((short * reach).min())
 
 
-def sorted_unique(a: np.ndarray) -> np.ndarray:
-    """np.unique of a 1-d array without NaNs, minus its masked-array check, whose import
-    (numpy.ma) costs a small job ~15 ms."""
-    s = np.sort(a, axis=None)
-    return s[np.concatenate([[True], s[1:] != s[:-1]])]
-
-
 def _median(x: FloatArray) -> float:
     """np.median of a 1-d array without NaNs, bit for bit (np.median imports numpy.ma)."""
     s = np.sort(x)
@@ -263,7 +256,7 @@ class _LevelBuffer:
         if depth == 0:
             return final[None].copy()
         want = np.round(np.arange(depth + 1) * (final_step / depth))
-        pick = sorted_unique(np.abs(steps[None, :] - want[:, None]).argmin(axis=1))
+        pick = geometry.sorted_unique(np.abs(steps[None, :] - want[:, None]).argmin(axis=1))
         out = np.empty((len(pick), *final.shape))
         for i, k in enumerate(pick.tolist()):
             for j in range(final.shape[1]):
@@ -386,7 +379,7 @@ def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> t
     step = 0
     edges = geometry.edge_vectors(active)
     while True:
-        kept = active if spacing is None else active[sorted_unique(owner)]
+        kept = active if spacing is None else active[geometry.sorted_unique(owner)]
         if len(kept) < 3:
             raise _Collapsed(
                 f"polygon evolution ({params.scheme}) collapsed to {len(kept)} vertices at step "

@@ -89,6 +89,13 @@ class Layout:
         return tuple(depth(r) % 2 == 1 for r in range(len(self.parents)))
 
 
+def sorted_unique(a: np.ndarray) -> np.ndarray:
+    """np.unique of a 1-d array without NaNs, minus its masked-array check, whose import
+    (numpy.ma) costs a small job ~15 ms."""
+    s = np.sort(a, axis=None)
+    return s[np.concatenate([[True], s[1:] != s[:-1]])]
+
+
 def signed_area(p: FloatArray) -> float:
     """Shoelace area of an (n, 2) ring; positive for counter-clockwise order."""
     x, y = p[:, 0], p[:, 1]

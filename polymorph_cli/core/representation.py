@@ -15,7 +15,7 @@ import numpy as np
 
 from ..types import FloatArray, IntArray
 from . import geometry
-from .evolution import Evolution, sorted_unique
+from .evolution import Evolution
 
 #: Noise floor of a representation, as a fraction of its input's mean edge length: an
 #: in/out component or a vector shorter than this is not trusted to have a direction.
@@ -140,7 +140,7 @@ def correlate(a: Representation, b: Representation) -> tuple[Representation, Rep
     if d1 == 0 or d2 == 0:
         return _pad(a, max(d1, d2)), _pad(b, max(d1, d2))
     # Boundaries in units of 1 / (d1 * d2): multiples of d2 (from a) and of d1 (from b).
-    cuts = sorted_unique(np.concatenate([np.arange(d1 + 1) * d2, np.arange(d2 + 1) * d1]))
+    cuts = geometry.sorted_unique(np.concatenate([np.arange(d1 + 1) * d2, np.arange(d2 + 1) * d1]))
     lo, hi = cuts[:-1], cuts[1:]
     return _resample(a, lo, hi, d2), _resample(b, lo, hi, d1)
 

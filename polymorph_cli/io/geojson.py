@@ -77,6 +77,13 @@ class _Reader:
     def fail(self, where: str, problem: str) -> InputError:
         return InputError(f"{self.path}: {where or 'top level'}: {problem}")
 
+    def members(self, value: dict, key: str, where: str, what: str) -> list[tuple[Any, str]]:
+        """The items of the list at `key`, each with where it is; a one-line error if none."""
+        items, at = value.get(key), _at(where, key)
+        if not isinstance(items, list):
+            raise self.fail(at, f"expected a list of {what}")
+        return [(item, f"{at}[{k}]") for k, item in enumerate(items)]
+
     def geometry(self, geometry: Any, where: str) -> None:
         if not isinstance(geometry, dict):
             raise self.fail(where, "expected a geometry object")
@@ -84,17 +91,11 @@ class _Reader:
         if kind == "Polygon":
             self.polygon(geometry.get("coordinates"), _at(where, "coordinates"))
         elif kind == "MultiPolygon":
-            coordinates = geometry.get("coordinates")
-            if not isinstance(coordinates, list):
-                raise self.fail(_at(where, "coordinates"), "expected a list of polygons")
-            for k, polygon in enumerate(coordinates):
-                self.polygon(polygon, f"{_at(where, 'coordinates')}[{k}]")
+            for polygon, at in self.members(geometry, "coordinates", where, "polygons"):
+                self.polygon(polygon, at)
         elif kind == "GeometryCollection":
-            geometries = geometry.get("geometries")
-            if not isinstance(geometries, list):
-                raise self.fail(_at(where, "geometries"), "expected a list of geometries")
-            for k, member in enumerate(geometries):
-                self.geometry(member, f"{_at(where, 'geometries')}[{k}]")
+            for member, at in self.members(geometry, "geometries", where, "geometries"):
+                self.geometry(member, at)
         elif kind in OTHER_GEOMETRIES:
             self.skipped[kind] = self.skipped.get(kind, 0) + 1
         elif kind in ("Feature", "FeatureCollection"):
