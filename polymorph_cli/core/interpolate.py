@@ -32,7 +32,11 @@ rounded coordinates decide it. So:
   spins the levels below, and neighbours either side of a threshold pass nearly the same;
 * a vector much shorter than its partner (each in its own shape's scale) does not decide
   their turn: between SHORT_PARTNER's bounds the turn fades smoothly towards the coarser
-  level's, and the pair is interpolated linearly in that turned frame.
+  level's, and the pair is interpolated linearly in that turned frame;
+* that frame (the turn an untrusted vector takes) is the coarser levels' turn averaged over
+  the vector's neighbours along the ring (UNTRUSTED_FRAME): neighbours whose coarser
+  levels took different options hold nearly the same untrusted detail, and turned one by
+  one it would shoot spikes.
 """
 
 from __future__ import annotations
@@ -67,6 +71,27 @@ FADE_FROM = 0.25 * np.pi
 #: point every which way no longer shoot spikes (a 20k-vertex flower into a blob: 153
 #: crossing edge pairs at t = 0.5 before, 4 after).
 SHORT_PARTNER = (0.05, 0.25)
+
+
+#: An untrusted vector (short against its partner, or below the noise floor) takes the turn
+#: its coarser levels pass down averaged over this fraction of the ring either side (a
+#: triangle window). The passed turn jumps where a coarser level's flags switch options
+#: between neighbours, and the long partner of a short vector then points its neighbours
+#: apart (20k-vertex flower into a blob: 27 of 39 raw frames crossed, now none).
+UNTRUSTED_FRAME = 0.01
+
+
+def _ring_average(x: FloatArray, half: int) -> FloatArray:
+    """x averaged round the ring by a triangle window (two box passes of 2 half + 1), with
+    constants kept bit for bit (the average is taken of x - x[0])."""
+    if half < 1:
+        return x
+    base = x[0]
+    y = x - base
+    for _ in range(2):
+        c = np.concatenate([[0.0], np.cumsum(np.concatenate([y[-half:], y, y[:half]]))])
+        y = (c[2 * half + 1:] - c[:-2 * half - 1]) / (2 * half + 1)
+    return y + base
 
 
 def _ramp(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -146,14 +171,17 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
     vague_t, flip_t, loose_t = vague.T, flip.T.copy(), (~settled & ~flip & ~vague).T
     omega_t = np.empty_like(turn)
     previous = np.full(v0.shape[0], global_rotation)
+    half = min(int(UNTRUSTED_FRAME * v0.shape[0]), (v0.shape[0] - 1) // 2)
     for k in range(turn.shape[0]):
         delta = _wrap(turn[k] - previous)
         # Without decided, agreeing flags a large turn is not believed: the pair takes
         # the second option, as its neighbours whose flags differ do.
         flip_t[k] |= loose_t[k] & (np.abs(delta) > PASSED_TURN)
         delta = np.where(flip_t[k], _wrap(delta - np.pi), delta)
-        own = previous + trust_t[k] * delta
-        omega_t[k] = np.where(vague_t[k], previous, own)
+        trusted = trust_t[k] == 1.0
+        frame = previous if trusted.all() else _ring_average(previous, half)
+        own = np.where(trusted, previous + delta, frame + trust_t[k] * (previous + delta - frame))
+        omega_t[k] = np.where(vague_t[k], frame, own)
         passed = previous + trust_t[k] * delta * _fade(np.abs(delta))
         previous = np.where(vague_t[k] | flip_t[k], previous, passed)
     omega = omega_t.T

@@ -136,9 +136,11 @@ def polygons(draw):
     rng = np.random.default_rng(seed)
     p = star_polygon(rng, n, draw(st.floats(0.0, 0.8)))
     p = p * draw(st.floats(1e-3, 1e3)) + draw(st.floats(-1e3, 1e3))
-    if draw(st.booleans()):  # near-duplicate vertex
+    if draw(st.booleans()):  # near-duplicate vertex, yet some ulps away (or the ring is not simple)
         k = int(rng.integers(n))
-        p = np.insert(p, k + 1, p[k] + 1e-9 * (p[(k + 1) % n] - p[k]), axis=0)
+        edge = p[(k + 1) % n] - p[k]
+        part = max(1e-9, 1e3 * np.spacing(np.abs(p).max()) / np.abs(edge).max())
+        p = np.insert(p, k + 1, p[k] + part * edge, axis=0)
     if draw(st.booleans()):  # collinear vertex: an edge midpoint
         k = int(rng.integers(len(p)))
         p = np.insert(p, k + 1, 0.5 * (p[k] + p[(k + 1) % len(p)]), axis=0)
@@ -253,3 +255,22 @@ def test_a_short_vector_does_not_turn_its_long_partner():
     frame = reconstruct(make_interpolator(r0, r1), 0.5)
     spread = np.ptp(frame - np.stack([root.real, root.imag], axis=1), axis=0).max()
     assert spread <= 0.01  # the long halves, 0.15, agree; the short ones differ by 0.002
+
+
+def test_untrusted_detail_takes_its_neighbours_frame():
+    # A wavy flower into a blob, 1000 vertices each, without any repair. Where a coarse
+    # level's flags switch options between neighbours, the turn passed down jumps; the long
+    # target detail under a short source vector took that turn vertex by vertex and shot
+    # spikes (frames at t = 0.35, 0.5 and 0.55 crossed).
+    from polymorph_cli.core import geometry
+
+    a = np.linspace(0, 2 * np.pi, 1000, endpoint=False)
+    r_flower = 1 + 0.3 * np.cos(7 * a)
+    r_blob = 1 + 0.25 * np.sin(3 * a) + 0.1 * np.cos(11 * a)
+    flower = np.stack([r_flower * np.cos(a), r_flower * np.sin(a)], axis=1)
+    blob = np.stack([1.5 * r_blob * np.cos(a), r_blob * np.sin(a)], axis=1) + [0.3, -0.2]
+    prepared = prepare(flower, blob, [[0, 0]], MorphParams(untangle=False))
+    times = np.linspace(0, 1, 21)
+    crossing = [round(float(t), 2) for t, frame in zip(times, prepared.frames(times), strict=True)
+                if not geometry.is_simple(frame)]
+    assert crossing == []
