@@ -132,14 +132,15 @@ class Interpolator:
     @functools.cached_property
     def grouped(self) -> tuple[np.ndarray, np.ndarray, FloatArray, np.ndarray]:
         """The paths with each run of consecutive levels that turn alike summed before it is
-        turned (the finer levels of a path often all take the coarser turn): A, B and omega
-        per run, flat, and the first run of each path. Frames are sums over runs, not
-        levels: a 20k-vertex flower into a blob has 0.56 as many runs as vectors."""
+        turned (the finer levels of a path often all take the coarser turn): A, B - A and
+        omega per run, flat, and the first run of each path. Frames are sums over runs, not
+        levels: a 20k-vertex flower into a blob has 0.79 as many runs as vectors."""
         m, d = self.omega.shape
         first = np.ones((m, d), dtype=bool)
         first[:, 1:] = self.omega[:, 1:] != self.omega[:, :-1]
         starts = np.flatnonzero(first.ravel())
-        return (np.add.reduceat(self.A.ravel(), starts), np.add.reduceat(self.B.ravel(), starts),
+        a = np.add.reduceat(self.A.ravel(), starts)
+        return (a, np.add.reduceat(self.B.ravel(), starts) - a,
                 self.omega.ravel()[starts], np.searchsorted(starts, np.arange(m) * d))
 
     def centroid(self, t: float) -> complex:
