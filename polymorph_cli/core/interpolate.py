@@ -36,7 +36,12 @@ rounded coordinates decide it. So:
 * that frame (the turn an untrusted vector takes) is the coarser levels' turn averaged over
   the vector's neighbours along the ring (UNTRUSTED_FRAME): neighbours whose coarser
   levels took different options hold nearly the same untrusted detail, and turned one by
-  one it would shoot spikes.
+  one it would shoot spikes;
+* a vector's turn varies along the ring no faster than its length allows: each level's
+  turns are averaged over TURN_SCALE of that level's typical vector length either side.
+  Where a flag switches options between neighbours their turns differ by up to pi, and a
+  vector tens of edges long turned so differently from its neighbour is a spike; averaged,
+  the switch is spread over an arc as long as the vectors.
 """
 
 from __future__ import annotations
@@ -79,6 +84,13 @@ SHORT_PARTNER = (0.05, 0.25)
 #: between neighbours, and the long partner of a short vector then points its neighbours
 #: apart (20k-vertex flower into a blob: 27 of 39 raw frames crossed, now none).
 UNTRUSTED_FRAME = 0.01
+
+
+#: ... and every level's turns are averaged along the ring over this part of the level's
+#: median vector length (in mean edges, the longer of each pair) either side. A constant turn
+#: (a similarity) stays bit for bit. 200k-vertex flower into a blob: 22 of 39 raw frames
+#: crossed, now none; 5k: 4 to 0.
+TURN_SCALE = 0.25
 
 
 def _ring_average(x: FloatArray, half: int) -> FloatArray:
@@ -147,6 +159,12 @@ class Interpolator:
         return (1.0 - t) * self.centroid0 + t * self.centroid1
 
 
+def _mean_edge(r: Representation) -> float:
+    """Mean edge length of the ring a representation reconstructs (its finest level)."""
+    z = r.vectors.sum(axis=1)
+    return max(float(np.abs(np.diff(z, append=z[:1])).mean()), 1e-300)
+
+
 def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool = True) -> Interpolator:
     """Coefficients for interpolating two representations of equal shape (M, D+1)."""
     v0, v1 = r0.vectors, r1.vectors
@@ -172,7 +190,10 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
     vague_t, flip_t, loose_t = vague.T, flip.T.copy(), (~settled & ~flip & ~vague).T
     omega_t = np.empty_like(turn)
     previous = np.full(v0.shape[0], global_rotation)
-    half = min(int(UNTRUSTED_FRAME * v0.shape[0]), (v0.shape[0] - 1) // 2)
+    widest = (v0.shape[0] - 1) // 2
+    half = min(int(UNTRUSTED_FRAME * v0.shape[0]), widest)
+    reach = np.minimum(TURN_SCALE * np.median(np.maximum(a / _mean_edge(r0), b / _mean_edge(r1)), axis=0),
+                       widest).astype(int)
     for k in range(turn.shape[0]):
         delta = _wrap(turn[k] - previous)
         # Without decided, agreeing flags a large turn is not believed: the pair takes
@@ -182,12 +203,13 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
         trusted = trust_t[k] == 1.0
         frame = previous if trusted.all() else _ring_average(previous, half)
         own = np.where(trusted, previous + delta, frame + trust_t[k] * (previous + delta - frame))
-        omega_t[k] = np.where(vague_t[k], frame, own)
+        omega_t[k] = _ring_average(np.where(vague_t[k], frame, own), reach[k])
         passed = previous + trust_t[k] * delta * _fade(np.abs(delta))
         previous = np.where(vague_t[k] | flip_t[k], previous, passed)
     omega = omega_t.T
     flip = flip_t.T
     unit0 = v0 / np.where(a > 0, a, 1.0)
     polar_b = np.where(flip, -b, b) * unit0
-    B = np.where(vague | (trust_t.T < 1.0), v1 * np.exp(-1j * omega), polar_b)  # exact at t = 1 either way
+    linear = vague | (trust_t.T < 1.0) | (reach >= 1)  # in the turned frame: exact at t = 1 too
+    B = np.where(linear, v1 * np.exp(-1j * omega), polar_b)
     return Interpolator(v0, B, omega, r0.centroid, r1.centroid, global_rotation)

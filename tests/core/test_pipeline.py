@@ -257,20 +257,22 @@ def test_a_short_vector_does_not_turn_its_long_partner():
     assert spread <= 0.01  # the long halves, 0.15, agree; the short ones differ by 0.002
 
 
-def test_untrusted_detail_takes_its_neighbours_frame():
-    # A wavy flower into a blob, 1000 vertices each, without any repair. Where a coarse
-    # level's flags switch options between neighbours, the turn passed down jumps; the long
-    # target detail under a short source vector took that turn vertex by vertex and shot
-    # spikes (frames at t = 0.35, 0.5 and 0.55 crossed).
+@pytest.mark.parametrize("n, frames", [(1000, 21), (5000, 41)])
+def test_turns_switching_between_neighbours_do_not_shoot_spikes(n, frames):
+    # A wavy flower into a blob, without any repair. Where a level's flags switch options
+    # between neighbours, their turns (and the turn passed to the finer levels) differ by up
+    # to pi; vectors tens of edges long turned that differently shot spikes. Before the
+    # untrusted frame was averaged, 1000 vertices crossed at t = 0.35, 0.5 and 0.55; before
+    # the turns were averaged at their level's scale, 5000 vertices crossed in 4 of 39.
     from polymorph_cli.core import geometry
 
-    a = np.linspace(0, 2 * np.pi, 1000, endpoint=False)
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
     r_flower = 1 + 0.3 * np.cos(7 * a)
     r_blob = 1 + 0.25 * np.sin(3 * a) + 0.1 * np.cos(11 * a)
     flower = np.stack([r_flower * np.cos(a), r_flower * np.sin(a)], axis=1)
     blob = np.stack([1.5 * r_blob * np.cos(a), r_blob * np.sin(a)], axis=1) + [0.3, -0.2]
     prepared = prepare(flower, blob, [[0, 0]], MorphParams(untangle=False))
-    times = np.linspace(0, 1, 21)
-    crossing = [round(float(t), 2) for t, frame in zip(times, prepared.frames(times), strict=True)
+    times = np.linspace(0, 1, frames)
+    crossing = [round(float(t), 3) for t, frame in zip(times, prepared.frames(times), strict=True)
                 if not geometry.is_simple(frame)]
     assert crossing == []
