@@ -141,12 +141,54 @@ def _frame_text(frame: FloatArray, precision: int | str, sizes: tuple[int, ...] 
         return json.dumps(nested, separators=(",", ":"), allow_nan=False)
     assert isinstance(precision, int)
     fixed = np.round(np.asarray(frame, dtype=np.float64), precision) + 0.0
-    num = f"%.{precision}f"
     if sizes is None:
-        row = "[" + ",".join([f"[{num},{num}]"] * len(fixed)) + "]"
-    else:
-        row = "[" + ",".join("[" + ",".join([f"[{num},{num}]"] * n) + "]" for n in sizes) + "]"
-    return row % tuple(fixed.ravel().tolist())  # Python floats: 20% faster than numpy scalars
+        return _points_text(fixed, precision)
+    return "[" + ",".join(_points_text(ring, precision) for ring in np.split(fixed, np.cumsum(sizes)[:-1])) + "]"
+
+
+#: Scaled values below this are whole numbers a double holds exactly, with room to spare:
+#: their digits are exactly what %-formatting prints.
+_EXACT_SCALED = 2.0**50
+
+
+def _points_text(fixed: FloatArray, precision: int) -> str:
+    """(n, 2) values already rounded to `precision` decimals as "[[x,y],...]", the same
+    text as "%.{precision}f" of each, built as one character array: %-formatting takes a
+    quarter of a microsecond per number, a seventh of a 200k-vertex morph's time."""
+    scaled = np.rint(fixed.reshape(-1) * 10.0**precision)
+    if not len(scaled) or not np.abs(scaled).max() < _EXACT_SCALED:
+        num = f"%.{precision}f"
+        return ("[" + ",".join([f"[{num},{num}]"] * len(fixed)) + "]") % tuple(fixed.reshape(-1).tolist())
+    whole = np.abs(scaled).astype(np.int64)  # x0, y0, x1, ...
+    count = np.searchsorted(_POWERS_OF_TEN, whole, side="right")  # digits of each
+    written = np.maximum(count, precision + 1)  # the units digit and the decimals always
+    places = int(written.max())
+    point = 1 if precision else 0
+    width = 1 + places + point  # sign, digits, decimal point
+    # columns of characters, right-aligned, one row per number once transposed
+    chars = np.zeros((width, len(whole)), dtype=np.uint8)
+    rest = whole
+    for j in range(places):
+        rest, digit = np.divmod(rest, 10)
+        chars[width - 1 - j - (point if j >= precision else 0)] = digit + 48  # ord("0")
+    if precision:
+        chars[width - 1 - precision] = ord(".")
+    first = width - point - written  # column of each number's first digit
+    negative = np.flatnonzero((scaled < 0))
+    chars[first[negative] - 1, negative] = ord("-")
+    first[negative] -= 1
+    text = chars.T.reshape(-1, 2, width)
+    keep = np.arange(width) >= first.reshape(-1, 2, 1)
+    # per point: "[" x "," y "]" ","
+    line = np.empty((len(text), 2 * width + 4), dtype=np.uint8)
+    shown = np.ones(line.shape, dtype=bool)
+    line[:, 0], line[:, width + 1], line[:, -2], line[:, -1] = ord("["), ord(","), ord("]"), ord(",")
+    line[:, 1:width + 1], shown[:, 1:width + 1] = text[:, 0], keep[:, 0]
+    line[:, width + 2:-2], shown[:, width + 2:-2] = text[:, 1], keep[:, 1]
+    return "[" + line[shown][:-1].tobytes().decode("ascii") + "]"
+
+
+_POWERS_OF_TEN = 10 ** np.arange(19, dtype=np.int64)
 
 
 def format_frames(frames: FloatArray, precision: int | str, sizes: tuple[int, ...] | None = None) -> str:

@@ -67,3 +67,20 @@ def test_bad_precision_is_a_usage_error(tmp_path, args, message):
     result = run("morph", str(path), "-o", str(tmp_path / "out"), *args)
     assert result.exit_code == 2 and message in result.stderr
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("precision", [0, 1, 3, 6, 9, 15])
+def test_fixed_decimals_are_what_percent_formatting_prints(precision):
+    # Frames are written as one character array; every number must read exactly as
+    # "%.{precision}f" of the rounded value: signs, zeros, -0.0, ties, all magnitudes, and
+    # values too large for the array (written the old way).
+    rng = np.random.default_rng(precision)
+    for scale in (1e-12, 1e-3, 1.0, 7e2, 1e6, 3e9, 1e17):
+        x = rng.normal(size=(200, 2)) * scale
+        x[rng.random(x.shape) < 0.1] = 0.0
+        x[rng.random(x.shape) < 0.1] = -0.0
+        x[:20] = np.round(x[:20], precision) + 0.5 * 10.0**-precision  # ties
+        x[20:40] = -np.abs(x[20:40]) * 1e-9  # negatives that round to zero
+        fixed = np.round(x, precision) + 0.0
+        want = "[" + ",".join(f"[{a:.{precision}f},{b:.{precision}f}]" for a, b in fixed.tolist()) + "]"
+        assert jsonio.format_frames(x[None], precision) == "[" + want + "]"
