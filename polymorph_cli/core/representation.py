@@ -59,16 +59,19 @@ class Representation:
         if fraction is None or not np.any(fraction > 0):
             return Representation(self.centroid, self.vectors[index], self.along[index], self.noise, self.steps)
         n = self.vectors.shape[0]
-        lam = fraction[:, None]
-        nxt = (index + 1) % n
-        vectors = (1.0 - lam) * self.vectors[index] + lam * self.vectors[nxt]
-        along = self.along[index].copy()
         inside = np.flatnonzero(fraction > 0)
-        if self.depth and len(inside):
+        start, end = index[inside], (index[inside] + 1) % n
+        lam = fraction[inside, None]
+        vectors = self.vectors[index]
+        vectors[inside] = (1.0 - lam) * self.vectors[start] + lam * self.vectors[end]
+        along = self.along[index]
+        if self.depth:
             # Column j >= 1 is minus the motion from level d-j to level d-j+1; its in/out
-            # component is taken against the edge's normal at level d-j.
-            z = self.centroid + np.cumsum(self.vectors[:, 1:], axis=1) + self.vectors[:, :1]
-            edge = z[nxt[inside]] - z[index[inside]]
+            # component is taken against the edge's normal at level d-j (the levels'
+            # points: running sums of the paths, of the edge's two ends only).
+            ends = self.vectors[np.concatenate([start, end])]
+            z = self.centroid + np.cumsum(ends[:, 1:], axis=1) + ends[:, :1]
+            edge = z[len(inside):] - z[:len(inside)]
             motion = -vectors[inside, 1:]
             along[inside, 1:] = (motion * np.conj(edge)).imag / np.maximum(np.abs(edge), 1e-300)
             along[inside, 0] = np.abs(vectors[inside, 0])
