@@ -625,7 +625,7 @@ def _metadata(prepared: Prepared, pairs: list[list[int]] | None) -> dict:
         "generator": f"polymorph {__version__}",
         "params": prepared.params.as_dict(),
         "vertices": int(len(corr)),
-        "correspondence": [[_position(a), _position(b)] for a, b in corr.tolist()],
+        "correspondence": _positions(corr),
         "depth": {
             "source": prepared.depth_source,
             "target": prepared.depth_target,
@@ -644,9 +644,14 @@ def _metadata(prepared: Prepared, pairs: list[list[int]] | None) -> dict:
     return meta
 
 
-def _position(x: float) -> int | float:
-    """An input vertex index, or vertex + fraction for a point inserted on an edge."""
-    return int(x) if x == int(x) else round(x, 12)
+def _positions(corr: np.ndarray) -> list[list[int | float]]:
+    """(M, 2) input vertex indices, or vertex + fraction for points inserted on edges, as
+    JSON-ready pairs: whole numbers as ints, fractions rounded to 12 decimals."""
+    flat = corr.reshape(-1)
+    out: list[int | float] = flat.astype(np.int64).tolist()
+    for k in np.flatnonzero(flat != np.trunc(flat)).tolist():
+        out[k] = round(float(flat[k]), 12)
+    return [out[k:k + 2] for k in range(0, len(out), 2)]
 
 
 def _frame_vertex(corr: np.ndarray, prepared: Prepared, i: int, j: int) -> int:
