@@ -182,54 +182,60 @@ def _mean_edge(r: Representation) -> float:
 
 def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool = True) -> Interpolator:
     """Coefficients for interpolating two representations of equal shape (M, D+1)."""
-    assert r0.vectors.shape == r1.vectors.shape
-    m = r0.vectors.shape[0]
-    # Level by level: rows of level-major (D+1, M) copies, contiguous.
-    v0, v1 = np.ascontiguousarray(r0.vectors.T), np.ascontiguousarray(r1.vectors.T)
+    v0, v1 = r0.vectors, r1.vectors
+    assert v0.shape == v1.shape
+    m = v0.shape[0]
     a, b = np.abs(v0), np.abs(v1)
     vague = (a <= r0.noise) | (b <= r1.noise)
     if use_in_out:
-        along0, along1 = np.ascontiguousarray(r0.along.T), np.ascontiguousarray(r1.along.T)
-        in0, out0 = along0 > r0.noise, along0 < -r0.noise
-        in1, out1 = along1 > r1.noise, along1 < -r1.noise
+        in0, out0 = r0.along > r0.noise, r0.along < -r0.noise
+        in1, out1 = r1.along > r1.noise, r1.along < -r1.noise
         flip = ((in0 & out1) | (out0 & in1)) & ~vague
         loose = ~((in0 & in1) | (out0 & out1)) & ~flip & ~vague
     else:
         flip = np.zeros_like(vague)
         loose = flip
-    cross = (v1[0] * np.conj(v0[0])).sum()
+    cross = (v1[:, 0] * np.conj(v0[:, 0])).sum()
     global_rotation = float(np.angle(cross)) if abs(cross) > 0 else 0.0
-    # Turn from v0 to v1 modulo 2 pi (less pi where the flags differ), unwrapped level by
-    # level next to the coarser turn that trusted, agreeing vectors pass down.
-    turn = np.angle(v1 * np.conj(v0))
     size0, size1 = a / r0.noise, b / r1.noise  # each in its own shape's scale
-    trust = _ramp(np.minimum(size0, size1) / np.maximum(np.maximum(size0, size1), 1e-300), *SHORT_PARTNER)
-    omega = np.empty_like(turn)
-    previous = np.full(m, global_rotation)
+    ratio = np.minimum(size0, size1) / np.maximum(np.maximum(size0, size1), 1e-300)
+    trust = np.ones_like(ratio)
+    short = ratio < SHORT_PARTNER[1]
+    trust[short] = _ramp(ratio[short], *SHORT_PARTNER)
     widest = (m - 1) // 2
     half = min(int(UNTRUSTED_FRAME * m), widest)
-    reach = np.minimum(TURN_SCALE * np.median(np.maximum(a / _mean_edge(r0), b / _mean_edge(r1)), axis=1),
-                       widest).astype(int)
+    every = max(1, m // 8192)  # a level's median length: of 8k paths or more, evenly spread
+    typical = np.median(np.maximum(a[::every] / _mean_edge(r0), b[::every] / _mean_edge(r1)), axis=0)
+    reach = np.minimum(TURN_SCALE * typical, widest).astype(int)
+    # Turn from v0 to v1 modulo 2 pi (less pi where the flags differ), unwrapped level by
+    # level next to the coarser turn that trusted, agreeing vectors pass down: rows of
+    # level-major (D+1, M) copies.
+    turn = np.angle(v1 * np.conj(v0)).T.copy()
+    trust_t, vague_t, flip_t, loose_t = (np.ascontiguousarray(x.T) for x in (trust, vague, flip, loose))
+    omega_t = np.empty_like(turn)
+    previous = np.full(m, global_rotation)
     for k in range(turn.shape[0]):
         delta = _wrap(turn[k] - previous)
         # Without decided, agreeing flags a large turn is not believed: the pair takes
         # the second option, as its neighbours whose flags differ do.
-        flip[k] |= loose[k] & (np.abs(delta) > PASSED_TURN)
-        _where_wrap(delta, flip[k], -np.pi)
+        flip_t[k] |= loose_t[k] & (np.abs(delta) > PASSED_TURN)
+        _where_wrap(delta, flip_t[k], -np.pi)
         own = previous + delta
-        untrusted = np.flatnonzero(trust[k] < 1.0)
+        untrusted = np.flatnonzero(trust_t[k] < 1.0)
         frame = _ring_average(previous, half) if len(untrusted) else previous
-        own[untrusted] = frame[untrusted] + trust[k, untrusted] * (own[untrusted] - frame[untrusted])
-        _put(own, vague[k], frame)
-        omega[k] = _ring_average(own, reach[k])
-        passed = previous + trust[k] * delta * _fade(np.abs(delta))
-        _put(passed, vague[k] | flip[k], previous)
+        own[untrusted] = frame[untrusted] + trust_t[k, untrusted] * (own[untrusted] - frame[untrusted])
+        _put(own, vague_t[k], frame)
+        omega_t[k] = _ring_average(own, reach[k])
+        passed = previous + trust_t[k] * delta * _fade(np.abs(delta))
+        _put(passed, vague_t[k] | flip_t[k], previous)
         previous = passed
-    linear = vague | (trust < 1.0) | (reach >= 1)[:, None]  # in the turned frame: exact at t = 1 too
-    back = np.empty(omega.shape, dtype=np.complex128)  # exp(-i omega), as numpy's complex exp gives it
+    omega = np.ascontiguousarray(omega_t.T)
+    flip = flip_t.T
+    linear = vague | (trust < 1.0) | (reach >= 1)  # in the turned frame: exact at t = 1 too
+    back = np.empty(omega.shape, dtype=np.complex128)  # exp(-i omega)
     back.real = np.cos(omega)
     back.imag = -np.sin(omega)
-    polar_b = np.where(flip, -b, b) * (v0 / np.where(a > 0, a, 1.0))
-    B = np.where(linear, v1 * back, polar_b)
-    return Interpolator(r0.vectors, np.ascontiguousarray(B.T), np.ascontiguousarray(omega.T),
-                        r0.centroid, r1.centroid, global_rotation)
+    B = v1 * back
+    polar = ~linear  # |v1| along v0 (or against it, for the second option)
+    B[polar] = np.where(flip[polar], -b[polar], b[polar]) * (v0[polar] / np.where(a[polar] > 0, a[polar], 1.0))
+    return Interpolator(v0, B, omega, r0.centroid, r1.centroid, global_rotation)
