@@ -212,9 +212,11 @@ def _code_digest() -> str | None:
     installation without .py files): no such entries then."""
     import hashlib
 
+    import scipy  # LAPACK's solves move the repair's vertices (its version: ~40 ms, folding pairs only)
     import shapely
 
-    h = hashlib.sha256(f"{np.__version__}/{shapely.__version__}/{shapely.geos_version_string}/".encode())
+    versions = f"{np.__version__}/{scipy.__version__}/{shapely.__version__}/{shapely.geos_version_string}/"
+    h = hashlib.sha256(versions.encode())
     here = Path(__file__).resolve().parent
     try:
         for path in sorted([*(here / "core").glob("*.py"), here / "types.py"]):

@@ -133,6 +133,26 @@ def test_a_rerun_of_a_folding_pair_takes_its_fold_repair_from_the_cache(tmp_path
     assert entry.read_bytes() == data  # rewritten whole
 
 
+def test_fold_repair_entries_are_keyed_by_the_numerical_libraries_versions(monkeypatch):
+    # The repair's solves go through LAPACK (scipy) and its tests through GEOS (shapely):
+    # another version may move the repaired vertices, so its entries must be misses.
+    import scipy
+    import shapely
+
+    from polymorph_cli import cache
+
+    cache._code_digest.cache_clear()
+    digest = cache._code_digest()
+    assert digest
+    for module in (np, scipy, shapely):
+        cache._code_digest.cache_clear()
+        monkeypatch.setattr(module, "__version__", module.__version__ + ".other")
+        assert cache._code_digest() != digest
+        monkeypatch.undo()
+    cache._code_digest.cache_clear()
+    assert cache._code_digest() == digest
+
+
 class _Store:
     """A RepairStore in memory."""
 
