@@ -206,13 +206,6 @@ def explicit_displacement(p: FloatArray) -> tuple[FloatArray, float]:
     return move, EXPLICIT_STEP * float((short * reach).min())
 
 
-def _median(x: FloatArray) -> float:
-    """np.median of a 1-d array without NaNs, bit for bit (np.median imports numpy.ma)."""
-    s = np.sort(x)
-    k = len(s) // 2
-    return float(s[k]) if len(s) % 2 else float(np.mean(s[k - 1:k + 1]))
-
-
 def _rows(a: FloatArray, index: IntArray) -> FloatArray:
     """a[index] for an (n, k) array, gathered column by column (fancy indexing copies
     rows of k numbers one at a time, ten times slower)."""
@@ -288,7 +281,7 @@ def evolve(p: FloatArray, params: MorphParams) -> Evolution:
     # spiral shrinks to a point first), are evolved with their long edges cut to the median
     # edge; if even that collapses, the cut is halved, up to REFINEMENTS times.
     lengths = geometry.edge_lengths(q)
-    median = _median(lengths)
+    median = float(geometry.median(lengths))
     # ... or a first step that alone would sweep COARSE_STEP times the (unit) area.
     coarse = 2 * np.pi * params.first_step * float(lengths.mean()) ** 2 > COARSE_STEP
     long_edges = float(lengths.mean()) > LONG_EDGES * median or coarse

@@ -89,6 +89,14 @@ class Layout:
         return tuple(depth(r) % 2 == 1 for r in range(len(self.parents)))
 
 
+def median(x: FloatArray) -> FloatArray:
+    """np.median(x, axis=0) of values without NaNs, the same numbers, without the numpy.ma
+    import np.median makes (20 ms of a small job's start-up)."""
+    n = len(x)
+    middle = np.partition(x, [(n - 1) // 2, n // 2], axis=0)
+    return 0.5 * (middle[(n - 1) // 2] + middle[n // 2])
+
+
 def sorted_unique(a: np.ndarray) -> np.ndarray:
     """np.unique of a 1-d array without NaNs, minus its masked-array check, whose import
     (numpy.ma) costs a small job ~15 ms."""

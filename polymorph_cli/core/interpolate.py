@@ -52,6 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..types import FloatArray
+from . import geometry
 from .representation import Representation
 
 #: A level passes its turn on to the finer levels only if it turns by less than this
@@ -205,7 +206,7 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
     widest = (m - 1) // 2
     half = min(int(UNTRUSTED_FRAME * m), widest)
     every = max(1, m // 8192)  # a level's median length: of 8k paths or more, evenly spread
-    typical = np.median(np.maximum(a[::every] / _mean_edge(r0), b[::every] / _mean_edge(r1)), axis=0)
+    typical = geometry.median(np.maximum(a[::every] / _mean_edge(r0), b[::every] / _mean_edge(r1)))
     reach = np.minimum(TURN_SCALE * typical, widest).astype(int)
     # Turn from v0 to v1 modulo 2 pi (less pi where the flags differ), unwrapped level by
     # level next to the coarser turn that trusted, agreeing vectors pass down: rows of

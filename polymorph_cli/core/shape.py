@@ -211,7 +211,7 @@ def _merge_close(ring: FloatArray, diagonal: float) -> FloatArray:
     if len(ring) < 2:
         return ring
     edges = geometry.edge_lengths(ring)
-    tol = min(MERGE_RELATIVE * diagonal, MERGE_EDGE * float(np.median(edges)))
+    tol = min(MERGE_RELATIVE * diagonal, MERGE_EDGE * float(geometry.median(edges)))
     keep = [0]
     for k in range(1, len(ring)):
         if np.hypot(*(ring[k] - ring[keep[-1]])) > tol:
@@ -234,7 +234,7 @@ def _encloses(ring: FloatArray, diagonal: float) -> bool:
 
 
 def _merge_tolerance(ring: FloatArray, diagonal: float) -> float:
-    return min(MERGE_RELATIVE * diagonal, MERGE_EDGE * float(np.median(geometry.edge_lengths(ring))))
+    return min(MERGE_RELATIVE * diagonal, MERGE_EDGE * float(geometry.median(geometry.edge_lengths(ring))))
 
 
 def _snap_close(rings: list[FloatArray], tolerances: list[float]) -> int:
