@@ -178,8 +178,8 @@ def implicit_step(p: FloatArray, tau: float | FloatArray, lengths: FloatArray | 
     may be one value per edge (edge i joins vertex i and i + 1)."""
     lengths = geometry.edge_lengths(p) if lengths is None else lengths
     stiffness = tau / lengths
-    mass = 0.5 * (np.roll(lengths, 1) + lengths)
-    diag = mass + stiffness + np.roll(stiffness, 1)
+    mass = 0.5 * (geometry.roll(lengths, 1) + lengths)
+    diag = mass + stiffness + geometry.roll(stiffness, 1)
     rhs = np.empty(p.shape, order="F")  # LAPACK's layout, and contiguous columns (see above)
     for j in range(p.shape[1]):
         np.multiply(p[:, j], mass, out=rhs[:, j])
@@ -189,8 +189,8 @@ def implicit_step(p: FloatArray, tau: float | FloatArray, lengths: FloatArray | 
 def explicit_displacement(p: FloatArray) -> tuple[FloatArray, float]:
     """The paper's step direction k_i * n_i and the stable step factor."""
     lengths = geometry.edge_lengths(p)
-    prev = np.roll(lengths, 1)
-    nxt_p, prv_p = np.roll(p, -1, axis=0), np.roll(p, 1, axis=0)
+    prev = geometry.roll(lengths, 1)
+    nxt_p, prv_p = geometry.roll(p, -1, axis=0), geometry.roll(p, 1, axis=0)
     span = (prev + lengths)[:, None]
     first = (nxt_p - prv_p) / span
     second = ((nxt_p - p) / lengths[:, None] - (p - prv_p) / prev[:, None]) / span
@@ -339,7 +339,7 @@ class _Collapsed(ConvergenceError):
 def _subdivide(q: FloatArray, spacing: float) -> tuple[FloatArray, IntArray]:
     """`q` with every edge longer than `spacing` cut into equal pieces no longer than it,
     and the index of each input vertex in the result."""
-    e = np.roll(q, -1, axis=0) - q
+    e = geometry.roll(q, -1, axis=0) - q
     pieces = np.maximum(1, np.ceil(np.hypot(e[:, 0], e[:, 1]) / spacing)).astype(np.int64)
     owner = np.concatenate([[0], np.cumsum(pieces)[:-1]])
     along = np.arange(int(pieces.sum())) - np.repeat(owner, pieces)

@@ -97,6 +97,22 @@ def median(x: FloatArray) -> FloatArray:
     return 0.5 * (middle[(n - 1) // 2] + middle[n // 2])
 
 
+def roll(a: np.ndarray, shift: int, axis: int = 0) -> np.ndarray:
+    """np.roll(a, shift, axis), the same array, without its generic set-up (a third of its
+    time on a ring of 20k vertices, and a ring's evolution rolls some 800 times)."""
+    axis %= a.ndim
+    n = a.shape[axis]
+    s = shift % n if n else 0
+    out = np.empty_like(a)
+    if s == 0:
+        out[...] = a
+        return out
+    before = (slice(None),) * axis
+    out[before + (slice(s, None),)] = a[before + (slice(None, n - s),)]
+    out[before + (slice(None, s),)] = a[before + (slice(n - s, None),)]
+    return out
+
+
 def sorted_unique(a: np.ndarray) -> np.ndarray:
     """np.unique of a 1-d array without NaNs, minus its masked-array check, whose import
     (numpy.ma) costs a small job ~15 ms."""
@@ -108,7 +124,7 @@ def signed_area(p: FloatArray) -> float:
     """Shoelace area of an (n, 2) ring; positive for counter-clockwise order."""
     x, y = p[:, 0], p[:, 1]
     # Elementwise, not np.dot: BLAS on strided columns costs ten times more here.
-    return 0.5 * float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())
+    return 0.5 * float((x * roll(y, -1) - roll(x, -1) * y).sum())
 
 
 def area_centroid(p: FloatArray) -> FloatArray:
@@ -120,7 +136,7 @@ def area_centroid(p: FloatArray) -> FloatArray:
     n = len(p)
     mean = np.array([np.cumsum(x)[-1], np.cumsum(y)[-1]]) / n
     qx, qy = x - mean[0], y - mean[1]  # centring keeps the shoelace sums well conditioned
-    nx, ny = np.roll(qx, -1), np.roll(qy, -1)
+    nx, ny = roll(qx, -1), roll(qy, -1)
     cross = qx * ny - nx * qy
     a = cross.sum()
     if abs(a) <= 1e-300:
@@ -131,7 +147,7 @@ def area_centroid(p: FloatArray) -> FloatArray:
 
 def edge_lengths(p: FloatArray) -> FloatArray:
     """Length of edge i, from vertex i to vertex i + 1 (cyclic)."""
-    return np.hypot(*(np.roll(p, -1, axis=0) - p).T)
+    return np.hypot(*(roll(p, -1, axis=0) - p).T)
 
 
 def diameter_bound(p: FloatArray) -> float:
@@ -141,7 +157,7 @@ def diameter_bound(p: FloatArray) -> float:
 
 def edge_vectors(p: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Edge i as a vector (vertex i to i + 1, cyclic) and its length."""
-    e = np.roll(p, -1, axis=0) - p
+    e = roll(p, -1, axis=0) - p
     return e, np.hypot(e[:, 0], e[:, 1])
 
 
@@ -152,9 +168,9 @@ def turning_cross(p: FloatArray) -> FloatArray:
 
 
 def _turning_cross(e_out: FloatArray, lengths: FloatArray) -> FloatArray:
-    e_in = np.roll(e_out, 1, axis=0)
+    e_in = roll(e_out, 1, axis=0)
     cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-    return cross / np.maximum(np.roll(lengths, 1) * lengths, 1e-300)
+    return cross / np.maximum(roll(lengths, 1) * lengths, 1e-300)
 
 
 def is_strictly_convex(
@@ -169,7 +185,7 @@ def is_strictly_convex(
     e_out, lengths = edge_vectors(p) if edges is None else edges
     if np.any(_turning_cross(e_out, lengths) <= margin):
         return False
-    e_in = np.roll(e_out, 1, axis=0)
+    e_in = roll(e_out, 1, axis=0)
     turn = np.arctan2(
         e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0],
         (e_in * e_out).sum(axis=1),
@@ -183,8 +199,8 @@ def inward_normals(p: FloatArray) -> FloatArray:
 
     p may be a stack of rings, (..., n, 2).
     """
-    e_out = np.roll(p, -1, axis=-2) - p
-    e_in = np.roll(e_out, 1, axis=-2)
+    e_out = roll(p, -1, axis=-2) - p
+    e_in = roll(e_out, 1, axis=-2)
     t_in = e_in / np.maximum(np.hypot(e_in[..., 0], e_in[..., 1]), 1e-300)[..., None]
     t_out = e_out / np.maximum(np.hypot(e_out[..., 0], e_out[..., 1]), 1e-300)[..., None]
     t = t_in + t_out
@@ -304,7 +320,7 @@ def is_simple(p: FloatArray, layout: Layout | None = None) -> bool:
 
 def drop_repeats(p: FloatArray, tol: float = 0.0) -> FloatArray:
     """The ring without vertices within `tol` (relative to its size) of their predecessor."""
-    gap = np.hypot(*(p - np.roll(p, 1, axis=0)).T)
+    gap = np.hypot(*(p - roll(p, 1, axis=0)).T)
     keep = gap > tol * diameter_bound(p)
     if not keep.any():
         return p[:1]
