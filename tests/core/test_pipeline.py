@@ -28,6 +28,18 @@ def _input_ring(vertices):
 
 
 @pytest.mark.parametrize("name", sample_names())
+def test_raw_frames_run_into_the_ends(name):
+    # The ends are the inputs copied; the raw frames next to them must reach the same
+    # points, whatever the turns were averaged to (B is v1 turned back by its own turn).
+    case = load_sample(name)
+    prepared = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams(untangle=False))
+    near0, near1 = prepared.raw_frames(np.array([0.0, 1.0]))
+    size = diameter_bound(np.concatenate(prepared.ends))
+    assert np.abs(near0 - prepared.ends[0]).max() <= 1e-12 * size
+    assert np.abs(near1 - prepared.ends[1]).max() <= 1e-12 * size
+
+
+@pytest.mark.parametrize("name", sample_names())
 def test_endpoints_are_the_inputs(name):
     case = load_sample(name)
     prepared = prepare(case["source"], case["target"], case.get("correspondence"))
