@@ -288,3 +288,20 @@ def test_turns_switching_between_neighbours_do_not_shoot_spikes(n, frames):
     crossing = [round(float(t), 3) for t, frame in zip(times, prepared.frames(times), strict=True)
                 if not geometry.is_simple(frame)]
     assert crossing == []
+
+
+def test_frames_summed_in_parallel_parts_are_the_same_bits(monkeypatch):
+    # Large frames are summed by several threads, each over whole paths: the frames must
+    # not depend on how many there are.
+    from polymorph_cli.core import reconstruct
+
+    case = load_sample("hand-to-turned-comb")
+    prepared = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams(untangle=False))
+    times = np.linspace(0, 1, 21)
+    alone = prepared.frames(times)
+    monkeypatch.setattr(reconstruct, "PARALLEL_FROM", 1)
+    for workers in (2, 3):
+        monkeypatch.setattr(reconstruct, "_workers", lambda workers=workers: workers)
+        reconstruct._pool.cache_clear()
+        np.testing.assert_array_equal(prepared.frames(times), alone)
+    reconstruct._pool.cache_clear()
