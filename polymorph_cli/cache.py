@@ -148,10 +148,23 @@ class RepresentationCache:
     def __init__(self, directory: Path | None, warn: Callable[[str], None] = lambda m: None) -> None:
         self.directory = Path(directory) if directory is not None else None
         self.warn = warn
-        self.hits = 0
-        self.misses = 0
-        self.small = 0  # rings computed without the store (fewer than CACHED_FROM vertices)
+        # what each ring's lookup came to: "hit", "miss" or "small" (rings computed without
+        # the store, fewer than CACHED_FROM vertices); a list, since two rings may be
+        # looked up at once from two threads
+        self.outcomes: list[str] = []
         self.preloaded: dict[str, Representation] = {}
+
+    @property
+    def hits(self) -> int:
+        return self.outcomes.count("hit")
+
+    @property
+    def misses(self) -> int:
+        return self.outcomes.count("miss")
+
+    @property
+    def small(self) -> int:
+        return self.outcomes.count("small")
 
     def preload(self, rep: Representation, points: FloatArray, key: str) -> None:
         self.preloaded[key] = rep
@@ -162,17 +175,17 @@ class RepresentationCache:
 
     def represent(self, points: FloatArray, params: MorphParams) -> Representation:
         if self.directory is None and not self.preloaded:
-            self.misses += 1
+            self.outcomes.append("miss")
             return represent(points, params)
         if len(points) < CACHED_FROM and not self.preloaded:
-            self.small += 1
+            self.outcomes.append("small")
             return represent(points, params)
         key = entry_key(points, params)
         if key in self.preloaded:
-            self.hits += 1
+            self.outcomes.append("hit")
             return self.preloaded[key]
         if self.directory is None:
-            self.misses += 1
+            self.outcomes.append("miss")
             return represent(points, params)
         path = self.path_for(key)
         try:
@@ -186,12 +199,12 @@ class RepresentationCache:
             try:
                 rep, stored, stored_key = decode(data)
                 if stored_key == key and np.array_equal(stored, points):
-                    self.hits += 1
+                    self.outcomes.append("hit")
                     return rep
                 self.warn(f"cache entry {path} does not match its key; recomputing")
             except CorruptEntry as exc:
                 self.warn(f"cache entry {path} is corrupt ({exc}); recomputing")
-        self.misses += 1
+        self.outcomes.append("miss")
         rep = represent(points, params)
         try:
             self.directory.mkdir(parents=True, exist_ok=True)

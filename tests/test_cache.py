@@ -223,3 +223,14 @@ def test_a_made_up_rep_file_with_a_valid_checksum_is_refused(tmp_path, rng):
         res = CliRunner().invoke(main, ["morph", str(path), str(SAMPLES / "svg" / "hand.svg"), "-o", str(tmp_path / "x.json")])
         assert res.exit_code == 1 and "not a valid representation file" in res.output and says in res.output
         assert not (tmp_path / "x.json").exists()
+
+
+def test_cache_counts_rings_looked_up_side_by_side(tmp_path, monkeypatch):
+    from polymorph_cli.core import pipeline
+
+    monkeypatch.setattr(pipeline, "SIDE_BY_SIDE_FROM", 3)
+    case = str(SAMPLES / "circle30-to-flower800.json")
+    runner = CliRunner()
+    for want in ("0 hits, 1 misses, 1 small", "1 hits, 0 misses, 1 small"):
+        res = runner.invoke(main, ["morph", case, "-v", "--cache-dir", str(tmp_path), "-o", str(tmp_path / "o.json")])
+        assert res.exit_code == 0 and f"cache: {want}" in res.output, res.output

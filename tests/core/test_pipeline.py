@@ -305,3 +305,25 @@ def test_frames_summed_in_parallel_parts_are_the_same_bits(monkeypatch):
         reconstruct._pool.cache_clear()
         np.testing.assert_array_equal(prepared.frames(times), alone)
     reconstruct._pool.cache_clear()
+
+
+def test_rings_evolved_side_by_side_are_the_same(monkeypatch):
+    # Two large rings are evolved in two threads; the representations, and so the frames,
+    # must be those of one after the other.
+    from polymorph_cli.core import pipeline
+
+    case = load_sample("circle30-to-flower800")
+    times = np.linspace(0, 1, 9)
+    one_by_one = prepare(case["source"], case["target"], case.get("correspondence")).frames(times)
+    monkeypatch.setattr(pipeline, "SIDE_BY_SIDE_FROM", 3)
+    seen = []
+
+    def recording(points, params):
+        import threading
+
+        seen.append(threading.current_thread().name)
+        return pipeline.represent(points, params)
+
+    side_by_side = prepare(case["source"], case["target"], case.get("correspondence"), represent_fn=recording)
+    assert len(set(seen)) == 2  # it did run in two threads
+    np.testing.assert_array_equal(side_by_side.frames(times), one_by_one)
