@@ -50,10 +50,11 @@ def _turn(omega: FloatArray, t: float) -> np.ndarray:
     return turned
 
 
-#: Frames of at least this many runs are summed by one thread per processor (at most
-#: four), each over whole paths, so the sums are the same bits however many there are: a
-#: 200k-vertex frame, 5.7 million runs, takes half the time on two.
-PARALLEL_FROM = 1 << 20
+#: Frames of at least this many runs (a ring of about 10k vertices) are summed by one
+#: thread per processor (at most four), each over whole paths, so the sums are the same
+#: bits however many there are: on two, a 200k-vertex frame (5.7 million runs) takes half
+#: the time, 21 frames of a 20k pair 70-80 ms instead of 95-100.
+PARALLEL_FROM = 1 << 18
 
 
 @functools.cache
