@@ -93,8 +93,10 @@ def median(x: FloatArray) -> FloatArray:
     """np.median(x, axis=0) of values without NaNs, the same numbers, without the numpy.ma
     import np.median makes (20 ms of a small job's start-up)."""
     n = len(x)
-    middle = np.partition(x, [(n - 1) // 2, n // 2], axis=0)
-    return 0.5 * (middle[(n - 1) // 2] + middle[n // 2])
+    if n % 2:
+        return np.partition(x, n // 2, axis=0)[n // 2]
+    middle = np.partition(x, [n // 2 - 1, n // 2], axis=0)
+    return 0.5 * (middle[n // 2 - 1] + middle[n // 2])
 
 
 def roll(a: np.ndarray, shift: int, axis: int = 0) -> np.ndarray:

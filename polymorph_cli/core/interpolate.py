@@ -33,8 +33,9 @@ rounded coordinates decide it. So:
 * a vector much shorter than its partner (each in its own shape's scale) does not decide
   their turn: between SHORT_PARTNER's bounds the turn fades smoothly towards the coarser
   level's, and the pair is interpolated linearly in that turned frame;
-* that frame (the turn an untrusted vector takes) is the coarser levels' turn averaged over
-  the vector's neighbours along the ring (UNTRUSTED_FRAME): neighbours whose coarser
+* that frame (the turn an untrusted vector, or one below the noise floor, takes) is the
+  coarser levels' turn averaged over the vector's neighbours along the ring
+  (UNTRUSTED_FRAME): neighbours whose coarser
   levels took different options hold nearly the same untrusted detail, and turned one by
   one it would shoot spikes;
 * a vector's turn varies along the ring no faster than its length allows: each level's
@@ -80,16 +81,18 @@ SHORT_PARTNER = (0.05, 0.25)
 
 
 #: An untrusted vector (short against its partner, or below the noise floor) takes the turn
-#: its coarser levels pass down averaged over this fraction of the ring either side (a
-#: triangle window). The passed turn jumps where a coarser level's flags switch options
-#: between neighbours, and the long partner of a short vector then points its neighbours
-#: apart (20k-vertex flower into a blob: 27 of 39 raw frames crossed, now none).
+#: its coarser levels pass down averaged round the ring: two box passes of this fraction of
+#: the ring either side, a triangle window reaching twice as far. The passed turn jumps
+#: where a coarser level's flags switch options between neighbours, and the long partner of
+#: a short vector then points its neighbours apart (20k-vertex flower into a blob: 27 of 39
+#: raw frames crossed, now none).
 UNTRUSTED_FRAME = 0.01
 
 
-#: ... and every level's turns are averaged along the ring over this part of the level's
-#: median vector length (in mean edges, the longer of each pair) either side. A constant turn
-#: (a similarity) stays bit for bit. 200k-vertex flower into a blob: 22 of 39 raw frames
+#: ... and every level's turns are averaged along the ring by two box passes of this part of
+#: the level's median vector length (in mean edges, the longer of each pair) either side
+#: (a triangle reaching half a vector length). A constant turn (a similarity) stays bit
+#: for bit. 200k-vertex flower into a blob: 22 of 39 raw frames
 #: crossed, now none; 5k: 4 to 0.
 TURN_SCALE = 0.25
 
@@ -223,7 +226,7 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
         _where_wrap(delta, flip_t[k], -np.pi)
         own = previous + delta
         untrusted = np.flatnonzero(trust_t[k] < 1.0)
-        frame = _ring_average(previous, half) if len(untrusted) else previous
+        frame = _ring_average(previous, half) if len(untrusted) or vague_t[k].any() else previous
         own[untrusted] = frame[untrusted] + trust_t[k, untrusted] * (own[untrusted] - frame[untrusted])
         _put(own, vague_t[k], frame)
         omega_t[k] = _ring_average(own, reach[k])

@@ -159,7 +159,8 @@ SIDE_BY_SIDE_FROM = 50_000
 
 def _both(represent_fn: Represent, p: FloatArray, q: FloatArray,
           params: MorphParams) -> tuple[Representation, Representation]:
-    if min(len(p), len(q)) < SIDE_BY_SIDE_FROM:
+    if min(len(p), len(q)) < SIDE_BY_SIDE_FROM or (p.shape == q.shape and np.array_equal(p, q)):
+        # (the same ring twice: the second is the first's cache hit)
         return represent_fn(p, params), represent_fn(q, params)
     from concurrent.futures import ThreadPoolExecutor
 

@@ -51,8 +51,10 @@ def _turn(omega: FloatArray, t: float) -> np.ndarray:
 
 
 #: Frames of at least this many runs (a ring of about 10k vertices) are summed by one
-#: thread per processor (at most four), each over whole paths, so the sums are the same
-#: bits however many there are: on two, a 200k-vertex frame (5.7 million runs) takes half
+#: thread per processor (at most four), each over whole paths, so each path's sum is made
+#: as in one piece: the same bits however many threads (checked on the 20k and 200k pairs
+#: with 1 to 4; numpy's loops may round a part of only a few runs differently, and parts
+#: here are at least 65k runs). On two, a 200k-vertex frame (5.7 million runs) takes half
 #: the time, 21 frames of a 20k pair 70-80 ms instead of 95-100.
 PARALLEL_FROM = 1 << 18
 
@@ -62,8 +64,17 @@ def _pool() -> ThreadPoolExecutor:
     return ThreadPoolExecutor(max_workers=_workers())
 
 
+# A forked child inherits the pool but not its threads: it would wait on them for ever.
+os.register_at_fork(after_in_child=_pool.cache_clear)
+
+
 def _workers() -> int:
-    return max(1, min(4, os.cpu_count() or 1))
+    """Processors this process may run on (not the machine's count), at most four."""
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # no affinity on this platform
+        usable = os.cpu_count() or 1
+    return max(1, min(4, usable))
 
 
 def _sum_paths(it: Interpolator, t: float, turned: np.ndarray, scratch: np.ndarray,

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import stat
+import threading
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -22,9 +23,15 @@ from ..errors import InputError
 SPECIAL_DIRS = ("/dev/", "/proc/")
 
 
+_UMASK_LOCK = threading.Lock()
+
+
 def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
+    # Reading the umask means setting it; two threads writing at once (two rings' cache
+    # entries) must not see each other's 0 and keep it.
+    with _UMASK_LOCK:
+        mask = os.umask(0)
+        os.umask(mask)
     return mask
 
 

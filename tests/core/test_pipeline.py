@@ -327,3 +327,47 @@ def test_rings_evolved_side_by_side_are_the_same(monkeypatch):
     side_by_side = prepare(case["source"], case["target"], case.get("correspondence"), represent_fn=recording)
     assert len(set(seen)) == 2  # it did run in two threads
     np.testing.assert_array_equal(side_by_side.frames(times), one_by_one)
+
+
+def test_a_vague_pairs_turn_does_not_depend_on_a_far_short_pair():
+    # A pair below the noise floor takes the averaged coarser turn, whether or not another
+    # pair on its level, far along the ring, happens to be short against its partner.
+    from polymorph_cli.core.interpolate import make_interpolator
+    from polymorph_cli.core.representation import Representation
+
+    m = 400
+    ang = np.linspace(0, 2 * np.pi, m, endpoint=False)
+    v0 = np.stack([np.exp(1j * ang), 0.5 * np.exp(1j * (ang + 0.3))], axis=1)
+    v1 = np.stack([np.exp(1j * (ang + 0.4 * np.sin(5 * ang))), 0.5 * np.exp(1j * (ang + 0.5))], axis=1)
+    v0[10, 1], v1[10, 1] = 0.01 * np.exp(0.5j), 0.012 * np.exp(-1.5j)  # both below the floor
+    turns = []
+    for far_short in (False, True):
+        a0 = v0.copy()
+        if far_short:  # vertex 300 at the same place, its level-1 vector short against its partner
+            short = 0.05 * np.exp(1j * (ang[300] + 0.3))
+            a0[300, 0] += a0[300, 1] - short
+            a0[300, 1] = short
+        it = make_interpolator(Representation(0j, a0, np.zeros(a0.shape), 0.05, 1),
+                               Representation(0j, v1, np.zeros(v1.shape), 0.05, 1), use_in_out=False)
+        turns.append(it.omega[10, 1])
+    assert turns[1] == pytest.approx(turns[0], abs=1e-12)  # (was 1.3e-3 apart; the running sums round)
+
+
+def test_a_forked_child_sums_large_frames_too(monkeypatch):
+    # The frame-summing threads do not survive a fork; a child must make its own, not wait
+    # for the parent's for ever.
+    import multiprocessing
+
+    from polymorph_cli.core import reconstruct
+
+    monkeypatch.setattr(reconstruct, "PARALLEL_FROM", 1)
+    monkeypatch.setattr(reconstruct, "_workers", lambda: 2)
+    reconstruct._pool.cache_clear()
+    case = load_sample("star-to-cross")
+    prepared = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams(untangle=False))
+    want = prepared.frames(np.linspace(0, 1, 5))  # the pool exists now
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(1) as child:
+        got = child.apply_async(prepared.frames, (np.linspace(0, 1, 5),)).get(timeout=60)
+    np.testing.assert_array_equal(got, want)
+    reconstruct._pool.cache_clear()
