@@ -24,7 +24,7 @@ def _wrap(x: np.ndarray) -> np.ndarray:
 def _edge_angles(p: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Edge lengths and directions; a zero-length edge takes the previous edge's direction
     (so its turning angles are 0), the ring's first ones the last real edge's."""
-    e = np.roll(p, -1, axis=0) - p
+    e = geometry.roll(p, -1, axis=0) - p
     length = np.hypot(e[:, 0], e[:, 1])
     real = length > 1e-12 * max(float(length.max()), 1e-300)
     angle = np.arctan2(e[:, 1], e[:, 0])

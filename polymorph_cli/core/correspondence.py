@@ -59,9 +59,9 @@ def check_pairs(pairs: IntArray, n_p: int, n_q: int) -> IntArray:
     pairs = pairs[np.argsort(pairs[:, 0], kind="stable")]
     if len(pairs) >= 3:
         j = pairs[:, 1]
-        descents = int(np.sum(np.roll(j, -1) < j))
+        descents = int(np.sum(geometry.roll(j, -1) < j))
         if descents != 1:
-            k = int(np.flatnonzero(np.roll(j, -1) < j)[1 if descents > 1 else 0])
+            k = int(np.flatnonzero(geometry.roll(j, -1) < j)[1 if descents > 1 else 0])
             a, b = pairs[k], pairs[(k + 1) % len(pairs)]
             raise CorrespondenceError(
                 f"pairs {a[0]}:{a[1]} and {b[0]}:{b[1]} cross: pairs must run in the same "
@@ -326,7 +326,7 @@ def _choose_start(p: FloatArray, q: FloatArray, p_coarse: FloatArray | None, q_c
     if not rotation_aware:
         rotation = 0.0
     elif m == n:  # exact, from the vertices themselves
-        rotation = float(np.angle(np.vdot(_as_complex(p), _as_complex(np.roll(q, -j0, axis=0)))))
+        rotation = float(np.angle(np.vdot(_as_complex(p), _as_complex(geometry.roll(q, -j0, axis=0)))))
     else:
         rotation = float(angle[shift])
     return StartChoice(

@@ -151,7 +151,7 @@ def smooth(frame: FloatArray, amount: FloatArray, layout: Layout | None = None) 
         mean = float(lengths.mean())
         if not mean > 0:  # a ring shrunk to a point has nothing to smooth
             continue
-        tau_edge = 0.5 * (ring_amount + np.roll(ring_amount, -1)) * (mean * mean)
+        tau_edge = 0.5 * (ring_amount + geometry.roll(ring_amount, -1)) * (mean * mean)
         moving, stepped = _masked_step(ring, tau_edge, np.maximum(lengths, 1e-9 * mean))
         if out is frame:
             out = frame.copy()
@@ -168,7 +168,7 @@ def _masked_step(ring: FloatArray, tau: FloatArray, lengths: FloatArray) -> tupl
     if tau.all():
         return np.arange(m), implicit_step(ring, tau, lengths)
     still_edge = int(np.flatnonzero(tau == 0)[0])
-    order = np.roll(np.arange(m), -(still_edge + 1))  # no positive edge joins its last and first
+    order = geometry.roll(np.arange(m), -(still_edge + 1))  # no positive edge joins its last and first
     stiff = tau / lengths
     on = (stiff[order] > 0) | (stiff[order - 1] > 0)
     v = order[on]
@@ -204,7 +204,7 @@ def _clusters(sites: IntArray, layout: Layout) -> _Runs:
     for r in np.unique(layout.ring_of[sites]).tolist():
         m = layout.sizes[r]
         local = sites[layout.ring_of[sites] == r] - layout.starts[r]
-        gaps = (np.roll(local, -1) - local) % m
+        gaps = (geometry.roll(local, -1) - local) % m
         if len(local) == 1:
             gaps = np.array([m])
         ends = np.flatnonzero(gaps > CLUSTER_GAP)
@@ -212,7 +212,7 @@ def _clusters(sites: IntArray, layout: Layout) -> _Runs:
             first, length = np.array([0]), np.array([m])
         else:
             first = local[(ends + 1) % len(local)]
-            last = local[np.roll(ends, -1)]
+            last = local[geometry.roll(ends, -1)]
             first, length = first, (last - first) % m + 1
         rings.append(np.full(len(first), r))
         firsts.append(first)

@@ -86,9 +86,9 @@ def _inward_component(rings: np.ndarray, step: np.ndarray) -> FloatArray:
     """For (levels, n) complex rings and the evolution's motion from each: the component of
     the motion towards the inside (the left of the counter-clockwise tangent, along the
     bisector). Same normal as geometry.inward_normals, in complex form for a stack of levels."""
-    e_out = np.roll(rings, -1, axis=1) - rings
+    e_out = geometry.roll(rings, -1, axis=1) - rings
     t_out = e_out / np.maximum(np.abs(e_out), 1e-300)
-    t_in = np.roll(t_out, 1, axis=1)
+    t_in = geometry.roll(t_out, 1, axis=1)
     tangent = t_in + t_out
     size = np.abs(tangent)
     flat = size < 1e-12  # a spike turning back: the incoming edge's normal

@@ -322,7 +322,7 @@ def _nested(rings: list[FloatArray], owner: list[int], rules: list[str]) -> Shap
 def winding_numbers(points: FloatArray, ring: FloatArray) -> IntArray:
     """(P,) winding number of the closed ring around each point (points on it: either side)."""
     a = ring[None, :, :]
-    b = np.roll(ring, -1, axis=0)[None, :, :]
+    b = geometry.roll(ring, -1, axis=0)[None, :, :]
     x, y = points[:, None, 0], points[:, None, 1]
     cross = (b[..., 0] - a[..., 0]) * (y - a[..., 1]) - (x - a[..., 0]) * (b[..., 1] - a[..., 1])
     up = (a[..., 1] <= y) & (b[..., 1] > y) & (cross > 0)

@@ -428,12 +428,12 @@ def mean_value_weights(point: FloatArray, ring: FloatArray) -> FloatArray:
     summing to 1 that reproduce the point from the ring's vertices, smooth in the vertices."""
     d = ring - point
     r = np.hypot(d[:, 0], d[:, 1])
-    nxt = np.roll(d, -1, axis=0)
+    nxt = geometry.roll(d, -1, axis=0)
     cross = d[:, 0] * nxt[:, 1] - d[:, 1] * nxt[:, 0]
     dot = (d * nxt).sum(axis=1)
     angle = np.arctan2(cross, dot)  # angle at the point from vertex i to vertex i + 1
     half = np.tan(0.5 * angle)
-    w = (np.roll(half, 1) + half) / np.maximum(r, 1e-300)
+    w = (geometry.roll(half, 1) + half) / np.maximum(r, 1e-300)
     return w / w.sum()
 
 
