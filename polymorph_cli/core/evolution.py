@@ -381,9 +381,10 @@ def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> t
         # A vertex that turned too little last time usually still does: testing it alone
         # settles most steps (the same arithmetic as the full test, so the same answer).
         if concave_at is None or concave_at >= len(kept) or not _turns_too_little(kept, concave_at):
-            if geometry.is_strictly_convex(kept, edges=edges if spacing is None else None):
+            known = edges if spacing is None else None
+            if geometry.is_strictly_convex(kept, edges=known):
                 break
-            concave_at = int(np.argmin(geometry.turning_cross(kept)))
+            concave_at = int(np.argmin(geometry.turning_cross(kept, edges=known)))
         if step >= params.max_steps:
             raise ConvergenceError(
                 f"polygon evolution ({params.scheme}) did not become convex within {params.max_steps} steps"

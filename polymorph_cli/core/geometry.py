@@ -163,9 +163,10 @@ def edge_vectors(p: FloatArray) -> tuple[FloatArray, FloatArray]:
     return e, np.hypot(e[:, 0], e[:, 1])
 
 
-def turning_cross(p: FloatArray) -> FloatArray:
-    """Normalised cross product of the two edges at every vertex: sin of the turning angle."""
-    e_out, lengths = edge_vectors(p)
+def turning_cross(p: FloatArray, edges: tuple[FloatArray, FloatArray] | None = None) -> FloatArray:
+    """Normalised cross product of the two edges at every vertex: sin of the turning angle.
+    `edges` may pass in `edge_vectors(p)`."""
+    e_out, lengths = edge_vectors(p) if edges is None else edges
     return _turning_cross(e_out, lengths)
 
 
