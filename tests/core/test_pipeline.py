@@ -297,13 +297,14 @@ def test_frames_summed_in_parallel_parts_are_the_same_bits(monkeypatch):
 
     case = load_sample("hand-to-turned-comb")
     prepared = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams(untangle=False))
-    times = np.linspace(0, 1, 21)
-    alone = prepared.frames(times)
+    even, uneven = np.linspace(0, 1, 21), np.array([0.0, 0.13, 0.5, 0.77, 1.0])
+    alone = prepared.frames(even), prepared.frames(uneven)
     monkeypatch.setattr(reconstruct, "PARALLEL_FROM", 1)
     for workers in (2, 3):
         monkeypatch.setattr(reconstruct, "_workers", lambda workers=workers: workers)
         reconstruct._pool.cache_clear()
-        np.testing.assert_array_equal(prepared.frames(times), alone)
+        np.testing.assert_array_equal(prepared.frames(even), alone[0])
+        np.testing.assert_array_equal(prepared.frames(uneven), alone[1])
     reconstruct._pool.cache_clear()
 
 
