@@ -318,7 +318,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             meta = _metadata(prepared.pairs[0], use_pairs) if one_ring else _shape_metadata(prepared, use_pairs)
         frames: np.ndarray | None = None
         if streaming:
-            chunks = jsonio.frames_chunks(times, _made_ahead(prepared, times, quiet), precision, meta, sizes)
+            chunks = jsonio.frames_chunks(times, _iter_with_progress(prepared, times, quiet), precision, meta, sizes)
             atomic.write_stream(output, (c.encode("utf-8") for c in chunks))  # type: ignore[arg-type]
         elif not two_passes:
             frames = _frames_with_progress(prepared, times, quiet)
@@ -595,30 +595,6 @@ def check(frames_file: Path, reference: Path, tolerance: float) -> None:
         lines.append(f"  frame {k}: {per_frame[k]} vertices, largest {diff[k].max():.3g}")
     click.echo("\n".join(lines), err=True)
     sys.exit(1)
-
-
-#: Jobs of at least this many turned vectors (frames x vertices x levels) make each frame
-#: in a second thread while the one before is written: a 200k-vertex morph's JSON (1.4 s)
-#: then overlaps its frames.
-AHEAD_FROM = 5e7
-
-
-def _made_ahead(prepared: PreparedShape, times: np.ndarray, quiet: bool) -> Iterator[np.ndarray]:
-    """`_iter_with_progress`, for a big job with the next frame made while this one is used
-    (one thread advances the frames, one after another: the same frames)."""
-    frames = _iter_with_progress(prepared, times, quiet)
-    depth = max((ring.depth for ring in prepared.pairs), default=0)
-    if len(times) * prepared.layout.total * (depth + 1) < AHEAD_FROM:
-        yield from frames
-        return
-    from concurrent.futures import ThreadPoolExecutor
-
-    end = object()
-    with ThreadPoolExecutor(max_workers=1) as ahead:
-        coming = ahead.submit(next, frames, end)
-        while (frame := coming.result()) is not end:
-            coming = ahead.submit(next, frames, end)
-            yield frame  # type: ignore[misc]
 
 
 def _iter_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool) -> Iterator[np.ndarray]:

@@ -274,33 +274,3 @@ def test_geojson_with_overlapping_holes_takes_the_part_less_its_holes(tmp_path):
     from polymorph_cli.io.inputs import load_shape
     one = load_shape(path)
     assert one.shape.hole == (False, True) and any("less its holes" in w for w in one.warnings)
-
-
-def test_frames_made_ahead_in_a_thread_write_the_same_file(tmp_path, monkeypatch):
-    # A big job makes the next frame in a second thread while one is written: the file must
-    # be the same, and an error while making frames must still leave nothing behind.
-    from polymorph_cli import cli
-
-    case = str(SAMPLES / "hand-to-turned-comb.json")  # a pair whose frames get repaired
-    runner = CliRunner()
-    plain, ahead = tmp_path / "plain.json", tmp_path / "ahead.json"
-    assert runner.invoke(main, ["morph", case, "--no-cache", "-o", str(plain)]).exit_code == 0
-    monkeypatch.setattr(cli, "AHEAD_FROM", 0)
-    assert runner.invoke(main, ["morph", case, "--no-cache", "-o", str(ahead)]).exit_code == 0
-    assert ahead.read_bytes() == plain.read_bytes()
-
-    import itertools
-
-    from polymorph_cli.core.shape_pipeline import PreparedShape
-    from polymorph_cli.errors import ConvergenceError
-
-    made = PreparedShape.iter_frames
-
-    def failing(self, times):
-        yield from itertools.islice(made(self, times), 2)
-        raise ConvergenceError("made up: frame 3 failed")
-
-    monkeypatch.setattr(PreparedShape, "iter_frames", failing)
-    broken = tmp_path / "broken.json"
-    res = runner.invoke(main, ["morph", case, "--no-cache", "-o", str(broken)])
-    assert res.exit_code == 1 and "frame 3 failed" in res.output and not broken.exists()
