@@ -65,7 +65,8 @@ def _pool() -> ThreadPoolExecutor:
 
 
 # A forked child inherits the pool but not its threads: it would wait on them for ever.
-os.register_at_fork(after_in_child=_pool.cache_clear)
+if hasattr(os, "register_at_fork"):  # (not on Windows, which does not fork)
+    os.register_at_fork(after_in_child=_pool.cache_clear)
 
 
 def _workers() -> int:
