@@ -42,11 +42,22 @@ def reconstruct_even(interpolator: Interpolator, t0: float, dt: float, count: in
 
 
 def _turn(omega: FloatArray, t: float) -> np.ndarray:
-    """exp(i t omega), from a real cos and sin (half the time of numpy's complex exp)."""
-    angle = t * omega
+    """exp(i t omega), from a real cos and sin (half the time of numpy's complex exp), in
+    parts on the frame-summing threads for a large frame (elementwise: the same bits)."""
     turned = np.empty(omega.shape, dtype=np.complex128)
-    turned.real = np.cos(angle)
-    turned.imag = np.sin(angle)
+
+    def part(runs: slice) -> None:
+        angle = t * omega[runs]
+        turned.real[runs] = np.cos(angle)
+        turned.imag[runs] = np.sin(angle)
+
+    parts = _workers() if len(omega) >= PARALLEL_FROM else 1
+    cuts = [len(omega) * k // parts for k in range(parts + 1)]
+    if parts == 1:
+        part(slice(None))
+    else:
+        for done in [_pool().submit(part, slice(cuts[k], cuts[k + 1])) for k in range(parts)]:
+            done.result()
     return turned
 
 
