@@ -162,14 +162,14 @@ def test_frame_at_half_is_the_same_for_3_and_21_frames(tmp_path):
 
 def test_start_up_loads_only_what_a_command_needs():
     # --help needs neither the core nor scipy; a small morph needs no scipy (its solves
-    # run in Python below PYTHON_SOLVE_UP_TO vertices), nor numpy.ma (np.median loads it)
-    # or hashlib (no cache).
+    # run in Python below PYTHON_SOLVE_UP_TO vertices), nor numpy.ma (np.median loads it),
+    # hashlib (no cache) or the thread pools large rings use.
     code = (
         "import sys; from polymorph_cli.cli import main\n"
         "try: main(sys.argv[1:])\n"
         "except SystemExit: pass\n"
         "print(' '.join(m for m in ('scipy', 'polymorph_cli.core.pipeline', 'PIL', 'svgpathtools', 'numpy.ma', "
-        "'hashlib') if m in sys.modules))"
+        "'hashlib', 'concurrent.futures') if m in sys.modules))"
     )
     def loaded(*args):
         proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=120)

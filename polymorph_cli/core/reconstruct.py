@@ -5,12 +5,15 @@ from __future__ import annotations
 import functools
 import os
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..types import FloatArray
 from .interpolate import Interpolator
+
+if TYPE_CHECKING:
+    from concurrent.futures import ThreadPoolExecutor
 
 #: Evenly spaced frames advance each vector's turn by one complex multiplication; every
 #: this many frames the turn is recomputed directly so round-off cannot build up (32 steps
@@ -72,6 +75,8 @@ PARALLEL_FROM = 1 << 18
 
 @functools.cache
 def _pool() -> ThreadPoolExecutor:
+    from concurrent.futures import ThreadPoolExecutor  # here: small jobs never need it (6 ms)
+
     return ThreadPoolExecutor(max_workers=_workers())
 
 
