@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import functools
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -44,32 +44,12 @@ def reconstruct_even(interpolator: Interpolator, t0: float, dt: float, count: in
             yield _sum_paths(interpolator, t, turned, scratch, advance=step)
 
 
-def _turn(omega: FloatArray, t: float) -> np.ndarray:
-    """exp(i t omega), from a real cos and sin (half the time of numpy's complex exp), in
-    parts on the frame-summing threads for a large frame (elementwise: the same bits)."""
-    turned = np.empty(omega.shape, dtype=np.complex128)
-
-    def part(runs: slice) -> None:
-        angle = t * omega[runs]
-        turned.real[runs] = np.cos(angle)
-        turned.imag[runs] = np.sin(angle)
-
-    parts = _workers() if len(omega) >= PARALLEL_FROM else 1
-    cuts = [len(omega) * k // parts for k in range(parts + 1)]
-    if parts == 1:
-        part(slice(None))
-    else:
-        for done in [_pool().submit(part, slice(cuts[k], cuts[k + 1])) for k in range(parts)]:
-            done.result()
-    return turned
-
-
-#: Frames of at least this many runs (a ring of about 10k vertices) are summed by one
-#: thread per processor (at most four), each over whole paths, so each path's sum is made
-#: as in one piece: the same bits however many threads (checked on the 20k and 200k pairs
-#: with 1 to 4; numpy's loops may round a part of only a few runs differently, and parts
-#: here are at least 65k runs). On two, a 200k-vertex frame (5.7 million runs) takes half
-#: the time, 21 frames of a 20k pair 70-80 ms instead of 95-100.
+#: Frames of at least this many runs (a ring of about 10k vertices) are made by one thread
+#: per processor (at most four): the turns elementwise, the sums each over whole paths, so
+#: each path's sum is made as in one piece: the same bits however many threads (checked on
+#: the 20k and 200k pairs with 1 to 4; numpy's loops may round a part of only a few runs
+#: differently, and parts here are at least 65k runs). On two, a 200k-vertex frame (5.7
+#: million runs) takes half the time, 21 frames of a 20k pair 60-70 ms instead of 95-100.
 PARALLEL_FROM = 1 << 18
 
 
@@ -94,6 +74,31 @@ def _workers() -> int:
     return max(1, min(4, usable))
 
 
+def _in_parts(work: Callable[[int, int], None], items: int, runs: int) -> None:
+    """work(lo, hi) over items [0, items) in even parts, one per thread when there are
+    PARALLEL_FROM runs or more, else in one piece."""
+    parts = _workers() if runs >= PARALLEL_FROM else 1
+    if parts == 1:
+        work(0, items)
+        return
+    cuts = [items * k // parts for k in range(parts + 1)]
+    for done in [_pool().submit(work, cuts[k], cuts[k + 1]) for k in range(parts)]:
+        done.result()
+
+
+def _turn(omega: FloatArray, t: float) -> np.ndarray:
+    """exp(i t omega), from a real cos and sin (half the time of numpy's complex exp)."""
+    turned = np.empty(omega.shape, dtype=np.complex128)
+
+    def part(lo: int, hi: int) -> None:
+        angle = t * omega[lo:hi]
+        turned.real[lo:hi] = np.cos(angle)
+        turned.imag[lo:hi] = np.sin(angle)
+
+    _in_parts(part, len(omega), len(omega))
+    return turned
+
+
 def _sum_paths(it: Interpolator, t: float, turned: np.ndarray, scratch: np.ndarray,
                advance: np.ndarray | None = None) -> FloatArray:
     """The frame: each path's runs of (A + t (B - A)) turned summed (see
@@ -101,11 +106,8 @@ def _sum_paths(it: Interpolator, t: float, turned: np.ndarray, scratch: np.ndarr
     `scratch` holds the runs' terms (fresh temporaries of that size cost page faults)."""
     a, d, _, first = it.grouped
     z = np.empty(len(first), dtype=np.complex128)
-    parts = _workers() if len(a) >= PARALLEL_FROM else 1
-    cuts = [len(first) * k // parts for k in range(parts + 1)]  # path numbers
 
-    def part(k: int) -> None:
-        p0, p1 = cuts[k], cuts[k + 1]
+    def part(p0: int, p1: int) -> None:  # paths p0 to p1, and their runs lo to hi
         lo, hi = int(first[p0]), int(first[p1]) if p1 < len(first) else len(a)
         runs = slice(lo, hi)
         if advance is not None:
@@ -116,10 +118,6 @@ def _sum_paths(it: Interpolator, t: float, turned: np.ndarray, scratch: np.ndarr
         out *= turned[runs]
         z[p0:p1] = np.add.reduceat(out, first[p0:p1] - lo)
 
-    if parts == 1:
-        part(0)
-    else:
-        for done in [_pool().submit(part, k) for k in range(parts)]:
-            done.result()
+    _in_parts(part, len(first), len(a))
     z += it.centroid(t)
     return np.stack([z.real, z.imag], axis=1)
