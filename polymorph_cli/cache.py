@@ -20,7 +20,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .core.pipeline import represent
+from .core.digest import digest
+from .core.pipeline import Prepared, Represent, prepare, represent
 from .core.representation import Representation
 from .io import atomic
 from .types import ALGORITHM_VERSION, FloatArray, MorphParams
@@ -80,7 +81,8 @@ def _digest_one(name: str, a: np.ndarray) -> str:
 
 def _feed(h: "hashlib._Hash", name: str, a: np.ndarray) -> None:
     """Hash the name, dtype, shape and bytes of `a`, its buffer read in place (a large
-    entry's copies cost as much as the hash)."""
+    entry's copies cost as much as the hash). Not core.digest: .rep files written by
+    earlier versions carry checksums made this way."""
     a = np.ascontiguousarray(a)
     h.update(name.encode() + str(a.dtype).encode() + str(a.shape).encode())
     h.update(memoryview(a.reshape(-1)).cast("B"))
@@ -214,6 +216,95 @@ class RepresentationCache:
         return rep
 
 
+PAIR_SUFFIX = ".pair.npz"
+#: A pair entry holds the interpolator, 40 bytes per vector (a 20k-vertex pair: 31 MB,
+#: read in 60 ms where preparing takes 300). Larger pairs are prepared from their
+#: representations' entries: a 200k pair's would be 400 MB.
+PAIR_VECTORS_UP_TO = 2_500_000
+
+
+def pair_key(source: FloatArray, target: FloatArray, pairs: object, params: MorphParams,
+             rotation: float | None) -> str:
+    """What a prepared ring pair is made from: both rings' vertices, the vertex pairs, every
+    parameter, the turn the shape's other rings took and the algorithm version."""
+    pairs_array = None if pairs is None else np.asarray(pairs, dtype=np.int64)
+    return digest(f"polymorph-pair/{ALGORITHM_VERSION}/{FORMAT}", params.cache_key(), rotation,
+                  source, target, pairs_array)[:32]
+
+
+class PairCache:
+    """`pipeline.prepare` with a disk cache of prepared ring pairs (stages 1-3) in
+    `directory`: a rerun reads the pair's interpolator instead of its representations and
+    skips completing, correlating and setting up the interpolation. Entries carry their key
+    and the pair's `digest`, which loading checks; `warn` receives one-line warnings."""
+
+    def __init__(self, directory: Path, warn: Callable[[str], None] = lambda m: None) -> None:
+        self.directory = Path(directory)
+        self.warn = warn
+        self.outcomes: list[str] = []  # "hit", "miss" or "not stored" (small or large pairs)
+
+    def path_for(self, key: str) -> Path:
+        return self.directory / f"{key}{PAIR_SUFFIX}"
+
+    def prepare(self, source: object, target: object, pairs: object = None, params: MorphParams | None = None,
+                *, names: tuple[str, str] = ("source", "target"), represent_fn: Represent = represent,
+                rotation: float | None = None) -> Prepared:
+        params = params or MorphParams()
+        try:
+            p, q = (np.ascontiguousarray(r, dtype="<f8") for r in (source, target))
+            key = pair_key(p, q, pairs, params, rotation)
+        except (TypeError, ValueError, OverflowError):  # not arrays: prepare says what is wrong
+            key = None
+        if key is None or max(len(p), len(q)) < CACHED_FROM:
+            self.outcomes.append("not stored")
+            return prepare(source, target, pairs, params, names=names, represent_fn=represent_fn, rotation=rotation)
+        path = self.path_for(key)
+        stored = self._load(path, key)
+        if stored is not None:
+            try:
+                pair = Prepared.restore(p, q, params, stored, names)
+                if pair.digest == stored["digest"].tobytes().decode():
+                    self.outcomes.append("hit")
+                    return pair
+                self.warn(f"cache entry {path} is corrupt (checksum mismatch); recomputing")
+            except ValueError as exc:
+                self.warn(f"cache entry {path} is corrupt ({exc}); recomputing")
+        pair = prepare(p, q, pairs, params, names=names, represent_fn=represent_fn, rotation=rotation)
+        if pair.interpolator.A.size > PAIR_VECTORS_UP_TO:
+            self.outcomes.append("not stored")
+            return pair
+        self.outcomes.append("miss")
+        arrays = {k: np.asarray(v) for k, v in pair.values().items() if k not in Prepared.DERIVED}
+        buf = io.BytesIO()
+        np.savez(buf, key=np.frombuffer(key.encode(), dtype=np.uint8),
+                 digest=np.frombuffer(pair.digest.encode(), dtype=np.uint8), **arrays)
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            atomic.write_bytes(path, buf.getvalue())
+        except Exception as exc:  # a cache that cannot be written must not fail the morph
+            self.warn(f"cannot write cache entry in {self.directory}: {exc}")
+        return pair
+
+    def _load(self, path: Path, key: str) -> dict[str, np.ndarray] | None:
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            return None
+        except OSError as exc:
+            self.warn(f"cache entry {path} unreadable ({exc.strerror}); recomputing")
+            return None
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+                stored = {name: npz[name] for name in npz.files}
+        except Exception as exc:  # whatever damaged bytes make the parsers raise (see decode)
+            self.warn(f"cache entry {path} is corrupt ({str(exc) or type(exc).__name__}); recomputing")
+            return None
+        if "key" not in stored or "digest" not in stored or stored["key"].tobytes() != key.encode():
+            self.warn(f"cache entry {path} does not match its key; recomputing")
+            return None
+        return stored
+
+
 _REPAIR_FIELDS = ("times", "crossing", "support", "amounts", "unresolved")
 
 
@@ -225,10 +316,9 @@ def _code_digest() -> str | None:
     installation without .py files): no such entries then."""
     import hashlib
 
-    import scipy  # LAPACK's solves move the repair's vertices (its version: ~40 ms, folding pairs only)
     import shapely
 
-    versions = f"{np.__version__}/{scipy.__version__}/{shapely.__version__}/{shapely.geos_version_string}/"
+    versions = f"{np.__version__}/{_scipy_version()}/{shapely.__version__}/{shapely.geos_version_string}/"
     h = hashlib.sha256(versions.encode())
     here = Path(__file__).resolve().parent
     try:
@@ -237,6 +327,22 @@ def _code_digest() -> str | None:
     except OSError:
         return None
     return h.hexdigest()
+
+
+def _scipy_version() -> str:
+    """scipy's version (LAPACK's solves move the repair's vertices), read from its version
+    file without importing it: a rerun from the pair cache needs no scipy (20-40 ms)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("scipy")
+    for where in (spec.submodule_search_locations or []) if spec is not None else []:
+        try:
+            return (Path(where) / "version.py").read_text(errors="replace")
+        except OSError:
+            pass
+    import scipy
+
+    return scipy.__version__
 
 
 class RepairCache:
@@ -302,7 +408,7 @@ class RepairCache:
 
 def info(directory: Path) -> tuple[int, int]:
     """(entries, bytes) in the cache directory."""
-    entries = ([p for suffix in (SUFFIX, REPAIR_SUFFIX) for p in Path(directory).glob(f"*{suffix}")]
+    entries = ([p for suffix in (SUFFIX, PAIR_SUFFIX, REPAIR_SUFFIX) for p in Path(directory).glob(f"*{suffix}")]
                if Path(directory).is_dir() else [])
     sizes = []
     for p in entries:
@@ -318,7 +424,7 @@ def clear(directory: Path) -> int:
     if not Path(directory).is_dir():
         return 0
     removed = 0
-    for suffix in (SUFFIX, REPAIR_SUFFIX):
+    for suffix in (SUFFIX, PAIR_SUFFIX, REPAIR_SUFFIX):
         for p in Path(directory).glob(f"*{suffix}"):
             p.unlink(missing_ok=True)
             removed += 1

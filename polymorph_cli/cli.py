@@ -275,6 +275,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
                          max_levels=max_levels, use_in_out=in_out)
     warn = (lambda m: None) if quiet else (lambda m: click.echo(f"warning: {m}", err=True))
     from . import cache
+    from .core.pipeline import prepare
     from .core.shape_pipeline import prepare_shape
     from .io import inputs as inputs_io
 
@@ -305,8 +306,11 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         represent_fn = store.represent
         started = time.perf_counter()
         repairs = None if no_cache else cache.RepairCache(cache_dir or cache.default_dir(), warn)
+        # Not with representations from .rep files: a pair entry is keyed by the vertices.
+        pair_store = None if no_cache or store.preloaded else cache.PairCache(cache_dir or cache.default_dir(), warn)
         prepared = prepare_shape(loaded.source, loaded.target, use_pairs, params, ring_pairs=ring_pairs,
-                                 names=loaded.names, represent_fn=represent_fn, repairs=repairs)
+                                 names=loaded.names, represent_fn=represent_fn, repairs=repairs,
+                                 prepare_fn=pair_store.prepare if pair_store is not None else prepare)
         one_ring = len(loaded.source.rings) == 1 and len(loaded.target.rings) == 1
         sizes = None if one_ring else prepared.layout.sizes
         prepared_at = time.perf_counter()
@@ -330,11 +334,15 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
                 _report(ring, prepared_at - started, done - prepared_at, prepared if k == 0 else None)
             where = store.directory or "memory (--no-cache)"
             small = f", {store.small} small rings computed (not stored)" if store.small else ""
-            click.echo(f"cache: {store.hits} hits, {store.misses} misses{small} in {where}", err=True)
+            pairs = ""
+            if pair_store is not None:
+                kept = pair_store.outcomes
+                pairs = f"; ring pairs: {kept.count('hit')} hits, {kept.count('miss')} misses"
+                pairs += f", {kept.count('not stored')} not stored" if "not stored" in kept else ""
+            click.echo(f"cache: rings: {store.hits} hits, {store.misses} misses{small}{pairs}; in {where}", err=True)
             if repairs is not None and params.corrections[1]:
                 fix = prepared.repair
-                kept = ("from the cache" if fix.restored else "probed, and kept in the cache"
-                        if fix.crossing_probes else "no fold at the probes, nothing to keep")
+                kept = ("from the cache" if fix.restored else "probed, and kept in the cache")
                 click.echo(f"fold repair: {kept}", err=True)
         if verbose and not one_ring:
             _report_matching(prepared)

@@ -55,12 +55,18 @@ def test_cli_uses_the_cache_and_reports_it(tmp_path):
     args = ["morph", CASE, "-v", "--cache-dir", str(tmp_path), "-o", str(tmp_path / "a.json")]
     first = runner.invoke(main, args)
     second = runner.invoke(main, args)
-    assert "0 hits, 2 misses" in first.output and "2 hits, 0 misses" in second.output
-    assert info(tmp_path)[0] == 2  # two representations; the pair does not fold, so no fold entry
+    assert "rings: 0 hits, 2 misses; ring pairs: 0 hits, 1 misses;" in first.output
+    # The pair entry holds all the rerun needs: the representations are not read.
+    assert "rings: 0 hits, 0 misses; ring pairs: 1 hits, 0 misses;" in second.output
+    assert "fold repair: probed, and kept" in first.output and "fold repair: from the cache" in second.output
+    fresh = runner.invoke(main, [*args[:-1], str(tmp_path / "fresh.json"), "--no-cache"])
+    assert fresh.exit_code == 0 and (tmp_path / "a.json").read_bytes() == (tmp_path / "fresh.json").read_bytes()
+    # two representations, the pair, and the fold repair's findings (none: it does not fold)
+    assert info(tmp_path)[0] == 4
     res = runner.invoke(main, ["cache", "info", "--cache-dir", str(tmp_path)])
-    assert "2 entries" in res.output
+    assert "4 entries" in res.output
     res = runner.invoke(main, ["cache", "clear", "--cache-dir", str(tmp_path)])
-    assert "removed 2 entries" in res.output and info(tmp_path)[0] == 0
+    assert "removed 4 entries" in res.output and info(tmp_path)[0] == 0
     runner.invoke(main, [*args, "--no-cache"])
     assert info(tmp_path)[0] == 0
 
@@ -71,14 +77,15 @@ def test_small_rings_are_computed_not_stored(tmp_path):
     case = SAMPLES / "S-to-2.json"  # 148 and 79 vertices
     assert max(len(r) for r in json.loads(case.read_text()).values() if isinstance(r, list)) < CACHED_FROM
     res = CliRunner().invoke(main, ["morph", str(case), "-v", "--cache-dir", str(tmp_path), "-o", str(tmp_path / "a.json")])
-    assert res.exit_code == 0 and "0 hits, 0 misses, 2 small rings computed" in res.output
-    assert info(tmp_path)[0] == 0
+    assert res.exit_code == 0 and "rings: 0 hits, 0 misses, 2 small rings computed" in res.output
+    assert "ring pairs: 0 hits, 0 misses, 1 not stored" in res.output
+    assert info(tmp_path)[0] == 0  # nor the findings of a small pair that does not fold
 
 
 def test_cache_dir_from_environment(tmp_path, monkeypatch):
     monkeypatch.setenv("POLYMORPH_CACHE_DIR", str(tmp_path / "env-cache"))
     CliRunner().invoke(main, ["morph", CASE, "-o", str(tmp_path / "a.json")])
-    assert info(tmp_path / "env-cache")[0] == 2
+    assert info(tmp_path / "env-cache")[0] == 4
 
 
 def test_prepare_writes_a_rep_that_morph_takes_in_place_of_the_shape(tmp_path):
@@ -144,11 +151,16 @@ def test_fold_repair_entries_are_keyed_by_the_numerical_libraries_versions(monke
     cache._code_digest.cache_clear()
     digest = cache._code_digest()
     assert digest
-    for module in (np, scipy, shapely):
+    assert scipy.__version__ in cache._scipy_version()  # read without importing scipy
+    for module in (np, shapely):
         cache._code_digest.cache_clear()
         monkeypatch.setattr(module, "__version__", module.__version__ + ".other")
         assert cache._code_digest() != digest
         monkeypatch.undo()
+    cache._code_digest.cache_clear()
+    monkeypatch.setattr(cache, "_scipy_version", lambda: scipy.__version__ + ".other")
+    assert cache._code_digest() != digest
+    monkeypatch.undo()
     cache._code_digest.cache_clear()
     assert cache._code_digest() == digest
 
@@ -226,11 +238,97 @@ def test_a_made_up_rep_file_with_a_valid_checksum_is_refused(tmp_path, rng):
 
 
 def test_cache_counts_rings_looked_up_side_by_side(tmp_path, monkeypatch):
+    from polymorph_cli.cache import PAIR_SUFFIX
     from polymorph_cli.core import pipeline
 
     monkeypatch.setattr(pipeline, "SIDE_BY_SIDE_FROM", 3)
     case = str(SAMPLES / "circle30-to-flower800.json")
     runner = CliRunner()
-    for want in ("0 hits, 1 misses, 1 small", "1 hits, 0 misses, 1 small"):
+    for want in ("rings: 0 hits, 1 misses, 1 small", "rings: 1 hits, 0 misses, 1 small"):
         res = runner.invoke(main, ["morph", case, "-v", "--cache-dir", str(tmp_path), "-o", str(tmp_path / "o.json")])
         assert res.exit_code == 0 and f"cache: {want}" in res.output, res.output
+        for entry in tmp_path.glob(f"*{PAIR_SUFFIX}"):  # or the rerun would not look the rings up
+            entry.unlink()
+
+
+def _pair_run(tmp_path, out, *extra):
+    res = CliRunner().invoke(main, ["morph", CASE, "-v", "--cache-dir", str(tmp_path / "cache"),
+                                    "-o", str(tmp_path / out), *extra])
+    assert res.exit_code == 0, res.output
+    return res.output
+
+
+def test_damaged_pair_entries_are_reported_and_recomputed(tmp_path):
+    from polymorph_cli.cache import PAIR_SUFFIX
+
+    _pair_run(tmp_path, "first.json")
+    (entry,) = (tmp_path / "cache").glob(f"*{PAIR_SUFFIX}")
+    data = entry.read_bytes()
+    # truncated; a bit of the interpolator flipped (the zip's own CRC or the digest
+    # catches it)
+    for damaged in (data[: len(data) // 2], data[: len(data) // 2] + bytes([data[len(data) // 2] ^ 1])
+                    + data[len(data) // 2 + 1:]):
+        entry.write_bytes(damaged)
+        output = _pair_run(tmp_path, "again.json")
+        assert "is corrupt" in output and "ring pairs: 0 hits, 1 misses" in output
+        assert (tmp_path / "again.json").read_bytes() == (tmp_path / "first.json").read_bytes()
+        assert entry.read_bytes() == data  # rewritten whole
+    assert "ring pairs: 1 hits" in _pair_run(tmp_path, "again.json")
+
+
+def test_a_pair_entry_under_another_pairs_name_is_not_used(tmp_path):
+    from polymorph_cli.cache import PAIR_SUFFIX
+
+    _pair_run(tmp_path, "first.json")
+    (entry,) = (tmp_path / "cache").glob(f"*{PAIR_SUFFIX}")
+    _pair_run(tmp_path, "other.json", "--max-levels", "6")  # another key
+    (second,) = set((tmp_path / "cache").glob(f"*{PAIR_SUFFIX}")) - {entry}
+    second.write_bytes(entry.read_bytes())
+    output = _pair_run(tmp_path, "again.json", "--max-levels", "6")
+    assert "does not match its key" in output and "ring pairs: 0 hits, 1 misses" in output
+    assert (tmp_path / "again.json").read_bytes() == (tmp_path / "other.json").read_bytes()
+
+
+def test_a_restored_pair_is_the_computed_pair(tmp_path):
+    from polymorph_cli.cache import PairCache
+    from polymorph_cli.core.pipeline import Prepared, prepare
+
+    case = json.loads((SAMPLES / "outline3000-turned.json").read_text())
+    p, q = np.array(case["source"], dtype=float), np.array(case["target"], dtype=float)
+    store = PairCache(tmp_path)
+    computed = store.prepare(p, q, None, MorphParams())
+    restored = PairCache(tmp_path).prepare(p, q, None, MorphParams())
+    direct = prepare(p, q, None, MorphParams())
+    assert store.outcomes == ["miss"] and restored.digest == computed.digest == direct.digest
+    times = np.linspace(0, 1, 9)
+    np.testing.assert_array_equal(restored.frames(times), direct.frames(times))
+    assert restored.start == direct.start and restored.depth == direct.depth
+    # Stored values that cannot be this pair's are refused, not used.
+    values = {k: np.asarray(v) for k, v in direct.values().items() if k not in Prepared.DERIVED}
+    for name, bad in (("A", values["A"][:, :1]), ("omega", values["omega"] * np.nan),
+                      ("source_index", values["source_index"] + 1e6), ("levels", values["levels"][:3])):
+        try:
+            Prepared.restore(p, q, MorphParams(), {**values, name: bad})
+        except ValueError:
+            continue
+        raise AssertionError(f"a made-up {name} was taken")
+
+
+def test_large_pairs_are_not_stored(tmp_path, monkeypatch):
+    from polymorph_cli import cache
+
+    monkeypatch.setattr(cache, "PAIR_VECTORS_UP_TO", 1000)
+    output = _pair_run(tmp_path, "a.json")
+    assert "ring pairs: 0 hits, 0 misses, 1 not stored" in output
+    assert not list((tmp_path / "cache").glob(f"*{cache.PAIR_SUFFIX}"))
+    assert "rings: 2 hits" in _pair_run(tmp_path, "b.json")
+
+
+def test_the_fold_key_reads_scipys_version_without_importing_it():
+    import subprocess
+    import sys
+
+    code = ("import sys; from polymorph_cli import cache; assert cache._code_digest();"
+            " print('scipy' in sys.modules)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.strip() == "False"

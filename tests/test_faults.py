@@ -42,7 +42,7 @@ LONG, SHORT = 400, 4  # frames: runs to kill at a delay; runs to kill at each wr
 OUTPUTS = {"json": "frames.json", "svg": "frames", "sheet": "sheet.svg"}
 #: What a killed run may leave beside its outputs and in the cache.
 TEMPORARY = re.compile(r"\..+\.tmp|\.polymorph-.+")
-CACHE_TEMPORARY = re.compile(r"\..+\.(rep|fold)\.npz\..+\.tmp")
+CACHE_TEMPORARY = re.compile(r"\..+\.(rep|pair|fold)\.npz\..+\.tmp")
 
 # Runs the CLI and SIGKILLs it at the Nth call of one function: "replace N" just before
 # the Nth os.replace (its file complete, not yet renamed), "mkstemp N" and "mkdtemp N"
@@ -97,7 +97,7 @@ def visible(folder: Path) -> dict[str, bytes]:
             if p.is_file() and not any(part.startswith(".") for part in p.relative_to(folder).parts)}
 
 
-ENTRY_SUFFIXES = (cache.SUFFIX, cache.REPAIR_SUFFIX)
+ENTRY_SUFFIXES = (cache.SUFFIX, cache.PAIR_SUFFIX, cache.REPAIR_SUFFIX)
 
 
 def hidden(folder: Path) -> list[Path]:
@@ -133,10 +133,10 @@ def reference(tmp_path_factory):
     with ThreadPoolExecutor(2) as pool:
         files = dict(pool.map(run, jobs))
     entries = {p.name: p.read_bytes() for p in (base / f"cache-json-{SHORT}").iterdir()}
-    # The source ring's representation (the 79-vertex target is computed, not stored) and
-    # the pair's fold repair.
-    assert len(entries) == 2 and all(name.endswith(ENTRY_SUFFIXES) for name in entries)
-    for fmt, frames in jobs:  # every run found the same two entries
+    # The source ring's representation (the 79-vertex target is computed, not stored), the
+    # prepared pair and its fold repair.
+    assert len(entries) == 3 and all(name.endswith(ENTRY_SUFFIXES) for name in entries)
+    for fmt, frames in jobs:  # every run found the same three entries
         assert {p.name: p.read_bytes() for p in (base / f"cache-{fmt}-{frames}").iterdir()} == entries
     return files, entries
 
@@ -250,9 +250,9 @@ def test_a_run_killed_at_every_write_leaves_whole_files_or_none(tmp_path, refere
         return res
 
     calls = int(re.findall(r"planted calls: (\d+)", trial(0).stderr)[-1])
-    assert calls >= (3 if function != "mkdtemp" else 1)  # two cache entries and the output
+    assert calls >= (4 if function != "mkdtemp" else 1)  # three cache entries and the output
     # The cache entries come first, as in every format: json-replace kills there.
-    points = range(3 if function == "replace" and fmt != "json" else 1, calls + 1)
+    points = range(4 if function == "replace" and fmt != "json" else 1, calls + 1)
     if existing:  # the frames are moved one by one: the first move and the last
         points = (points[0], points[-1])
     with ThreadPoolExecutor(2) as pool:

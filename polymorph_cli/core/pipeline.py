@@ -3,6 +3,7 @@ per batch of times (stages 4-5)."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -12,6 +13,7 @@ import numpy as np
 from ..errors import CorrespondenceError, InputError
 from ..types import FloatArray, IntArray, MorphParams
 from . import baselines, correspondence, evolution, geometry, representation, schedule
+from .digest import digest
 from .interpolate import Interpolator, make_interpolator
 from .reconstruct import reconstruct, reconstruct_even
 from .repair import FoldRepair
@@ -54,6 +56,9 @@ class Prepared:
     _end_areas: tuple[float, float]  # signed areas of the ends, in output order
     _intrinsic: baselines.Intrinsic | None = None
 
+    #: The values (see `values`) that follow from the input and the others.
+    DERIVED = ("source_end", "target_end", "order")
+
     @property
     def depth(self) -> int:
         """Correlated depth: evolution levels each vertex path has after stage 3."""
@@ -67,6 +72,58 @@ class Prepared:
     def repair(self) -> FoldRepair:
         """The pair's fold repair (probes its raw frames on first use)."""
         return FoldRepair(self.raw_frames)
+
+    @functools.cached_property
+    def digest(self) -> str:
+        """SHA-256 of the pair's values (not of how they were obtained): equal for a pair
+        computed, read from the pair cache or built on representations read from files."""
+        return digest(*self.values().items())
+
+    def values(self) -> dict[str, object]:
+        """Everything of the pair but its parameters and rings, as arrays and numbers: what
+        a pair cache entry holds (less what the input gives: `DERIVED`), what `digest` is of."""
+        it = self.interpolator
+        return {"A": it.A, "B": it.B, "omega": it.omega,
+                "centroids": np.array([it.centroid0, it.centroid1]), "global_rotation": np.float64(it.global_rotation),
+                "source_index": self.source_index, "target_index": self.target_index,
+                "levels": np.array([self.depth_source, self.depth_target, self.steps_source, self.steps_target]),
+                "start": np.array([] if self.start is None else dataclasses.astuple(self.start), dtype=np.float64),
+                "source_end": self.ends[0], "target_end": self.ends[1], "order": self._output_order}
+
+    @classmethod
+    def restore(cls, source: object, target: object, params: MorphParams, stored: dict[str, np.ndarray],
+                names: tuple[str, str] = ("source", "target")) -> Prepared:
+        """The pair of `source` and `target` whose `values`, less what the input gives
+        (`DERIVED`), are `stored`; ValueError if they cannot be this pair's."""
+        p, q = make_ring(source, names[0]), make_ring(target, names[1])
+        a, b, omega, centroids, rotation, levels, start, source_pos, target_pos = (
+            np.asarray(stored[k]) for k in ("A", "B", "omega", "centroids", "global_rotation", "levels", "start",
+                                            "source_index", "target_index"))
+        m = len(a)
+        if not (a.dtype == b.dtype == centroids.dtype == np.complex128 and a.ndim == 2 and m >= 3
+                and a.shape == b.shape == omega.shape and a.shape[1] >= 1 and centroids.shape == (2,)
+                and rotation.shape == () and levels.shape == (4,) and levels.dtype.kind == "i"
+                and start.shape in ((0,), (5,)) and source_pos.shape == target_pos.shape == (m,)):
+            raise ValueError("pair values of the wrong shapes")
+        for x in (omega, rotation, start, source_pos, target_pos, a, b, centroids):
+            if x.dtype.kind not in "fc" or not np.isfinite(x).all():
+                raise ValueError("pair values not finite")
+        for pos, ring in ((source_pos, source), (target_pos, target)):
+            if not (np.all(pos >= 0) and np.all(pos < len(np.asarray(ring)))):
+                raise ValueError("input positions outside the polygon")
+        order = (-np.arange(m)) % m if p.reversed else np.arange(m)
+        ends = (geometry.at_positions(np.asarray(source, dtype=np.float64), source_pos),
+                geometry.at_positions(np.asarray(target, dtype=np.float64), target_pos))
+        choice = None if len(start) == 0 else correspondence.StartChoice(
+            int(start[0]), int(start[1]), float(start[2]), float(start[3]), bool(start[4]))
+        return cls(params=params, source=p, target=q, source_index=source_pos, target_index=target_pos,
+                   depth_source=int(levels[0]), depth_target=int(levels[1]), steps_source=int(levels[2]),
+                   steps_target=int(levels[3]), start=choice,
+                   interpolator=Interpolator(a, b, omega, complex(centroids[0]), complex(centroids[1]),
+                                             float(rotation)),
+                   ends=ends, _output_order=order,
+                   _end_areas=(geometry.signed_area(ends[0]), geometry.signed_area(ends[1])),
+                   _intrinsic=baselines.Intrinsic(*ends) if params.method == "intrinsic" else None)
 
     def frame(self, t: float) -> FloatArray:
         """(M, 2) intermediate polygon at time t in [0, 1]."""

@@ -54,6 +54,9 @@ CLUSTER_GAP = 8  # fold vertices further apart than this (in vertices) climb lad
 SAFETY = 1.25  # a probe's need times this: frames between probes may need a little more
 FADE_PER_EDGE = 1 / 200  # a need fades out over this much of t per mean edge of its diffusion length ...
 FADE_MIN = 1 / 32  # ... and over at least this much
+#: Frames of this many vertices or more look their findings up in a store before probing:
+#: a digest of what the frames are made from and a small file cost less than the probes.
+LOOK_UP_FIRST_FROM = 300
 
 
 @dataclass(frozen=True)
@@ -302,6 +305,8 @@ class FoldRepair:
 
     raw : callable, (F,) times -> iterable of F raw (N, 2) frames.
     layout : the rings of a frame (one ring by default).
+    store : where the findings are kept between runs (used with a `layout`, which gives
+        the frames' size before any is made).
     """
 
     def __init__(self, raw: Callable[[FloatArray], Iterable[FloatArray]], layout: Layout | None = None,
@@ -310,19 +315,18 @@ class FoldRepair:
         self.unresolved = 0  # probes no rung could untangle
         self.fallbacks = 0  # frames that needed a repair of their own
         self.restored = False  # made by `restore`, not by probing
+        if store is None or layout is None:
+            store = None
+        elif layout.total >= LOOK_UP_FIRST_FROM and self._restored_from(store, layout.total):
+            return
         grid = np.arange(1, PROBES) / PROBES
         frames = list(raw(grid))
         crossing = [not geometry.is_simple(f, self._layout(f)) for f in frames]
-        # Only a pair that folds somewhere has findings worth keeping (a fold between grid
-        # probes is never looked for), so only then is the store asked.
-        if store is not None and any(crossing):
-            state = store.load()
-            if state is not None:
-                try:
-                    self.__dict__.update(FoldRepair.restore(state, len(frames[0]), layout).__dict__)
-                    return
-                except (KeyError, ValueError):
-                    pass  # a stored state that does not fit: probe, and replace it
+        # Smaller frames ask the store only when the probes fold (a repair's ladders cost
+        # more than any probe), and keep findings only then.
+        keep = store is not None and (layout.total >= LOOK_UP_FIRST_FROM or any(crossing))
+        if keep and layout.total < LOOK_UP_FIRST_FROM and self._restored_from(store, layout.total):
+            return
         found: dict[float, Need | None] = {0.0: None, 1.0: None}
         for t, frame, folds in zip(grid.tolist(), frames, crossing, strict=True):
             found[t] = self._need(t, frame) if folds else None
@@ -350,8 +354,20 @@ class FoldRepair:
                 self._settle(found)
             if depth + 1 < VERIFY:
                 todo += [(lo, mid, depth + 1), (mid, hi, depth + 1)]
-        if store is not None and self.crossing_probes:
+        if keep:
+            assert store is not None
             store.save(self.state())
+
+    def _restored_from(self, store: Store, total: int) -> bool:
+        """Whether the store held this pair's findings (now this repair's)."""
+        state = store.load()
+        if state is None:
+            return False
+        try:
+            self.__dict__.update(FoldRepair.restore(state, total, self.layout).__dict__)
+        except (KeyError, ValueError):
+            return False  # a stored state that does not fit: probe, and replace it
+        return True
 
     def state(self) -> dict[str, np.ndarray]:
         """What the probes found, as plain arrays (for a cache): `restore` makes the same

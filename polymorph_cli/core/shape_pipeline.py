@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -33,6 +33,7 @@ import numpy as np
 from ..errors import CorrespondenceError
 from ..types import FloatArray, MorphParams
 from . import geometry, matching, schedule
+from .digest import digest
 from .geometry import Layout
 from .matching import RingMatch
 from .pipeline import Prepared, Represent, _stack, _with_ends, prepare, represent
@@ -452,6 +453,7 @@ def prepare_shape(
     ring_pairs: Sequence[tuple[int, int]] = (),
     names: tuple[str, str] = ("source", "target"),
     represent_fn: Represent = represent,
+    prepare_fn: Callable[..., Prepared] = prepare,
     repairs: RepairStore | None = None,
 ) -> PreparedShape:
     """Match the rings, prepare every matched pair, place the rest.
@@ -459,7 +461,9 @@ def prepare_shape(
     pairs : (k, 2) vertex numbers (through all rings, see core.shape); a pair binds the
         rings it touches, and its vertices are paired within them.
     ring_pairs : (source ring, target ring) pairs given by hand.
-    repairs : where a folding pair's fold-repair findings are kept (see `_identity`).
+    represent_fn : stage 2 for one ring, passed on to `prepare_fn`.
+    prepare_fn : `pipeline.prepare`, or a caching version of it.
+    repairs : where the shape's fold-repair findings are kept (see `_identity`).
     """
     params = params or MorphParams()
     vertex_pairs = _vertex_pairs(source, target, pairs)
@@ -482,8 +486,8 @@ def prepare_shape(
         local = [[i, j] for a, b, i, j in vertex_pairs if (a, b) == (m.source, m.target)] or None
         where = (f"{names[0]} {source.describe_ring(m.source)}" if len(source.rings) > 1 else names[0],
                  f"{names[1]} {target.describe_ring(m.target)}" if len(target.rings) > 1 else names[1])
-        pair = prepare(source.rings[m.source], target.rings[m.target], local, params,
-                       names=where, represent_fn=represent_fn, rotation=rotation)
+        pair = prepare_fn(source.rings[m.source], target.rings[m.target], local, params,
+                          names=where, represent_fn=represent_fn, rotation=rotation)
         if rotation is None:
             rotation = pair.start.rotation if pair.start is not None else pair.global_rotation
         built[k] = pair
@@ -540,37 +544,18 @@ class _Kept:
 
 def _identity(prepared: PreparedShape) -> str:
     """Digest of everything the raw frames are made from: the parameters, the layout, each
-    ring pair's interpolator (so representations however obtained, computed, cached or
-    read from .rep files, count by their values) and each unmatched ring and carry."""
-    import hashlib
+    ring pair's values (its `digest`: representations however obtained, computed, cached
+    or read from .rep files, count by their values) and each unmatched ring and carry."""
     import json
 
-    h = hashlib.blake2b(digest_size=32)
+    def plain(ring: Prepared | _Grown | _Carry | None) -> object:
+        if isinstance(ring, Prepared):
+            return ring.digest
+        return None if ring is None else [getattr(ring, f.name) for f in dataclasses.fields(ring)]
 
-    def feed(value: object) -> None:
-        if isinstance(value, np.ndarray):
-            a = np.ascontiguousarray(value)
-            h.update(f"a{a.dtype.str}{a.shape}".encode())
-            h.update(a.reshape(-1).view(np.uint8).data)  # the buffer in place, not a copy
-        elif isinstance(value, (tuple, list)):
-            h.update(f"s{len(value)}".encode())
-            for item in value:
-                feed(item)
-        elif isinstance(value, Prepared):
-            it = value.interpolator
-            feed([it.A, it.B, it.omega, it.centroid0, it.centroid1, value._output_order, *value.ends])
-        elif isinstance(value, (_Grown, _Carry)):
-            feed([getattr(value, f.name) for f in dataclasses.fields(value)])
-        elif isinstance(value, np.generic):
-            feed(value.item())
-        elif value is None or isinstance(value, (bool, int, float, complex, str)):
-            h.update(f"v{type(value).__name__}:{value!r}".encode())
-        else:  # pragma: no cover - a new kind of ring needs a line here
-            raise TypeError(f"cannot digest {type(value).__name__}")
-
-    feed([json.dumps(prepared.params.as_dict(), sort_keys=True), list(prepared.layout.sizes),
-          list(prepared.layout.parents), list(prepared.rings), list(prepared.carries)])
-    return h.hexdigest()
+    return digest(json.dumps(prepared.params.as_dict(), sort_keys=True), list(prepared.layout.sizes),
+                  list(prepared.layout.parents), [plain(r) for r in prepared.rings],
+                  [plain(c) for c in prepared.carries])
 
 
 def _carries(built: list[Prepared | _Grown], layout: Layout) -> tuple[_Carry | None, ...]:
