@@ -315,18 +315,20 @@ class FoldRepair:
         self.unresolved = 0  # probes no rung could untangle
         self.fallbacks = 0  # frames that needed a repair of their own
         self.restored = False  # made by `restore`, not by probing
-        if store is None or layout is None:
-            store = None
-        elif layout.total >= LOOK_UP_FIRST_FROM and self._restored_from(store, layout.total):
+        kept = store if layout is not None else None
+        total = layout.total if layout is not None else 0
+        if kept is not None and total >= LOOK_UP_FIRST_FROM and self._restored_from(kept, total):
             return
         grid = np.arange(1, PROBES) / PROBES
         frames = list(raw(grid))
         crossing = [not geometry.is_simple(f, self._layout(f)) for f in frames]
         # Smaller frames ask the store only when the probes fold (a repair's ladders cost
         # more than any probe), and keep findings only then.
-        keep = store is not None and (layout.total >= LOOK_UP_FIRST_FROM or any(crossing))
-        if keep and layout.total < LOOK_UP_FIRST_FROM and self._restored_from(store, layout.total):
-            return
+        if kept is not None and total < LOOK_UP_FIRST_FROM:
+            if not any(crossing):
+                kept = None
+            elif self._restored_from(kept, total):
+                return
         found: dict[float, Need | None] = {0.0: None, 1.0: None}
         for t, frame, folds in zip(grid.tolist(), frames, crossing, strict=True):
             found[t] = self._need(t, frame) if folds else None
@@ -354,9 +356,8 @@ class FoldRepair:
                 self._settle(found)
             if depth + 1 < VERIFY:
                 todo += [(lo, mid, depth + 1), (mid, hi, depth + 1)]
-        if keep:
-            assert store is not None
-            store.save(self.state())
+        if kept is not None:
+            kept.save(self.state())
 
     def _restored_from(self, store: Store, total: int) -> bool:
         """Whether the store held this pair's findings (now this repair's)."""
