@@ -69,6 +69,27 @@ def main() -> None:
         print(f"{n:6d} " + " ".join(f"{times[k] * 1e3:12.1f}" for k in variants)
               + f" {times['default'] / times['plain']:14.2f} {times['plain'] / t_linear:13.0f}"
               f" {m:7d} {folds:12d}")
+    frames_alone(args.repeat)
+
+
+def frames_alone(repeat: int) -> None:
+    """21 frames of a pair already prepared (its fold repair probed), through the shape
+    layer as the command makes them: what a warm rerun pays for frames."""
+    from polymorph_cli.core.shape import from_parts
+    from polymorph_cli.core.shape_pipeline import prepare_shape
+
+    ts = np.linspace(0, 1, 21)
+    print("21 frames of a prepared pair (shape layer, as `polymorph morph`)")
+    print(f"{'n':>6s} {'default ms':>12s} {'plain ms':>12s}")
+    for n in (1000, 20000):
+        row = []
+        for params in (MorphParams(), MorphParams(method="gg-plain")):
+            pr = prepare_shape(from_parts([[flower(n)]]), from_parts([[blob(n)]]), [[0, 0]], params)
+            if params.corrections[1]:
+                pr.repair  # noqa: B018 - probed before the timing
+            pr.frames(ts)  # the interpolator's runs, grouped once
+            row.append(best(lambda pr=pr: pr.frames(ts), repeat))
+        print(f"{n:6d} " + " ".join(f"{x * 1e3:12.1f}" for x in row))
 
 
 if __name__ == "__main__":

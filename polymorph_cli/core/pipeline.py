@@ -164,7 +164,7 @@ class Prepared:
                 polys = reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times))
             else:
                 polys = (reconstruct(self.interpolator, float(t)) for t in times)
-            yield from (poly[self._output_order] for poly in polys)
+            yield from (poly[self._output_order] for poly in polys) if self.source.reversed else polys
 
 
 def _stack(frames: Iterator[FloatArray], times: Sequence[float] | FloatArray, n: int) -> FloatArray:

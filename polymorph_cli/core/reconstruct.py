@@ -120,4 +120,4 @@ def _sum_paths(it: Interpolator, t: float, turned: np.ndarray, scratch: np.ndarr
 
     _in_parts(part, len(first), len(a))
     z += it.centroid(t)
-    return np.stack([z.real, z.imag], axis=1)
+    return z.view(np.float64).reshape(-1, 2)  # (x, y) rows in place, no copy

@@ -205,9 +205,14 @@ class PreparedShape:
         if untangle:
             frame = self._contained(self.repair(frame, t))
         if area == "linear":
-            a0, a1 = (schedule.filled_area(end, self.layout, self.weights) for end in self.ends)
+            a0, a1 = self._end_areas
             frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, (1 - t) * a0 + t * a1)
         return frame
+
+    @functools.cached_property
+    def _end_areas(self) -> tuple[float, float]:
+        a0, a1 = (schedule.filled_area(end, self.layout, self.weights) for end in self.ends)
+        return a0, a1
 
     def _contained(self, frame: FloatArray) -> FloatArray:
         """Last resort for what the repair cannot see (it sees crossings; a ring smoothed
