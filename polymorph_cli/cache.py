@@ -252,10 +252,11 @@ class PairCache:
         params = params or MorphParams()
         try:
             p, q = (np.ascontiguousarray(r, dtype="<f8") for r in (source, target))
-            key = pair_key(p, q, pairs, params, rotation)
+            # (small pairs take less time to prepare than an entry to read, and no hashlib)
+            key = pair_key(p, q, pairs, params, rotation) if max(len(p), len(q)) >= CACHED_FROM else None
         except (TypeError, ValueError, OverflowError):  # not arrays: prepare says what is wrong
             key = None
-        if key is None or max(len(p), len(q)) < CACHED_FROM:
+        if key is None:
             self.outcomes.append("not stored")
             return prepare(source, target, pairs, params, names=names, represent_fn=represent_fn, rotation=rotation)
         path = self.path_for(key)
