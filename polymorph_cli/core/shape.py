@@ -102,6 +102,10 @@ class Shape:
 
 def single(vertices: object, name: str = "polygon") -> Shape:
     """The one-ring shape, validated (PolygonError naming `name`)."""
+    try:  # converted once (a list of 200k pairs takes 35 ms)
+        vertices = np.asarray(vertices, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        pass  # make_ring says what is wrong
     make_ring(vertices, name)
     return Shape((np.asarray(vertices, dtype=np.float64),), (0,), (False,))
 
