@@ -160,17 +160,23 @@ def _points_text(fixed: FloatArray, precision: int) -> str:
         num = f"%.{precision}f"
         return ("[" + ",".join([f"[{num},{num}]"] * len(fixed)) + "]") % tuple(fixed.reshape(-1).tolist())
     whole = np.abs(scaled).astype(np.int64)  # x0, y0, x1, ...
-    count = np.searchsorted(_POWERS_OF_TEN, whole, side="right")  # digits of each
-    written = np.maximum(count, precision + 1)  # the units digit and the decimals always
-    places = int(written.max())
+    top = int(whole.max())
+    places = max(len(str(top)), precision + 1)  # the units digit and the decimals always
+    written = np.full(len(whole), precision + 1, dtype=np.int64)  # of each
+    for k in range(precision + 1, places):
+        written += whole >= _POWERS_OF_TEN[k]
     point = 1 if precision else 0
     width = 1 + places + point  # sign, digits, decimal point
     # columns of characters, right-aligned, one row per number once transposed
     chars = np.zeros((width, len(whole)), dtype=np.uint8)
-    rest = whole
-    for j in range(places):
-        rest, digit = np.divmod(rest, 10)
-        chars[width - 1 - j - (point if j >= precision else 0)] = digit + 48  # ord("0")
+    # two digits a division, in 32 bits where they fit (four times faster than by ten in 64)
+    rest = whole.astype(np.uint32) if top < 2**32 else whole.astype(np.uint64)
+    hundred = rest.dtype.type(100)
+    for j in range(0, places, 2):
+        rest, pair = np.divmod(rest, hundred)
+        for digit, table in ((j, _UNITS), (j + 1, _TENS)):
+            if digit < places:
+                chars[width - 1 - digit - (point if digit >= precision else 0)] = table[pair]
     if precision:
         chars[width - 1 - precision] = ord(".")
     first = width - point - written  # column of each number's first digit
@@ -189,6 +195,8 @@ def _points_text(fixed: FloatArray, precision: int) -> str:
 
 
 _POWERS_OF_TEN = 10 ** np.arange(19, dtype=np.int64)
+_TENS = (np.arange(100) // 10 + ord("0")).astype(np.uint8)  # characters of 00..99
+_UNITS = (np.arange(100) % 10 + ord("0")).astype(np.uint8)
 
 
 def format_frames(frames: FloatArray, precision: int | str, sizes: tuple[int, ...] | None = None) -> str:
