@@ -225,11 +225,12 @@ PAIR_VECTORS_UP_TO = 2_500_000
 
 def pair_key(source: FloatArray, target: FloatArray, pairs: object, params: MorphParams,
              rotation: float | None) -> str:
-    """What a prepared ring pair is made from: both rings' vertices, the vertex pairs, every
-    parameter, the turn the shape's other rings took and the algorithm version."""
+    """What a prepared ring pair is made from: both rings' vertices, the vertex pairs, the
+    parameters of stages 1-3 (not the corrections, which act on frames), the turn the
+    shape's other rings took and the algorithm version."""
     pairs_array = None if pairs is None else np.asarray(pairs, dtype=np.int64)
-    return digest(f"polymorph-pair/{ALGORITHM_VERSION}/{FORMAT}", params.cache_key(), rotation,
-                  source, target, pairs_array)[:32]
+    return digest(f"polymorph-pair/{ALGORITHM_VERSION}/{FORMAT}", params.representation_key(),
+                  params.completion_used, params.use_in_out, rotation, source, target, pairs_array)[:32]
 
 
 class PairCache:

@@ -332,3 +332,17 @@ def test_the_fold_key_reads_scipys_version_without_importing_it():
             " print('scipy' in sys.modules)")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "False"
+
+
+def test_pair_entries_are_shared_by_the_corrections_and_not_by_the_completion(tmp_path):
+    from polymorph_cli.cache import PAIR_SUFFIX
+
+    _pair_run(tmp_path, "a.json")
+    output = _pair_run(tmp_path, "b.json", "--area", "free", "--no-untangle")
+    assert "ring pairs: 1 hits" in output  # the corrections act on frames, not on the pair
+    output = _pair_run(tmp_path, "c.json", "--completion", "closest")
+    assert "ring pairs: 0 hits, 1 misses" in output
+    assert len(list((tmp_path / "cache").glob(f"*{PAIR_SUFFIX}"))) == 2
+    fresh = CliRunner().invoke(main, ["morph", CASE, "--no-cache", "--area", "free", "--no-untangle",
+                                      "-o", str(tmp_path / "fresh.json")])
+    assert fresh.exit_code == 0 and (tmp_path / "b.json").read_bytes() == (tmp_path / "fresh.json").read_bytes()
