@@ -408,17 +408,22 @@ class RepairCache:
             self.warn(f"cannot write cache entry in {self.directory}: {exc}")
 
 
-def info(directory: Path) -> tuple[int, int]:
-    """(entries, bytes) in the cache directory."""
-    entries = ([p for suffix in (SUFFIX, PAIR_SUFFIX, REPAIR_SUFFIX) for p in Path(directory).glob(f"*{suffix}")]
-               if Path(directory).is_dir() else [])
-    sizes = []
-    for p in entries:
-        try:
-            sizes.append(p.stat().st_size)
-        except FileNotFoundError:  # removed meanwhile (a `cache clear` running at once)
-            pass
-    return len(sizes), sum(sizes)
+#: What each kind of entry holds, as `cache info` names it.
+KINDS = {SUFFIX: "representations", PAIR_SUFFIX: "ring pairs", REPAIR_SUFFIX: "fold findings"}
+
+
+def info(directory: Path) -> tuple[int, int, dict[str, int]]:
+    """(entries, bytes, entries of each kind in KINDS) in the cache directory."""
+    kinds = dict.fromkeys(KINDS.values(), 0)
+    size = 0
+    for suffix, kind in KINDS.items():
+        for p in Path(directory).glob(f"*{suffix}") if Path(directory).is_dir() else []:
+            try:
+                size += p.stat().st_size
+            except FileNotFoundError:  # removed meanwhile (a `cache clear` running at once)
+                continue
+            kinds[kind] += 1
+    return sum(kinds.values()), size, kinds
 
 
 def clear(directory: Path) -> int:
@@ -426,7 +431,7 @@ def clear(directory: Path) -> int:
     if not Path(directory).is_dir():
         return 0
     removed = 0
-    for suffix in (SUFFIX, PAIR_SUFFIX, REPAIR_SUFFIX):
+    for suffix in KINDS:
         for p in Path(directory).glob(f"*{suffix}"):
             p.unlink(missing_ok=True)
             removed += 1

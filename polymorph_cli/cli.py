@@ -480,7 +480,7 @@ def prepare_command(shape: Path, output: Path | None, element_id: str | None, to
 
 @main.group("cache")
 def cache_group() -> None:
-    """Inspect or empty the representation cache."""
+    """Inspect or empty the cache (representations, prepared ring pairs, fold findings)."""
 
 
 @cache_group.command("info")
@@ -490,8 +490,9 @@ def cache_info(cache_dir: Path | None) -> None:
     from . import cache
 
     directory = cache_dir or cache.default_dir()
-    count, size = cache.info(directory)
-    click.echo(f"{directory}: {count} entries, {size} bytes")
+    count, size, kinds = cache.info(directory)
+    each = ", ".join(f"{n} {kind}" for kind, n in kinds.items())
+    click.echo(f"{directory}: {count} entries ({each}), {size} bytes ({size / 1e6:.1f} MB)")
 
 
 @cache_group.command("clear")

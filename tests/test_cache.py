@@ -64,7 +64,7 @@ def test_cli_uses_the_cache_and_reports_it(tmp_path):
     # two representations, the pair, and the fold repair's findings (none: it does not fold)
     assert info(tmp_path)[0] == 4
     res = runner.invoke(main, ["cache", "info", "--cache-dir", str(tmp_path)])
-    assert "4 entries" in res.output
+    assert "4 entries (2 representations, 1 ring pairs, 1 fold findings)" in res.output
     res = runner.invoke(main, ["cache", "clear", "--cache-dir", str(tmp_path)])
     assert "removed 4 entries" in res.output and info(tmp_path)[0] == 0
     runner.invoke(main, [*args, "--no-cache"])
