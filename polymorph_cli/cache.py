@@ -33,7 +33,12 @@ SUFFIX = ".rep.npz"
 #: Rings with fewer vertices are computed, not stored: that takes less time than reading
 #: an entry and the imports reading one needs.
 CACHED_FROM = 300
+PAIR_SUFFIX = ".pair.npz"
 REPAIR_SUFFIX = ".fold.npz"
+#: The cache's size limit in megabytes unless $POLYMORPH_CACHE_LIMIT_MB says otherwise: past
+#: it, writing an entry removes the least recently used ones, down to TRIM_TO of it.
+LIMIT_MB = 4000
+TRIM_TO = 0.8
 #: Bumped when the entry layout changes, so old entries are misses, not corrupt entries.
 FORMAT = 2
 # Every field of Representation is stored as "rep_<name>", whatever the fields are, so a
@@ -143,6 +148,44 @@ def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
             *(extras[f"extra_{k}"] for k in extra))
 
 
+def limit_bytes() -> int:
+    """The cache's size limit: $POLYMORPH_CACHE_LIMIT_MB megabytes, else LIMIT_MB."""
+    value = os.environ.get("POLYMORPH_CACHE_LIMIT_MB", "")
+    try:
+        megabytes = float(value) if value else LIMIT_MB
+    except ValueError:
+        megabytes = LIMIT_MB
+    return int(max(megabytes, 0.0) * 1e6)
+
+
+def _read_entry(path: Path, warn: Callable[[str], None]) -> bytes | None:
+    """An entry's bytes, None if there is none; a read entry counts as used (see trim)."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        warn(f"cache entry {path} unreadable ({exc.strerror}); recomputing")
+        return None
+    try:
+        os.utime(path)
+    except OSError:  # removed meanwhile, or a read-only cache: the entry is still good
+        pass
+    return data
+
+
+def _write_entry(path: Path, data: bytes, warn: Callable[[str], None]) -> None:
+    """Store an entry atomically, then keep the cache under its limit; a cache that cannot
+    be written must not fail the morph."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic.write_bytes(path, data)
+    except Exception as exc:
+        warn(f"cannot write cache entry in {path.parent}: {exc}")
+        return
+    trim(path.parent, limit_bytes(), keep=path)
+
+
 class RepresentationCache:
     """`represent` with a disk cache in `directory` (None: no disk) and representations
     preloaded from .rep files; `warn` receives one-line warnings."""
@@ -190,13 +233,7 @@ class RepresentationCache:
             self.outcomes.append("miss")
             return represent(points, params)
         path = self.path_for(key)
-        try:
-            data = path.read_bytes()
-        except FileNotFoundError:
-            data = None
-        except OSError as exc:
-            self.warn(f"cache entry {path} unreadable ({exc.strerror}); recomputing")
-            data = None
+        data = _read_entry(path, self.warn)
         if data is not None:
             try:
                 rep, stored, stored_key = decode(data)
@@ -208,15 +245,10 @@ class RepresentationCache:
                 self.warn(f"cache entry {path} is corrupt ({exc}); recomputing")
         self.outcomes.append("miss")
         rep = represent(points, params)
-        try:
-            self.directory.mkdir(parents=True, exist_ok=True)
-            atomic.write_bytes(path, encode(rep, points, key))
-        except Exception as exc:  # a cache that cannot be written must not fail the morph
-            self.warn(f"cannot write cache entry in {self.directory}: {exc}")
+        _write_entry(path, encode(rep, points, key), self.warn)
         return rep
 
 
-PAIR_SUFFIX = ".pair.npz"
 #: A pair entry holds the interpolator, 40 bytes per vector (a 20k-vertex pair: 31 MB,
 #: read in 60 ms where preparing takes 300). Larger pairs are prepared from their
 #: representations' entries: a 200k pair's would be 400 MB.
@@ -280,20 +312,12 @@ class PairCache:
         buf = io.BytesIO()
         np.savez(buf, key=np.frombuffer(key.encode(), dtype=np.uint8),
                  digest=np.frombuffer(pair.digest.encode(), dtype=np.uint8), **arrays)
-        try:
-            self.directory.mkdir(parents=True, exist_ok=True)
-            atomic.write_bytes(path, buf.getvalue())
-        except Exception as exc:  # a cache that cannot be written must not fail the morph
-            self.warn(f"cannot write cache entry in {self.directory}: {exc}")
+        _write_entry(path, buf.getvalue(), self.warn)
         return pair
 
     def _load(self, path: Path, key: str) -> dict[str, np.ndarray] | None:
-        try:
-            data = path.read_bytes()
-        except FileNotFoundError:
-            return None
-        except OSError as exc:
-            self.warn(f"cache entry {path} unreadable ({exc.strerror}); recomputing")
+        data = _read_entry(path, self.warn)
+        if data is None:
             return None
         try:
             with np.load(io.BytesIO(data), allow_pickle=False) as npz:
@@ -371,12 +395,8 @@ class RepairCache:
         path = self.path_for(identity)
         if path is None:
             return None
-        try:
-            data = path.read_bytes()
-        except FileNotFoundError:
-            return None
-        except OSError as exc:
-            self.warn(f"cache entry {path} unreadable ({exc.strerror}); recomputing")
+        data = _read_entry(path, self.warn)
+        if data is None:
             return None
         try:
             with np.load(io.BytesIO(data), allow_pickle=False) as npz:
@@ -401,11 +421,7 @@ class RepairCache:
         checksum = "".join(_digest_one(k, arrays[k]) for k in (*_REPAIR_FIELDS, "identity"))
         buf = io.BytesIO()
         np.savez(buf, checksum=np.frombuffer(checksum.encode(), dtype=np.uint8), **arrays)
-        try:
-            self.directory.mkdir(parents=True, exist_ok=True)
-            atomic.write_bytes(path, buf.getvalue())
-        except Exception as exc:  # a cache that cannot be written must not fail the morph
-            self.warn(f"cannot write cache entry in {self.directory}: {exc}")
+        _write_entry(path, buf.getvalue(), self.warn)
 
 
 #: What each kind of entry holds, as `cache info` names it.
@@ -424,6 +440,33 @@ def info(directory: Path) -> tuple[int, int, dict[str, int]]:
                 continue
             kinds[kind] += 1
     return sum(kinds.values()), size, kinds
+
+
+def trim(directory: Path, limit: int, keep: Path | None = None) -> int:
+    """Remove the least recently used entries (by modification time, which reading an
+    entry renews) until the cache holds at most `limit` bytes, down to TRIM_TO of it, so
+    that not every write trims; never `keep`. The number of entries removed."""
+    found = []
+    for suffix in KINDS:
+        for p in Path(directory).glob(f"*{suffix}"):
+            try:
+                st = p.stat()
+            except FileNotFoundError:  # removed meanwhile
+                continue
+            found.append((st.st_mtime_ns, p.name, st.st_size, p))
+    total = sum(size for _, _, size, _ in found)
+    if total <= limit:
+        return 0
+    removed = 0
+    for _, _, size, p in sorted(found):  # oldest first (then by name: the same order everywhere)
+        if total <= TRIM_TO * limit:
+            break
+        if keep is not None and p == keep:
+            continue
+        p.unlink(missing_ok=True)
+        total -= size
+        removed += 1
+    return removed
 
 
 def clear(directory: Path) -> int:

@@ -492,7 +492,8 @@ def cache_info(cache_dir: Path | None) -> None:
     directory = cache_dir or cache.default_dir()
     count, size, kinds = cache.info(directory)
     each = ", ".join(f"{n} {kind}" for kind, n in kinds.items())
-    click.echo(f"{directory}: {count} entries ({each}), {size} bytes ({size / 1e6:.1f} MB)")
+    click.echo(f"{directory}: {count} entries ({each}), {size} bytes ({size / 1e6:.1f} MB;"
+               f" limit {cache.limit_bytes() / 1e6:g} MB, $POLYMORPH_CACHE_LIMIT_MB)")
 
 
 @cache_group.command("clear")

@@ -346,3 +346,32 @@ def test_pair_entries_are_shared_by_the_corrections_and_not_by_the_completion(tm
     fresh = CliRunner().invoke(main, ["morph", CASE, "--no-cache", "--area", "free", "--no-untangle",
                                       "-o", str(tmp_path / "fresh.json")])
     assert fresh.exit_code == 0 and (tmp_path / "b.json").read_bytes() == (tmp_path / "fresh.json").read_bytes()
+
+
+def test_trim_removes_the_least_recently_used_entries(tmp_path):
+    import os
+
+    from polymorph_cli.cache import PAIR_SUFFIX, REPAIR_SUFFIX, SUFFIX, _read_entry, trim
+
+    names = [f"{k:032x}{suffix}" for k, suffix in enumerate([SUFFIX, PAIR_SUFFIX, REPAIR_SUFFIX, SUFFIX, SUFFIX])]
+    for age, name in enumerate(names):  # the first written is the oldest
+        (tmp_path / name).write_bytes(b"x" * 100)
+        os.utime(tmp_path / name, ns=(10**18 + age * 10**9, 10**18 + age * 10**9))
+    (tmp_path / "notes.txt").write_bytes(b"y" * 1000)  # not an entry: never counted or removed
+    assert trim(tmp_path, 500) == 0  # 500 bytes: within the limit
+    assert _read_entry(tmp_path / names[0], print) == b"x" * 100  # used now: the newest
+    assert trim(tmp_path, 400, keep=tmp_path / names[1]) == 2  # down to 80%: 320 bytes
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([names[0], names[1], names[4], "notes.txt"])
+
+
+def test_a_cache_over_its_limit_is_trimmed_as_entries_are_written(tmp_path, monkeypatch):
+    from polymorph_cli.cache import info
+
+    monkeypatch.setenv("POLYMORPH_CACHE_LIMIT_MB", "0.000001")
+    _pair_run(tmp_path, "a.json")
+    assert info(tmp_path / "cache")[0] == 1  # each write leaves only itself: the last one
+    fresh = CliRunner().invoke(main, ["morph", CASE, "--no-cache", "-o", str(tmp_path / "fresh.json")])
+    assert fresh.exit_code == 0 and (tmp_path / "a.json").read_bytes() == (tmp_path / "fresh.json").read_bytes()
+    monkeypatch.setenv("POLYMORPH_CACHE_LIMIT_MB", "many")  # not a number: the default limit
+    _pair_run(tmp_path, "b.json")
+    assert info(tmp_path / "cache")[0] == 4
