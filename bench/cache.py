@@ -1,6 +1,7 @@
-"""A rerun on a large pair with a warm representation cache against a cold one, for the
-default method and for gg-plain (no fold repair, whose probes no cache holds), and the
-representation of one ring (stage 2, what the cache saves).
+"""A rerun on a large pair with a warm cache against a cold one, for the default method
+and for gg-plain (no fold repair), the representation of one ring (stage 2), and stages
+1-3 of the pair in process with the representation cache alone and with the pair cache
+(which a rerun reads instead of the representations).
 
     python bench/cache.py [--n 20000] [--repeat 3]
 """
@@ -46,7 +47,7 @@ def main() -> None:
                   f"warm cache {min(warm) * 1e3:.0f} ms, ratio {min(cold) / min(warm):.2f}")
         # In process: stages 1-3 alone.
         from polymorph_cli import MorphParams, prepare
-        from polymorph_cli.cache import RepresentationCache, clear
+        from polymorph_cli.cache import PairCache, RepresentationCache, clear
         from polymorph_cli.core.pipeline import represent
         from polymorph_cli.core.ring import make_ring
 
@@ -59,17 +60,17 @@ def main() -> None:
                 represent(points, MorphParams())
                 took.append(time.perf_counter() - t0)
             print(f"n = {args.n}: representation of the {name} ring (stage 2) {min(took) * 1e3:.0f} ms")
-        cold_p, warm_p = [], []
-        for _ in range(args.repeat):
-            clear(cache)
-            t0 = time.perf_counter()
-            prepare(p, q, [[0, 0]], MorphParams(), represent_fn=RepresentationCache(cache).represent)
-            cold_p.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            prepare(p, q, [[0, 0]], MorphParams(), represent_fn=RepresentationCache(cache).represent)
-            warm_p.append(time.perf_counter() - t0)
-        print(f"n = {args.n}: prepare, cold cache {min(cold_p) * 1e3:.0f} ms, "
-              f"warm cache {min(warm_p) * 1e3:.0f} ms, ratio {min(cold_p) / min(warm_p):.2f}")
+        for label, prepare_fn in (("representation cache", lambda: prepare),
+                                  ("pair cache", lambda: PairCache(cache).prepare)):
+            cold_p, warm_p = [], []
+            for _ in range(args.repeat):
+                clear(cache)
+                for times in (cold_p, warm_p):
+                    t0 = time.perf_counter()
+                    prepare_fn()(p, q, [[0, 0]], MorphParams(), represent_fn=RepresentationCache(cache).represent)
+                    times.append(time.perf_counter() - t0)
+            print(f"n = {args.n}: prepare with the {label}, cold {min(cold_p) * 1e3:.0f} ms, "
+                  f"warm {min(warm_p) * 1e3:.0f} ms, ratio {min(cold_p) / min(warm_p):.2f}")
 
 
 if __name__ == "__main__":
