@@ -13,6 +13,7 @@ import dataclasses
 import functools
 import io
 import os
+import stat
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -39,6 +40,7 @@ REPAIR_SUFFIX = ".fold.npz"
 #: it, writing an entry removes the least recently used ones, down to TRIM_TO of it.
 LIMIT_MB = 4000
 TRIM_TO = 0.8
+STALE_TEMPORARY = 3600  # seconds after which a temporary file counts as a killed run's
 #: Bumped when the entry layout changes, so old entries are misses, not corrupt entries.
 FORMAT = 2
 # Every field of Representation is stored as "rep_<name>", whatever the fields are, so a
@@ -59,10 +61,13 @@ def default_dir() -> Path:
 
 
 def entry_key(points: FloatArray, params: MorphParams) -> str:
+    """A representation's key: the ring's vertices, the parameters of stage 2, the algorithm
+    version and the code (`_code_digest`: another version's entries are misses)."""
     import hashlib  # here: loading OpenSSL costs a --no-cache run 5 ms of start-up
 
     h = hashlib.sha256()
-    h.update(f"polymorph-representation/{ALGORITHM_VERSION}/{FORMAT}/{params.representation_key()}/".encode())
+    code = _code_digest() or "no source"
+    h.update(f"polymorph-representation/{ALGORITHM_VERSION}/{FORMAT}/{params.representation_key()}/{code}/".encode())
     h.update(np.ascontiguousarray(points, dtype="<f8").tobytes())
     return h.hexdigest()[:32]
 
@@ -149,13 +154,15 @@ def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
 
 
 def limit_bytes() -> int:
-    """The cache's size limit: $POLYMORPH_CACHE_LIMIT_MB megabytes, else LIMIT_MB."""
-    value = os.environ.get("POLYMORPH_CACHE_LIMIT_MB", "")
+    """The cache's size limit: $POLYMORPH_CACHE_LIMIT_MB megabytes if that is a positive
+    number, else LIMIT_MB."""
     try:
-        megabytes = float(value) if value else LIMIT_MB
+        megabytes = float(os.environ.get("POLYMORPH_CACHE_LIMIT_MB", ""))
     except ValueError:
         megabytes = LIMIT_MB
-    return int(max(megabytes, 0.0) * 1e6)
+    if not 0 < megabytes < 1e12:  # (nan, inf and negatives too)
+        megabytes = LIMIT_MB
+    return int(megabytes * 1e6)
 
 
 def _read_entry(path: Path, warn: Callable[[str], None]) -> bytes | None:
@@ -183,7 +190,10 @@ def _write_entry(path: Path, data: bytes, warn: Callable[[str], None]) -> None:
     except Exception as exc:
         warn(f"cannot write cache entry in {path.parent}: {exc}")
         return
-    trim(path.parent, limit_bytes(), keep=path)
+    try:
+        trim(path.parent, limit_bytes(), keep=path)
+    except OSError as exc:  # e.g. the directory unlistable: the next write tries again
+        warn(f"cannot trim the cache in {path.parent}: {exc}")
 
 
 class RepresentationCache:
@@ -256,12 +266,16 @@ PAIR_VECTORS_UP_TO = 2_500_000
 
 
 def pair_key(source: FloatArray, target: FloatArray, pairs: object, params: MorphParams,
-             rotation: float | None) -> str:
+             rotation: float | None) -> str | None:
     """What a prepared ring pair is made from: both rings' vertices, the vertex pairs, the
     parameters of stages 1-3 (not the corrections, which act on frames), the turn the
-    shape's other rings took and the algorithm version."""
+    shape's other rings took, the algorithm version and the code; None without the code's
+    source (no pair entries then)."""
+    code = _code_digest()
+    if code is None:
+        return None
     pairs_array = None if pairs is None else np.asarray(pairs, dtype=np.int64)
-    return digest(f"polymorph-pair/{ALGORITHM_VERSION}/{FORMAT}", params.representation_key(),
+    return digest(f"polymorph-pair/{ALGORITHM_VERSION}/{FORMAT}", code, params.representation_key(),
                   params.completion_used, params.use_in_out, rotation, source, target, pairs_array)[:32]
 
 
@@ -269,7 +283,10 @@ class PairCache:
     """`pipeline.prepare` with a disk cache of prepared ring pairs (stages 1-3) in
     `directory`: a rerun reads the pair's interpolator instead of its representations and
     skips completing, correlating and setting up the interpolation. Entries carry their key
-    and the pair's `digest`, which loading checks; `warn` receives one-line warnings."""
+    and the pair's `digest`, which loading checks; `warn` receives one-line warnings.
+
+    For representations made by `represent` (or a cache of it) only: the key does not
+    cover `represent_fn` (the command does not use pair entries with .rep files)."""
 
     def __init__(self, directory: Path, warn: Callable[[str], None] = lambda m: None) -> None:
         self.directory = Path(directory)
@@ -301,7 +318,7 @@ class PairCache:
                     self.outcomes.append("hit")
                     return pair
                 self.warn(f"cache entry {path} is corrupt (checksum mismatch); recomputing")
-            except ValueError as exc:
+            except (ValueError, TypeError, IndexError) as exc:
                 self.warn(f"cache entry {path} is corrupt ({exc}); recomputing")
         pair = prepare(p, q, pairs, params, names=names, represent_fn=represent_fn, rotation=rotation)
         if pair.interpolator.A.size > PAIR_VECTORS_UP_TO:
@@ -325,21 +342,29 @@ class PairCache:
         except Exception as exc:  # whatever damaged bytes make the parsers raise (see decode)
             self.warn(f"cache entry {path} is corrupt ({str(exc) or type(exc).__name__}); recomputing")
             return None
-        if "key" not in stored or "digest" not in stored or stored["key"].tobytes() != key.encode():
+        if "key" not in stored or stored["key"].tobytes() != key.encode():
             self.warn(f"cache entry {path} does not match its key; recomputing")
+            return None
+        missing = _PAIR_MEMBERS - set(stored)
+        if missing:
+            self.warn(f"cache entry {path} is corrupt (no {', '.join(sorted(missing))}); recomputing")
             return None
         return stored
 
 
+# What a pair entry holds: its key, its digest and the pair's values less those the input gives.
+_PAIR_MEMBERS = {"key", "digest", "A", "B", "omega", "centroids", "global_rotation", "source_index",
+                 "target_index", "levels", "start"}
 _REPAIR_FIELDS = ("times", "crossing", "support", "amounts", "unresolved")
 
 
 @functools.cache
 def _code_digest() -> str | None:
-    """Digest of the core's source and of the numerical libraries' versions: a fold-repair
-    entry depends on all of stages 1-5 and the repair, so any change of that code (not only
-    a bumped version) makes its entries misses. None where the source cannot be read (an
-    installation without .py files): no such entries then."""
+    """Digest of the core's source and of the numerical libraries' versions, part of every
+    entry's key: any change of that code (not only a bumped version) makes old entries
+    misses, so a rerun is never another version's morph. None where the source cannot be
+    read (an installation without .py files): no pair or fold entries then, and
+    representations keyed by the algorithm version alone."""
     import hashlib
 
     import shapely
@@ -435,35 +460,48 @@ def info(directory: Path) -> tuple[int, int, dict[str, int]]:
     for suffix, kind in KINDS.items():
         for p in Path(directory).glob(f"*{suffix}") if Path(directory).is_dir() else []:
             try:
-                size += p.stat().st_size
-            except FileNotFoundError:  # removed meanwhile (a `cache clear` running at once)
+                st = p.stat()
+            except OSError:  # removed meanwhile (a `cache clear` running at once)
                 continue
-            kinds[kind] += 1
+            if stat.S_ISREG(st.st_mode):
+                size += st.st_size
+                kinds[kind] += 1
     return sum(kinds.values()), size, kinds
 
 
 def trim(directory: Path, limit: int, keep: Path | None = None) -> int:
     """Remove the least recently used entries (by modification time, which reading an
     entry renews) until the cache holds at most `limit` bytes, down to TRIM_TO of it, so
-    that not every write trims; never `keep`. The number of entries removed."""
+    that not every write trims; never `keep`. Temporary files older than STALE_TEMPORARY
+    seconds (left by killed runs) go first. The number of files removed."""
+    import time
+
     found = []
-    for suffix in KINDS:
-        for p in Path(directory).glob(f"*{suffix}"):
+    for pattern in (*(f"*{suffix}" for suffix in KINDS), ".*.tmp"):
+        for p in Path(directory).glob(pattern):
             try:
                 st = p.stat()
-            except FileNotFoundError:  # removed meanwhile
+            except OSError:  # removed meanwhile
                 continue
-            found.append((st.st_mtime_ns, p.name, st.st_size, p))
-    total = sum(size for _, _, size, _ in found)
+            if not stat.S_ISREG(st.st_mode):
+                continue
+            stale = pattern == ".*.tmp"
+            if stale and st.st_mtime > time.time() - STALE_TEMPORARY:
+                continue  # another run may be writing it
+            found.append((not stale, st.st_mtime_ns, p.name, st.st_size, p))
+    total = sum(size for *_, size, _ in found)
     if total <= limit:
         return 0
     removed = 0
-    for _, _, size, p in sorted(found):  # oldest first (then by name: the same order everywhere)
+    for *_, size, p in sorted(found):  # stale temporaries, then the oldest entries (by name if tied)
         if total <= TRIM_TO * limit:
             break
         if keep is not None and p == keep:
             continue
-        p.unlink(missing_ok=True)
+        try:
+            p.unlink(missing_ok=True)
+        except OSError:  # not ours to remove (a shared cache): leave it
+            continue
         total -= size
         removed += 1
     return removed
@@ -474,12 +512,17 @@ def clear(directory: Path) -> int:
     if not Path(directory).is_dir():
         return 0
     removed = 0
-    for suffix in KINDS:
-        for p in Path(directory).glob(f"*{suffix}"):
-            p.unlink(missing_ok=True)
-            removed += 1
-    for p in Path(directory).glob(".*.tmp"):
-        p.unlink(missing_ok=True)
+    for pattern in (*(f"*{suffix}" for suffix in KINDS), ".*.tmp"):
+        for p in Path(directory).glob(pattern):
+            if p.is_dir():  # not an entry, whatever its name
+                continue
+            try:
+                p.unlink(missing_ok=True)
+            except OSError as exc:
+                from .errors import InputError
+
+                raise InputError(f"{directory}: cannot remove {p.name} ({exc.strerror})") from None
+            removed += not pattern.endswith(".tmp")
     return removed
 
 

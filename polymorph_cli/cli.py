@@ -342,7 +342,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             click.echo(f"cache: rings: {store.hits} hits, {store.misses} misses{small}{pairs}; in {where}", err=True)
             if repairs is not None and params.corrections[1]:
                 fix = prepared.repair
-                kept = ("from the cache" if fix.restored else "probed, and kept in the cache")
+                kept = ("from the cache" if fix.restored else "probed, and kept in the cache" if fix.kept
+                        else "probed; nothing kept (a small pair that does not fold)")
                 click.echo(f"fold repair: {kept}", err=True)
         if verbose and not one_ring:
             _report_matching(prepared)

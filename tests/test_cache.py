@@ -375,3 +375,63 @@ def test_a_cache_over_its_limit_is_trimmed_as_entries_are_written(tmp_path, monk
     monkeypatch.setenv("POLYMORPH_CACHE_LIMIT_MB", "many")  # not a number: the default limit
     _pair_run(tmp_path, "b.json")
     assert info(tmp_path / "cache")[0] == 4
+
+
+def test_a_pair_entry_whose_values_do_not_match_its_digest_is_recomputed(tmp_path):
+    import io
+
+    from polymorph_cli.cache import PAIR_SUFFIX
+
+    _pair_run(tmp_path, "first.json")
+    (entry,) = (tmp_path / "cache").glob(f"*{PAIR_SUFFIX}")
+    with np.load(entry) as npz:
+        stored = {k: npz[k] for k in npz.files}
+    for change in ("value", "member"):
+        edited = dict(stored)
+        if change == "value":  # a whole, readable file: only the digest can tell
+            edited["A"] = edited["A"].copy()
+            edited["A"][5, 2] *= 1.0 + 1e-12
+        else:
+            del edited["start"]
+        buf = io.BytesIO()
+        np.savez(buf, **edited)
+        entry.write_bytes(buf.getvalue())
+        output = _pair_run(tmp_path, "again.json")
+        assert ("checksum mismatch" if change == "value" else "is corrupt (no start)") in output
+        assert "ring pairs: 0 hits, 1 misses" in output and "internal error" not in output
+        assert (tmp_path / "again.json").read_bytes() == (tmp_path / "first.json").read_bytes()
+
+
+def test_every_key_covers_the_code(monkeypatch, rng):
+    from polymorph_cli import cache
+
+    p = star_polygon(rng, 400)
+    keys = (entry_key(p, MorphParams()), cache.pair_key(p, p, None, MorphParams(), None))
+    cache._code_digest.cache_clear()
+    monkeypatch.setattr(cache, "_code_digest", lambda: "another version")
+    assert entry_key(p, MorphParams()) != keys[0]
+    assert cache.pair_key(p, p, None, MorphParams(), None) != keys[1]
+    monkeypatch.setattr(cache, "_code_digest", lambda: None)  # no source: no pair entries
+    assert cache.pair_key(p, p, None, MorphParams(), None) is None
+
+
+def test_bad_limits_and_unremovable_files_never_fail_a_morph(tmp_path, monkeypatch):
+    import os
+
+    from polymorph_cli.cache import LIMIT_MB, SUFFIX, limit_bytes
+
+    for value in ("inf", "nan", "1e400", "-1", "0", "many", ""):
+        monkeypatch.setenv("POLYMORPH_CACHE_LIMIT_MB", value)
+        assert limit_bytes() == LIMIT_MB * 10**6
+    monkeypatch.setenv("POLYMORPH_CACHE_LIMIT_MB", "0.000001")
+    (tmp_path / "cache").mkdir()
+    (tmp_path / "cache" / f"{'0' * 32}{SUFFIX}").mkdir()  # a directory where an entry would be
+    old = tmp_path / "cache" / ".left.rep.npz.x.tmp"
+    old.write_bytes(b"z" * 10)
+    os.utime(old, (1e9, 1e9))  # a killed run's, long ago
+    fresh = tmp_path / "cache" / ".now.rep.npz.y.tmp"
+    fresh.write_bytes(b"z" * 10)  # perhaps another run's, being written
+    output = _pair_run(tmp_path, "a.json")
+    assert "internal error" not in output
+    assert not old.exists() and fresh.exists()
+    assert info(tmp_path / "cache")[0] == 1  # the last entry written (a directory is no entry)

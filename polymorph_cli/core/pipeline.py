@@ -100,13 +100,15 @@ class Prepared:
             np.asarray(stored[k]) for k in ("A", "B", "omega", "centroids", "global_rotation", "levels", "start",
                                             "source_index", "target_index"))
         m = len(a)
+        floats = (omega, rotation, start, source_pos, target_pos)
         if not (a.dtype == b.dtype == centroids.dtype == np.complex128 and a.ndim == 2 and m >= 3
+                and all(x.dtype == np.float64 for x in floats)
                 and a.shape == b.shape == omega.shape and a.shape[1] >= 1 and centroids.shape == (2,)
                 and rotation.shape == () and levels.shape == (4,) and levels.dtype.kind == "i"
                 and start.shape in ((0,), (5,)) and source_pos.shape == target_pos.shape == (m,)):
             raise ValueError("pair values of the wrong shapes")
-        for x in (omega, rotation, start, source_pos, target_pos, a, b, centroids):
-            if x.dtype.kind not in "fc" or not np.isfinite(x).all():
+        for x in (*floats, a, b, centroids):
+            if not np.isfinite(x).all():
                 raise ValueError("pair values not finite")
         for pos, ring in ((source_pos, source), (target_pos, target)):
             if not (np.all(pos >= 0) and np.all(pos < len(np.asarray(ring)))):

@@ -315,6 +315,7 @@ class FoldRepair:
         self.unresolved = 0  # probes no rung could untangle
         self.fallbacks = 0  # frames that needed a repair of their own
         self.restored = False  # made by `restore`, not by probing
+        self.kept = False  # findings handed to the store
         kept = store if layout is not None else None
         total = layout.total if layout is not None else 0
         if kept is not None and total >= LOOK_UP_FIRST_FROM and self._restored_from(kept, total):
@@ -358,6 +359,7 @@ class FoldRepair:
                 todo += [(lo, mid, depth + 1), (mid, hi, depth + 1)]
         if kept is not None:
             kept.save(self.state())
+            self.kept = True
 
     def _restored_from(self, store: Store, total: int) -> bool:
         """Whether the store held this pair's findings (now this repair's)."""
@@ -406,6 +408,7 @@ class FoldRepair:
         self.unresolved = int(unresolved)
         self.fallbacks = 0
         self.restored = True
+        self.kept = False
         found: dict[float, Need | None] = dict.fromkeys(times.tolist())
         for k, row in zip(crossing.tolist(), amounts, strict=True):
             amount = np.zeros(total)
