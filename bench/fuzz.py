@@ -7,7 +7,8 @@ Outcomes: "ok" (every property held), a PolymorphError class name (refused clean
 allowed), "PROPERTY" (a property broke) or "BUG <exception>" (another exception escaped,
 or a numpy RuntimeWarning, which would be a stray line on stderr).
 The first few non-allowed examples are printed in full, ready to paste into a test.
-Frame simplicity is not checked yet.
+Frames must be simple by GEOS (the default corrections are on), except those the fold repair
+reports it could not untangle ("CrossingReported", allowed: the command warns).
 """
 
 from __future__ import annotations

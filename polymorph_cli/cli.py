@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -360,6 +360,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             assert frames is not None and meta is not None
             text = jsonio.frames_document(times, frames, precision, meta, sizes)
             if not to_file:
+                _warn_left_crossing(prepared, frame_count, warn)
                 _to_stdout(text)
                 return
             atomic.write_text(output, text)  # type: ignore[arg-type]
@@ -396,9 +397,17 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             _not_an_input(output, inputs)
             images = _raster_with_progress(frames, pixels, style, quiet, sizes)
             atomic.write_bytes(output, render.encode_animation(images, fmt, fps, loop))
+        _warn_left_crossing(prepared, frame_count, warn)
         _say(quiet, f"wrote {output}")
     except PolymorphError as exc:
         raise click.ClickException(_naming(str(exc), inputs, output)) from None
+
+
+def _warn_left_crossing(prepared: PreparedShape, frame_count: int, warn: Callable[[str], None]) -> None:
+    """Say so if some frames were written crossing (the repair's last resort failed)."""
+    if prepared.params.corrections[1] and prepared.repair.left_crossing:
+        warn(f"{len(prepared.repair.left_crossing)} of {frame_count} frames still self-intersect: the fold "
+             "repair could not untangle them (the correspondence winds; other --pairs may help)")
 
 
 def _naming(message: str, inputs: tuple[Path, ...], output: Path | None) -> str:

@@ -140,8 +140,9 @@ def same_orientation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def check_morph(source: np.ndarray, target: np.ndarray, pairs: list[list[int]] | None,
                 frames: int = 7) -> str:
-    """Run a morph and check its properties; returns "ok" or "Class: message" of the
-    PolymorphError (the only exceptions allowed out). AssertionError on a broken property; any
+    """Run a morph and check its properties; returns "ok", "Class: message" of the
+    PolymorphError (the only exceptions allowed out) or "CrossingReported: ..." for frames
+    the fold repair reports it could not untangle. AssertionError on a broken property; any
     other exception propagates (a bug)."""
     try:
         prepared = prepare(source, target, pairs)
@@ -157,6 +158,11 @@ def check_morph(source: np.ndarray, target: np.ndarray, pairs: list[list[int]] |
     for ring, pos in zip(rings, (prepared.source_index, prepared.target_index), strict=True):
         whole = set(pos[pos == np.floor(pos)].astype(int).tolist())
         assert set(ring.input_index.tolist()) <= whole, "an input vertex is missing from the frames"
+    # Frames are simple (GEOS), but for those the repair could not untangle and says so.
+    times = np.linspace(0.0, 1.0, frames).tolist()
+    crossing = {t for t, frame in zip(times, out, strict=True) if not geometry.is_simple(frame)}
+    silent = crossing - prepared.repair.left_crossing
+    assert not silent, f"frames at t = {sorted(silent)} cross, and the repair did not say so"
     for i, j in pairs or []:  # each pair is one output vertex at both ends
         # A run of repeated input vertices is held at its first vertex.
         si = rings[0].input_index[rings[0].from_input[i]]
@@ -164,4 +170,6 @@ def check_morph(source: np.ndarray, target: np.ndarray, pairs: list[list[int]] |
         at = np.flatnonzero((prepared.source_index == si) & (prepared.target_index == tj))
         assert len(at) >= 1, f"pair {i}:{j} is not held"
         assert np.array_equal(out[0][at[0]], source[i]) and np.array_equal(out[-1][at[0]], target[j])
+    if crossing:
+        return f"CrossingReported: {len(crossing)} of {frames} frames the repair could not untangle"
     return "ok"

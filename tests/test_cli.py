@@ -3,6 +3,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -274,3 +275,24 @@ def test_geojson_with_overlapping_holes_takes_the_part_less_its_holes(tmp_path):
     from polymorph_cli.io.inputs import load_shape
     one = load_shape(path)
     assert one.shape.hole == (False, True) and any("less its holes" in w for w in one.warnings)
+
+
+def test_frames_the_repair_cannot_untangle_are_reported(tmp_path):
+    # A 12-vertex spiral into one 10^7 times smaller, vertex 1 paired with the last vertex:
+    # the middle frames wind twice, and no smoothing makes such a frame simple (found by
+    # bench/fuzz.py). The command still writes its frames, and says how many cross.
+    from polymorph_cli.core import geometry
+
+    case = Path(__file__).parent / "cases" / "winding-spirals.json"
+    for fmt, out in (("json", tmp_path / "f.json"), ("svg", tmp_path / "frames")):
+        res = run("morph", str(case), "--frames", "21", "--format", fmt, "-o", str(out), "--no-cache",
+                  "--precision", "exact" if fmt == "json" else "15")  # (6 decimals flatten the 1e-7 target)
+        assert res.exit_code == 0
+        said = [line for line in res.output.splitlines() if "still self-intersect" in line]
+        assert len(said) == 1 and said[0].startswith("warning: ")
+    frames = np.array(json.loads((tmp_path / "f.json").read_text())["frames"])
+    crossing = sum(not geometry.is_simple(f) for f in frames)
+    assert f"warning: {crossing} of 21 frames still self-intersect" in said[0]
+    assert 0 < crossing < 21
+    quiet = run("morph", str(case), "-q", "-o", str(tmp_path / "q.json"), "--no-cache")
+    assert quiet.exit_code == 0 and quiet.output == ""

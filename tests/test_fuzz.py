@@ -1,6 +1,7 @@
 """Property tests on awkward polygons (a short, deterministic run; bench/fuzz.py runs
 long): only PolymorphError escapes, frames are finite, the ends are the input points
-exactly, pairs are held. Simplicity of the frames is not asserted yet."""
+exactly, pairs are held, and every frame is simple (GEOS) unless the fold repair reports it
+could not untangle it."""
 
 import numpy as np
 import pytest

@@ -316,6 +316,7 @@ class FoldRepair:
         self.fallbacks = 0  # frames that needed a repair of their own
         self.restored = False  # made by `restore`, not by probing
         self.kept = False  # findings handed to the store
+        self.left_crossing: set[float] = set()  # times of frames no rung made simple
         kept = store if layout is not None else None
         total = layout.total if layout is not None else 0
         if kept is not None and total >= LOOK_UP_FIRST_FROM and self._restored_from(kept, total):
@@ -409,6 +410,7 @@ class FoldRepair:
         self.fallbacks = 0
         self.restored = True
         self.kept = False
+        self.left_crossing = set()
         found: dict[float, Need | None] = dict.fromkeys(times.tolist())
         for k, row in zip(crossing.tolist(), amounts, strict=True):
             amount = np.zeros(total)
@@ -470,5 +472,7 @@ class FoldRepair:
         repaired = smooth(frame, self.amount(t, len(frame)), layout)
         if 0.0 < t < 1.0 and not geometry.is_simple(repaired, layout):
             self.fallbacks += 1
-            repaired = _ladder(repaired, layout)[0]
+            repaired, _, resolved = _ladder(repaired, layout)
+            if not resolved:  # e.g. a frame that winds twice: no smoothing makes it simple
+                self.left_crossing.add(t)
         return repaired
