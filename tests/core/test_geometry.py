@@ -68,3 +68,26 @@ def test_crossing_edges_agree_with_brute_force(rng):
 
 def test_large_star_polygon_is_simple(rng):
     assert geometry.is_simple(star_polygon(rng, 20000, spread=0.01))
+
+
+def test_simplicity_as_a_closed_line_is_simplicity_as_a_ring():
+    # is_simple builds a closed LineString (faster); GEOS must answer as for the LinearRing,
+    # touches, repeated vertices, spikes and collinear overlaps included.
+    import shapely
+
+    rng = np.random.default_rng(5)
+    agree = simple = 0
+    for k in range(1500):
+        n = int(rng.integers(3, 25))
+        if k % 3 == 0:
+            p = rng.integers(0, 4, (n, 2)).astype(float)  # grid points: touches and overlaps
+        else:
+            a = np.sort(rng.random(n)) * 2 * np.pi
+            p = np.c_[np.cos(a), np.sin(a)] * rng.uniform(0.2, 1, (n, 1))
+            i, j = rng.integers(n, size=2)
+            if k % 3 == 1:
+                p[i] = p[j]  # a vertex onto another (or itself: a repeat)
+        ring = bool(shapely.is_simple(shapely.linearrings(p)))
+        agree += geometry.is_simple(p) == ring
+        simple += ring
+    assert agree == 1500 and 300 < simple < 1200
