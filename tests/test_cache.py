@@ -324,14 +324,18 @@ def test_large_pairs_are_not_stored(tmp_path, monkeypatch):
     assert "rings: 2 hits" in _pair_run(tmp_path, "b.json")
 
 
-def test_the_fold_key_reads_scipys_version_without_importing_it():
+def test_a_rerun_from_the_pair_cache_imports_no_scipy(tmp_path):
+    # scipy (LAPACK) is for evolution; the keys read its version from its version file.
     import subprocess
     import sys
 
-    code = ("import sys; from polymorph_cli import cache; assert cache._code_digest();"
-            " print('scipy' in sys.modules)")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert res.stdout.strip() == "False"
+    code = ("import sys, runpy; sys.argv = ['polymorph', 'morph', sys.argv[1], '-q', '--cache-dir', sys.argv[2],"
+            " '-o', sys.argv[3]]\ntry:\n    runpy.run_module('polymorph_cli', run_name='__main__')\n"
+            "except SystemExit as exc:\n    assert not exc.code\nprint('scipy' in sys.modules)")
+    args = [sys.executable, "-c", code, CASE, str(tmp_path / "cache"), str(tmp_path / "o.json")]
+    first = subprocess.run(args, capture_output=True, text=True, check=True)
+    again = subprocess.run(args, capture_output=True, text=True, check=True)
+    assert (first.stdout.strip(), again.stdout.strip()) == ("True", "False")
 
 
 def test_pair_entries_are_shared_by_the_corrections_and_not_by_the_completion(tmp_path):
