@@ -15,7 +15,7 @@ import io
 import os
 import stat
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -115,20 +115,26 @@ class CorruptEntry(Exception):
     pass
 
 
-def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
-    """Representation, ring points and key from an entry's bytes, then the `extra` arrays
-    asked for; CorruptEntry if damaged."""
+def _members(data: bytes, names: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+    """The arrays `names` (None: all) of an entry's .npz bytes; CorruptEntry if damaged."""
     try:
         with np.load(io.BytesIO(data), allow_pickle=False) as npz:
-            arrays = {name: npz[name] for name in _FIELDS}
-            extras = {f"extra_{k}": npz[f"extra_{k}"] for k in extra}
-            checksum = npz["checksum"].tobytes().decode()
+            return {name: npz[name] for name in (npz.files if names is None else names)}
     except Exception as exc:
         # Damaged bytes reach zipfile's and numpy's parsers, which raise far more than
         # BadZipFile and ValueError (one flipped bit: NotImplementedError for an unknown
         # compression, RuntimeError for an "encrypted" member, tokenize.TokenError from
         # an array header); whatever they raise, the entry is corrupt.
         raise CorruptEntry(str(exc) or type(exc).__name__) from None
+
+
+def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
+    """Representation, ring points and key from an entry's bytes, then the `extra` arrays
+    asked for; CorruptEntry if damaged."""
+    found = _members(data, (*_FIELDS, *(f"extra_{k}" for k in extra), "checksum"))
+    checksum = found.pop("checksum").tobytes().decode(errors="replace")
+    arrays = {name: found[name] for name in _FIELDS}
+    extras = {f"extra_{k}": found[f"extra_{k}"] for k in extra}
     want = _digest(arrays) + "".join(_digest_one(k, v) for k, v in sorted(extras.items()))
     if checksum != want:
         raise CorruptEntry("checksum mismatch")
@@ -337,10 +343,9 @@ class PairCache:
         if data is None:
             return None
         try:
-            with np.load(io.BytesIO(data), allow_pickle=False) as npz:
-                stored = {name: npz[name] for name in npz.files}
-        except Exception as exc:  # whatever damaged bytes make the parsers raise (see decode)
-            self.warn(f"cache entry {path} is corrupt ({str(exc) or type(exc).__name__}); recomputing")
+            stored = _members(data)
+        except CorruptEntry as exc:
+            self.warn(f"cache entry {path} is corrupt ({exc}); recomputing")
             return None
         if "key" not in stored or stored["key"].tobytes() != key.encode():
             self.warn(f"cache entry {path} does not match its key; recomputing")
@@ -424,13 +429,12 @@ class RepairCache:
         if data is None:
             return None
         try:
-            with np.load(io.BytesIO(data), allow_pickle=False) as npz:
-                arrays = {name: npz[name] for name in (*_REPAIR_FIELDS, "identity")}
-                checksum = npz["checksum"].tobytes().decode()
+            arrays = _members(data, (*_REPAIR_FIELDS, "identity", "checksum"))
+            checksum = arrays.pop("checksum").tobytes().decode(errors="replace")
             if checksum != "".join(_digest_one(k, arrays[k]) for k in (*_REPAIR_FIELDS, "identity")):
                 raise CorruptEntry("checksum mismatch")
-        except Exception as exc:  # whatever damaged bytes make the parsers raise (see decode)
-            self.warn(f"cache entry {path} is corrupt ({str(exc) or type(exc).__name__}); recomputing")
+        except CorruptEntry as exc:
+            self.warn(f"cache entry {path} is corrupt ({exc}); recomputing")
             return None
         if arrays.pop("identity").tobytes().decode(errors="replace") != identity:
             self.warn(f"cache entry {path} does not match its key; recomputing")
@@ -453,19 +457,29 @@ class RepairCache:
 KINDS = {SUFFIX: "representations", PAIR_SUFFIX: "ring pairs", REPAIR_SUFFIX: "fold findings"}
 
 
-def info(directory: Path) -> tuple[int, int, dict[str, int]]:
-    """(entries, bytes, entries of each kind in KINDS) in the cache directory."""
-    kinds = dict.fromkeys(KINDS.values(), 0)
-    size = 0
-    for suffix, kind in KINDS.items():
-        for p in Path(directory).glob(f"*{suffix}") if Path(directory).is_dir() else []:
+def _files(directory: Path) -> Iterator[tuple[Path, os.stat_result, str | None]]:
+    """Each regular file of the cache: (path, stat, its kind in KINDS, or None for a
+    temporary file a run is writing or a killed run left)."""
+    if not Path(directory).is_dir():
+        return
+    for pattern, kind in (*((f"*{suffix}", kind) for suffix, kind in KINDS.items()), (".*.tmp", None)):
+        for p in Path(directory).glob(pattern):
             try:
                 st = p.stat()
             except OSError:  # removed meanwhile (a `cache clear` running at once)
                 continue
-            if stat.S_ISREG(st.st_mode):
-                size += st.st_size
-                kinds[kind] += 1
+            if stat.S_ISREG(st.st_mode):  # not a directory, whatever its name
+                yield p, st, kind
+
+
+def info(directory: Path) -> tuple[int, int, dict[str, int]]:
+    """(entries, bytes, entries of each kind in KINDS) in the cache directory."""
+    kinds = dict.fromkeys(KINDS.values(), 0)
+    size = 0
+    for _, st, kind in _files(directory):
+        if kind is not None:
+            size += st.st_size
+            kinds[kind] += 1
     return sum(kinds.values()), size, kinds
 
 
@@ -477,18 +491,11 @@ def trim(directory: Path, limit: int, keep: Path | None = None) -> int:
     import time
 
     found = []
-    for pattern in (*(f"*{suffix}" for suffix in KINDS), ".*.tmp"):
-        for p in Path(directory).glob(pattern):
-            try:
-                st = p.stat()
-            except OSError:  # removed meanwhile
-                continue
-            if not stat.S_ISREG(st.st_mode):
-                continue
-            stale = pattern == ".*.tmp"
-            if stale and st.st_mtime > time.time() - STALE_TEMPORARY:
-                continue  # another run may be writing it
-            found.append((not stale, st.st_mtime_ns, p.name, st.st_size, p))
+    for p, st, kind in _files(directory):
+        stale = kind is None
+        if stale and st.st_mtime > time.time() - STALE_TEMPORARY:
+            continue  # another run may be writing it
+        found.append((not stale, st.st_mtime_ns, p.name, st.st_size, p))
     total = sum(size for *_, size, _ in found)
     if total <= limit:
         return 0
@@ -509,20 +516,15 @@ def trim(directory: Path, limit: int, keep: Path | None = None) -> int:
 
 def clear(directory: Path) -> int:
     """Remove every entry (and stray temporary files); the number of entries removed."""
-    if not Path(directory).is_dir():
-        return 0
     removed = 0
-    for pattern in (*(f"*{suffix}" for suffix in KINDS), ".*.tmp"):
-        for p in Path(directory).glob(pattern):
-            if p.is_dir():  # not an entry, whatever its name
-                continue
-            try:
-                p.unlink(missing_ok=True)
-            except OSError as exc:
-                from .errors import InputError
+    for p, _, kind in list(_files(directory)):
+        try:
+            p.unlink(missing_ok=True)
+        except OSError as exc:
+            from .errors import InputError
 
-                raise InputError(f"{directory}: cannot remove {p.name} ({exc.strerror})") from None
-            removed += not pattern.endswith(".tmp")
+            raise InputError(f"{directory}: cannot remove {p.name} ({exc.strerror})") from None
+        removed += kind is not None
     return removed
 
 
