@@ -338,6 +338,11 @@ def _choose_start(p: FloatArray, q: FloatArray, p_coarse: FloatArray | None, q_c
     )
 
 
+#: Shifts times vertices up to which the shifts near the estimate are summed directly; past
+#: it every shift is taken by FFT (20k vertices, 83 shifts: 50 ms direct, 3 ms by FFT).
+DIRECT_SHIFTS_UP_TO = 250_000
+
+
 def _refine_equal_counts(
     p: FloatArray, q: FloatArray, j0: int, rotation_aware: bool, window: int
 ) -> int:
@@ -346,10 +351,10 @@ def _refine_equal_counts(
     zp, zq = _as_complex(p), _as_complex(q)
     shifts = (j0 + np.arange(-window, window + 1)) % n
     shifts = geometry.sorted_unique(shifts)
-    if len(shifts) * n <= 4_000_000:
+    if len(shifts) * n <= DIRECT_SHIFTS_UP_TO:
         idx = (shifts[:, None] + np.arange(n)[None, :]) % n
         corr = (zq[idx] * np.conj(zp)[None, :]).sum(axis=1)
-    else:  # every shift by FFT: the direct sums would need len(shifts) * n memory
+    else:  # every shift by FFT: O(n log n) where the direct sums cost shifts x n
         corr = np.fft.ifft(np.fft.fft(zq) * np.conj(np.fft.fft(zp)))[shifts]
     score = np.abs(corr) if rotation_aware else corr.real
     angle = np.angle(corr) if rotation_aware else np.zeros(len(shifts))
