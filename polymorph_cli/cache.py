@@ -9,6 +9,7 @@ renamed, so concurrent runs (make -j) never see half an entry.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import io
@@ -29,6 +30,7 @@ from .types import ALGORITHM_VERSION, FloatArray, MorphParams
 
 if TYPE_CHECKING:
     import hashlib
+    from concurrent.futures import Future, ThreadPoolExecutor
 
 SUFFIX = ".rep.npz"
 #: Rings with fewer vertices are computed, not stored: that takes less time than reading
@@ -105,9 +107,13 @@ def encode(rep: Representation, points: FloatArray, key: str, extra: dict | None
     arrays["points"] = np.asarray(points, dtype=np.float64)
     arrays["key"] = np.frombuffer(key.encode(), dtype=np.uint8)
     extras = {f"extra_{k}": np.asarray(v) for k, v in (extra or {}).items()}
-    buf = io.BytesIO()
     digest = _digest(arrays) + "".join(_digest_one(k, v) for k, v in sorted(extras.items()))
-    np.savez(buf, checksum=np.frombuffer(digest.encode(), dtype=np.uint8), **arrays, **extras)
+    return _npz({"checksum": np.frombuffer(digest.encode(), dtype=np.uint8), **arrays, **extras})
+
+
+def _npz(arrays: dict[str, np.ndarray]) -> bytes:
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
     return buf.getvalue()
 
 
@@ -187,10 +193,61 @@ def _read_entry(path: Path, warn: Callable[[str], None]) -> bytes | None:
     return data
 
 
-def _write_entry(path: Path, data: bytes, warn: Callable[[str], None]) -> None:
-    """Store an entry atomically, then keep the cache under its limit; a cache that cannot
-    be written must not fail the morph."""
+class _Behind:
+    """Within `writing_behind`: the thread that encodes and writes entries (started by the
+    first entry: most small morphs write none) and what it has been given."""
+
+    def __init__(self) -> None:
+        import threading
+
+        self.writer: ThreadPoolExecutor | None = None
+        self.pending: list[Future] = []
+        self.lock = threading.Lock()  # two rings are evolved, and stored, side by side
+
+    def submit(self, *task: object) -> None:
+        with self.lock:
+            if self.writer is None:
+                from concurrent.futures import ThreadPoolExecutor
+
+                self.writer = ThreadPoolExecutor(max_workers=1)
+            self.pending.append(self.writer.submit(*task))  # type: ignore[arg-type]
+
+    def finish(self) -> None:
+        for done in self.pending:
+            done.result()
+        if self.writer is not None:
+            self.writer.shutdown()
+
+
+_behind: list[_Behind] = []
+
+
+@contextlib.contextmanager
+def writing_behind() -> Iterator[None]:
+    """Within this block entries are encoded and written by one background thread while the
+    morph goes on (a 200k-vertex ring's entry takes 0.3 s to encode, the morph meanwhile a
+    core of its own); leaving it waits for them. A run killed meanwhile leaves at most a
+    temporary file, which `trim` removes."""
+    _behind.append(_Behind())
     try:
+        yield
+    finally:
+        _behind.pop().finish()
+
+
+def _write_entry(path: Path, make: Callable[[], bytes], warn: Callable[[str], None]) -> None:
+    """Store the entry `make` encodes, atomically, then keep the cache under its limit (in
+    the background within `writing_behind`); a cache that cannot be written must not fail
+    the morph. `make` must only read arrays nobody changes."""
+    if _behind:
+        _behind[-1].submit(_store_entry, path, make, warn)
+    else:
+        _store_entry(path, make, warn)
+
+
+def _store_entry(path: Path, make: Callable[[], bytes], warn: Callable[[str], None]) -> None:
+    try:
+        data = make()
         path.parent.mkdir(parents=True, exist_ok=True)
         atomic.write_bytes(path, data)
     except Exception as exc:
@@ -261,7 +318,7 @@ class RepresentationCache:
                 self.warn(f"cache entry {path} is corrupt ({exc}); recomputing")
         self.outcomes.append("miss")
         rep = represent(points, params)
-        _write_entry(path, encode(rep, points, key), self.warn)
+        _write_entry(path, functools.partial(encode, rep, points, key), self.warn)
         return rep
 
 
@@ -332,10 +389,9 @@ class PairCache:
             return pair
         self.outcomes.append("miss")
         arrays = {k: np.asarray(v) for k, v in pair.values().items() if k not in Prepared.DERIVED}
-        buf = io.BytesIO()
-        np.savez(buf, key=np.frombuffer(key.encode(), dtype=np.uint8),
-                 digest=np.frombuffer(pair.digest.encode(), dtype=np.uint8), **arrays)
-        _write_entry(path, buf.getvalue(), self.warn)
+        arrays["key"] = np.frombuffer(key.encode(), dtype=np.uint8)
+        arrays["digest"] = np.frombuffer(pair.digest.encode(), dtype=np.uint8)  # here: a cached property
+        _write_entry(path, functools.partial(_npz, arrays), self.warn)
         return pair
 
     def _load(self, path: Path, key: str) -> dict[str, np.ndarray] | None:
@@ -448,9 +504,8 @@ class RepairCache:
         arrays = {k: np.asarray(state[k]) for k in _REPAIR_FIELDS}
         arrays["identity"] = np.frombuffer(identity.encode(), dtype=np.uint8)
         checksum = "".join(_digest_one(k, arrays[k]) for k in (*_REPAIR_FIELDS, "identity"))
-        buf = io.BytesIO()
-        np.savez(buf, checksum=np.frombuffer(checksum.encode(), dtype=np.uint8), **arrays)
-        _write_entry(path, buf.getvalue(), self.warn)
+        arrays["checksum"] = np.frombuffer(checksum.encode(), dtype=np.uint8)
+        _write_entry(path, functools.partial(_npz, arrays), self.warn)
 
 
 #: What each kind of entry holds, as `cache info` names it.

@@ -279,6 +279,9 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
     from .core.shape_pipeline import prepare_shape
     from .io import inputs as inputs_io
 
+    # Cache entries are written by a second thread while the frames are made; the command
+    # ends when they are written.
+    click.get_current_context().with_resource(cache.writing_behind())
     try:
         loaded = inputs_io.load(inputs, source_id, target_id, tolerance)
         for warning in loaded.warnings:

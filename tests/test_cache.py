@@ -439,3 +439,41 @@ def test_bad_limits_and_unremovable_files_never_fail_a_morph(tmp_path, monkeypat
     assert "internal error" not in output
     assert not old.exists() and fresh.exists()
     assert info(tmp_path / "cache")[0] == 1  # the last entry written (a directory is no entry)
+
+
+def test_entries_written_behind_are_complete_when_the_block_ends(tmp_path, rng, monkeypatch):
+    import threading
+
+    from polymorph_cli import cache
+    from polymorph_cli.io import atomic
+
+    writers = []
+    real_write = atomic.write_bytes
+
+    def recording(path, data):
+        writers.append(threading.current_thread() is threading.main_thread())
+        real_write(path, data)
+
+    monkeypatch.setattr(atomic, "write_bytes", recording)
+    p = star_polygon(rng, 400)
+    with cache.writing_behind():
+        first = RepresentationCache(tmp_path).represent(p, MorphParams())
+    assert writers == [False]  # by the writer thread, and done when the block ended
+    again = RepresentationCache(tmp_path)
+    np.testing.assert_array_equal(again.represent(p, MorphParams()).vectors, first.vectors)
+    assert again.hits == 1
+
+
+def test_a_write_behind_that_fails_warns_and_the_block_still_ends(tmp_path, rng, monkeypatch):
+    from polymorph_cli import cache
+    from polymorph_cli.io import atomic
+
+    def failing(path, data):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(atomic, "write_bytes", failing)
+    warnings = []
+    with cache.writing_behind():
+        RepresentationCache(tmp_path, warnings.append).represent(star_polygon(rng, 400), MorphParams())
+    assert len(warnings) == 1 and "cannot write cache entry" in warnings[0]
+    assert not list(tmp_path.glob("*.rep.npz"))
