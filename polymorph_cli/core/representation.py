@@ -62,16 +62,17 @@ class Representation:
         inside = np.flatnonzero(fraction > 0)
         start, end = index[inside], (index[inside] + 1) % n
         lam = fraction[inside, None]
+        at_start, at_end = self.vectors[start], self.vectors[end]
         vectors = self.vectors[index]
-        vectors[inside] = (1.0 - lam) * self.vectors[start] + lam * self.vectors[end]
+        vectors[inside] = (1.0 - lam) * at_start + lam * at_end
         along = self.along[index]
         if self.depth:
             # Column j >= 1 is minus the motion from level d-j to level d-j+1; its in/out
-            # component is taken against the edge's normal at level d-j (the levels'
-            # points: running sums of the paths, of the edge's two ends only).
-            ends = self.vectors[np.concatenate([start, end])]
-            z = self.centroid + np.cumsum(ends[:, 1:], axis=1) + ends[:, :1]
-            edge = z[len(inside):] - z[:len(inside)]
+            # component is taken against the edge's normal at level d-j: the edge is the
+            # running sum of the difference of its two end paths (level-major, where the
+            # sums run along contiguous rows).
+            gap = (at_end - at_start).T
+            edge = np.cumsum(gap, axis=0)[1:].T
             motion = -vectors[inside, 1:]
             along[inside, 1:] = (motion * np.conj(edge)).imag / np.maximum(np.abs(edge), 1e-300)
             along[inside, 0] = np.abs(vectors[inside, 0])
