@@ -53,7 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..types import FloatArray
-from . import geometry
+from . import geometry, parallel
 from .representation import Representation
 
 #: A level passes its turn on to the finer levels only if it turns by less than this
@@ -178,9 +178,8 @@ def _where_wrap(x: FloatArray, where: np.ndarray, shift: float) -> None:
     x[at] = _wrap(x[at] + shift)
 
 
-def _mean_edge(r: Representation) -> float:
-    """Mean edge length of the ring a representation reconstructs (its finest level)."""
-    z = r.vectors.sum(axis=1)
+def _mean_edge(z: np.ndarray) -> float:
+    """Mean edge length of the ring z (complex), at least 1e-300."""
     return max(float(np.abs(np.diff(z, append=z[:1])).mean()), 1e-300)
 
 
@@ -188,37 +187,52 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
     """Coefficients for interpolating two representations of equal shape (M, D+1)."""
     v0, v1 = r0.vectors, r1.vectors
     assert v0.shape == v1.shape
-    m = v0.shape[0]
-    a, b = np.abs(v0), np.abs(v1)
-    vague = (a <= r0.noise) | (b <= r1.noise)
-    if use_in_out:
-        in0, out0 = r0.along > r0.noise, r0.along < -r0.noise
-        in1, out1 = r1.along > r1.noise, r1.along < -r1.noise
-        flip = ((in0 & out1) | (out0 & in1)) & ~vague
-        loose = ~((in0 & in1) | (out0 & out1)) & ~flip & ~vague
-    else:
-        flip = np.zeros_like(vague)
-        loose = flip
+    m, levels = v0.shape
+    a, b = np.empty(v0.shape), np.empty(v0.shape)
+    # Level-major (D+1, M) copies, as the level loop below reads them.
+    trust_t, turn = np.empty((levels, m)), np.empty((levels, m))
+    vague_t, flip_t, loose_t = (np.empty((levels, m), dtype=bool) for _ in range(3))
+
+    ends = np.empty((2, m), dtype=np.complex128)  # the rings both representations sum to
+
+    def elementwise(lo: int, hi: int) -> None:  # paths lo to hi
+        rows = slice(lo, hi)
+        ends[0, rows], ends[1, rows] = v0[rows].sum(axis=1), v1[rows].sum(axis=1)
+        a[rows], b[rows] = np.abs(v0[rows]), np.abs(v1[rows])
+        vague = (a[rows] <= r0.noise) | (b[rows] <= r1.noise)
+        if use_in_out:
+            in0, out0 = r0.along[rows] > r0.noise, r0.along[rows] < -r0.noise
+            in1, out1 = r1.along[rows] > r1.noise, r1.along[rows] < -r1.noise
+            flip = ((in0 & out1) | (out0 & in1)) & ~vague
+            loose = ~((in0 & in1) | (out0 & out1)) & ~flip & ~vague
+        else:
+            flip = loose = np.zeros_like(vague)
+        size0, size1 = a[rows] / r0.noise, b[rows] / r1.noise  # each in its own shape's scale
+        ratio = np.minimum(size0, size1) / np.maximum(np.maximum(size0, size1), 1e-300)
+        trust = np.ones_like(ratio)
+        short = ratio < SHORT_PARTNER[1]
+        trust[short] = _ramp(ratio[short], *SHORT_PARTNER)
+        # Turn from v0 to v1 modulo 2 pi, unwrapped level by level below. The product in
+        # this order always: numpy computes x * y(temporary) as y * x in y's memory when y is
+        # large, and complex products round differently in the two orders (fused
+        # multiply-adds), so parts of another size would give other bits.
+        product = np.multiply(np.conj(v0[rows]), v1[rows], out=np.empty((hi - lo, levels), dtype=np.complex128))
+        turn[:, rows] = np.angle(product).T
+        trust_t[:, rows], vague_t[:, rows], flip_t[:, rows], loose_t[:, rows] = trust.T, vague.T, flip.T, loose.T
+
+    parallel.in_parts(elementwise, m, v0.size)
     cross = (v1[:, 0] * np.conj(v0[:, 0])).sum()
     global_rotation = float(np.angle(cross)) if abs(cross) > 0 else 0.0
-    size0, size1 = a / r0.noise, b / r1.noise  # each in its own shape's scale
-    ratio = np.minimum(size0, size1) / np.maximum(np.maximum(size0, size1), 1e-300)
-    trust = np.ones_like(ratio)
-    short = ratio < SHORT_PARTNER[1]
-    trust[short] = _ramp(ratio[short], *SHORT_PARTNER)
     widest = (m - 1) // 2
     half = min(int(UNTRUSTED_FRAME * m), widest)
     every = max(1, m // 8192)  # a level's median length: of 8k paths or more, evenly spread
-    typical = geometry.median(np.maximum(a[::every] / _mean_edge(r0), b[::every] / _mean_edge(r1)))
+    typical = geometry.median(np.maximum(a[::every] / _mean_edge(ends[0]), b[::every] / _mean_edge(ends[1])))
     reach = np.minimum(TURN_SCALE * typical, widest).astype(int)
-    # Turn from v0 to v1 modulo 2 pi (less pi where the flags differ), unwrapped level by
-    # level next to the coarser turn that trusted, agreeing vectors pass down: rows of
-    # level-major (D+1, M) copies.
-    turn = np.angle(v1 * np.conj(v0)).T.copy()
-    trust_t, vague_t, flip_t, loose_t = (np.ascontiguousarray(x.T) for x in (trust, vague, flip, loose))
+    # Unwrapped level by level next to the coarser turn that trusted, agreeing vectors pass
+    # down (less pi where the flags differ).
     omega_t = np.empty_like(turn)
     previous = np.full(m, global_rotation)
-    for k in range(turn.shape[0]):
+    for k in range(levels):
         delta = _wrap(turn[k] - previous)
         # Without decided, agreeing flags a large turn is not believed: the pair takes
         # the second option, as its neighbours whose flags differ do.
@@ -229,17 +243,31 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
         frame = _ring_average(previous, half) if len(untrusted) or vague_t[k].any() else previous
         own[untrusted] = frame[untrusted] + trust_t[k, untrusted] * (own[untrusted] - frame[untrusted])
         _put(own, vague_t[k], frame)
-        omega_t[k] = _ring_average(own, reach[k])
+        omega_t[k] = own  # averaged along the ring below, all levels side by side
         passed = previous + trust_t[k] * delta * _fade(np.abs(delta))
         _put(passed, vague_t[k] | flip_t[k], previous)
         previous = passed
-    omega = np.ascontiguousarray(omega_t.T)
-    flip = flip_t.T
-    linear = vague | (trust < 1.0) | (reach >= 1)  # in the turned frame: exact at t = 1 too
-    back = np.empty(omega.shape, dtype=np.complex128)  # exp(-i omega)
-    back.real = np.cos(omega)
-    back.imag = -np.sin(omega)
-    B = v1 * back
-    polar = ~linear  # |v1| along v0 (or against it, for the second option)
-    B[polar] = np.where(flip[polar], -b[polar], b[polar]) * (v0[polar] / np.where(a[polar] > 0, a[polar], 1.0))
+
+    def averaged(lo: int, hi: int) -> None:  # levels lo to hi
+        for k in range(lo, hi):
+            omega_t[k] = _ring_average(omega_t[k], reach[k])
+
+    parallel.in_parts(averaged, levels, v0.size)
+    omega = np.empty((m, levels))
+    B = np.empty(v0.shape, dtype=np.complex128)
+
+    def coefficients(lo: int, hi: int) -> None:  # B for paths lo to hi
+        rows = slice(lo, hi)
+        omega[rows] = omega_t[:, rows].T
+        linear = vague_t[:, rows].T | (trust_t[:, rows].T < 1.0) | (reach >= 1)  # in the turned frame: exact at t = 1 too
+        back = np.empty((hi - lo, levels), dtype=np.complex128)  # exp(-i omega)
+        back.real = np.cos(omega[rows])
+        back.imag = -np.sin(omega[rows])
+        part = v1[rows] * back
+        polar = ~linear  # |v1| along v0 (or against it, for the second option)
+        ar, br, flip = a[rows][polar], b[rows][polar], flip_t[:, rows].T[polar]
+        part[polar] = np.where(flip, -br, br) * (v0[rows][polar] / np.where(ar > 0, ar, 1.0))
+        B[rows] = part
+
+    parallel.in_parts(coefficients, m, v0.size)
     return Interpolator(v0, B, omega, r0.centroid, r1.centroid, global_rotation)

@@ -2,18 +2,13 @@
 
 from __future__ import annotations
 
-import functools
-import os
-from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING
+from collections.abc import Iterator
 
 import numpy as np
 
 from ..types import FloatArray
 from .interpolate import Interpolator
-
-if TYPE_CHECKING:
-    from concurrent.futures import ThreadPoolExecutor
+from .parallel import in_parts
 
 #: Evenly spaced frames advance each vector's turn by one complex multiplication; every
 #: this many frames the turn is recomputed directly so round-off cannot build up (32 steps
@@ -44,46 +39,12 @@ def reconstruct_even(interpolator: Interpolator, t0: float, dt: float, count: in
             yield _sum_paths(interpolator, t, turned, scratch, advance=step)
 
 
-#: Frames of at least this many runs (a ring of about 10k vertices) are made by one thread
-#: per processor (at most four): the turns elementwise, the sums each over whole paths, so
-#: each path's sum is made as in one piece: the same bits however many threads (checked on
-#: the 20k and 200k pairs with 1 to 4; numpy's loops may round a part of only a few runs
-#: differently, and parts here are at least 65k runs). On two, a 200k-vertex frame (5.7
-#: million runs) takes half the time, 21 frames of a 20k pair 60-70 ms instead of 95-100.
-PARALLEL_FROM = 1 << 18
-
-
-@functools.cache
-def _pool() -> ThreadPoolExecutor:
-    from concurrent.futures import ThreadPoolExecutor  # here: small jobs never need it (6 ms)
-
-    return ThreadPoolExecutor(max_workers=_workers())
-
-
-# A forked child inherits the pool but not its threads: it would wait on them for ever.
-if hasattr(os, "register_at_fork"):  # (not on Windows, which does not fork)
-    os.register_at_fork(after_in_child=_pool.cache_clear)
-
-
-def _workers() -> int:
-    """Processors this process may run on (not the machine's count), at most four."""
-    try:
-        usable = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # no affinity on this platform
-        usable = os.cpu_count() or 1
-    return max(1, min(4, usable))
-
-
-def _in_parts(work: Callable[[int, int], None], items: int, runs: int) -> None:
-    """work(lo, hi) over items [0, items) in even parts, one per thread when there are
-    PARALLEL_FROM runs or more, else in one piece."""
-    parts = _workers() if runs >= PARALLEL_FROM else 1
-    if parts == 1:
-        work(0, items)
-        return
-    cuts = [items * k // parts for k in range(parts + 1)]
-    for done in [_pool().submit(work, cuts[k], cuts[k + 1]) for k in range(parts)]:
-        done.result()
+# Frames of at least parallel.PARALLEL_FROM runs (a ring of about 10k vertices) are made by
+# one thread per processor (at most four): the turns elementwise, the sums each over whole
+# paths, so each path's sum is made as in one piece: the same bits however many threads
+# (checked on the 20k and 200k pairs with 1 to 4; numpy's loops may round a part of only a
+# few runs differently, and parts here are at least 65k runs). On two, a 200k-vertex frame
+# (5.7 million runs) takes half the time, 21 frames of a 20k pair 60-70 ms instead of 95-100.
 
 
 def _turn(omega: FloatArray, t: float) -> np.ndarray:
@@ -95,7 +56,7 @@ def _turn(omega: FloatArray, t: float) -> np.ndarray:
         turned.real[lo:hi] = np.cos(angle)
         turned.imag[lo:hi] = np.sin(angle)
 
-    _in_parts(part, len(omega), len(omega))
+    in_parts(part, len(omega), len(omega))
     return turned
 
 
@@ -118,6 +79,6 @@ def _sum_paths(it: Interpolator, t: float, turned: np.ndarray, scratch: np.ndarr
         out *= turned[runs]
         z[p0:p1] = np.add.reduceat(out, first[p0:p1] - lo)
 
-    _in_parts(part, len(first), len(a))
+    in_parts(part, len(first), len(a))
     z += it.centroid(t)
     return z.view(np.float64).reshape(-1, 2)  # (x, y) rows in place, no copy

@@ -293,19 +293,37 @@ def test_turns_switching_between_neighbours_do_not_shoot_spikes(n, frames):
 def test_frames_summed_in_parallel_parts_are_the_same_bits(monkeypatch):
     # Large frames are summed by several threads, each over whole paths: the frames must
     # not depend on how many there are.
-    from polymorph_cli.core import reconstruct
+    from polymorph_cli.core import parallel
 
     case = load_sample("hand-to-turned-comb")
     prepared = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams(untangle=False))
     even, uneven = np.linspace(0, 1, 21), np.array([0.0, 0.13, 0.5, 0.77, 1.0])
     alone = prepared.frames(even), prepared.frames(uneven)
-    monkeypatch.setattr(reconstruct, "PARALLEL_FROM", 1)
+    monkeypatch.setattr(parallel, "PARALLEL_FROM", 1)
     for workers in (2, 3):
-        monkeypatch.setattr(reconstruct, "_workers", lambda workers=workers: workers)
-        reconstruct._pool.cache_clear()
+        monkeypatch.setattr(parallel, "workers", lambda workers=workers: workers)
+        parallel.pool.cache_clear()
         np.testing.assert_array_equal(prepared.frames(even), alone[0])
         np.testing.assert_array_equal(prepared.frames(uneven), alone[1])
-    reconstruct._pool.cache_clear()
+    parallel.pool.cache_clear()
+
+
+def test_coefficients_made_in_parallel_parts_are_the_same_bits(monkeypatch):
+    # The interpolator's elementwise work and its per-level averages are split between
+    # threads for large pairs: the coefficients must not depend on how many there are.
+    from polymorph_cli.core import parallel
+
+    case = load_sample("coast-to-2")
+    alone = prepare(case["source"], case["target"], case.get("correspondence")).interpolator
+    monkeypatch.setattr(parallel, "PARALLEL_FROM", 1)
+    for workers in (2, 3, 4):
+        monkeypatch.setattr(parallel, "workers", lambda workers=workers: workers)
+        parallel.pool.cache_clear()
+        split = prepare(case["source"], case["target"], case.get("correspondence")).interpolator
+        for name in ("A", "B", "omega"):
+            np.testing.assert_array_equal(getattr(split, name), getattr(alone, name))
+        assert split.global_rotation == alone.global_rotation
+    parallel.pool.cache_clear()
 
 
 def test_rings_evolved_side_by_side_are_the_same(monkeypatch):
@@ -359,11 +377,11 @@ def test_a_forked_child_sums_large_frames_too(monkeypatch):
     # for the parent's for ever.
     import multiprocessing
 
-    from polymorph_cli.core import reconstruct
+    from polymorph_cli.core import parallel
 
-    monkeypatch.setattr(reconstruct, "PARALLEL_FROM", 1)
-    monkeypatch.setattr(reconstruct, "_workers", lambda: 2)
-    reconstruct._pool.cache_clear()
+    monkeypatch.setattr(parallel, "PARALLEL_FROM", 1)
+    monkeypatch.setattr(parallel, "workers", lambda: 2)
+    parallel.pool.cache_clear()
     case = load_sample("star-to-cross")
     prepared = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams(untangle=False))
     want = prepared.frames(np.linspace(0, 1, 5))  # the pool exists now
@@ -371,4 +389,4 @@ def test_a_forked_child_sums_large_frames_too(monkeypatch):
     with ctx.Pool(1) as child:
         got = child.apply_async(prepared.frames, (np.linspace(0, 1, 5),)).get(timeout=60)
     np.testing.assert_array_equal(got, want)
-    reconstruct._pool.cache_clear()
+    parallel.pool.cache_clear()
