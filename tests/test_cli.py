@@ -277,12 +277,15 @@ def test_geojson_with_overlapping_holes_takes_the_part_less_its_holes(tmp_path):
     assert one.shape.hole == (False, True) and any("less its holes" in w for w in one.warnings)
 
 
-def test_frames_the_repair_cannot_untangle_are_reported(tmp_path):
-    # A 12-vertex spiral into one 10^7 times smaller, vertex 1 paired with the last vertex:
-    # the middle frames wind twice, and no smoothing makes such a frame simple (found by
-    # bench/fuzz.py). The command still writes its frames, and says how many cross.
-    from polymorph_cli.core import geometry
+def test_frames_the_repair_cannot_untangle_are_reported(tmp_path, monkeypatch):
+    # A 12-vertex spiral into one 10^7 times smaller, vertex 1 paired with the last vertex
+    # (found by bench/fuzz.py): the middle frames wind twice. Eight-step smoothing now
+    # untangles them, so here no repair succeeds (the ladder gives up at once). The command
+    # still writes its frames, and says how many cross.
+    from polymorph_cli.core import geometry, repair
 
+    monkeypatch.setattr(repair, "_ladder",
+                        lambda frame, layout: (frame, np.full(len(frame), repair.FIRST_STRENGTH), False))
     case = Path(__file__).parent / "cases" / "winding-spirals.json"
     for fmt, out in (("json", tmp_path / "f.json"), ("svg", tmp_path / "frames")):
         res = run("morph", str(case), "--frames", "21", "--format", fmt, "-o", str(out), "--no-cache",

@@ -1,26 +1,30 @@
 """Beyond the paper: a fold repair that is local in space and continuous in time.
 
 Where the correspondence itself folds (dissimilar pairs), some intermediate frames cross
-themselves. The repair smooths only the vertices near a fold, by a masked backward-Euler
-step of curvature flow, (M + tau K) p = M p0, with the flow time tau a per-edge field that
+themselves. The repair smooths only the vertices near a fold, by masked backward-Euler
+steps of curvature flow, (M + tau K) p = M p0, with the flow time tau a per-edge field that
 falls off smoothly (in vertex index) around the fold and is zero elsewhere; curvature flow
-removes small loops and folds first.
+removes small loops and folds first. The flow time is taken in SUBSTEPS steps: one large
+masked step is not monotone in its strength (on spiral-to-comb strengths up to 100 made a
+frame simple, 100-3000 did not, 3000 and up did, so a probe needed a blob: 16,384), and
+split into eight steps it is nearly so (at most 64 there).
 
 How much, and where, is decided once per pair at probe times that depend on the pair
 only, never on the frames asked for:
 
 * a grid k / PROBES, bisected (REFINE times) where a fold begins or ends between two
   probes or its need changes more than JUMP-fold;
-* at each probe whose raw frame crosses, the least repair found: every cluster of fold
-  vertices climbs its own geometric ladder of strengths while crossings remain within its
-  reach, each spread over a smooth bump in index; at a simple probe (and at t = 0 and 1)
-  nothing;
-* each probe's per-vertex amounts fade in and out around it, smoothly (smoothstep in the
-  diffusion length, the square root of the strength), over a time that grows with that
-  length (FADE_PER_EDGE, at least FADE_MIN, never reaching t = 0 or 1); the largest wins.
-  A strong repair so comes and goes over several frames, where a fade over a fixed part of
-  the probe interval came and went within one frame step (popping 0.34 of the diagonal on
-  spiral-to-comb, 0.05 on hand-to-turned-comb);
+* at each probe whose raw frame crosses, the least repair found: fold vertices climb a
+  geometric ladder of strengths while crossings remain within their reach, each run of
+  them spread over a smooth bump in index; runs nearer each other than MERGE reaches climb
+  as one (apart, neighbouring probes' ladders stopped at unrelated rungs, 8 / 128 / 64,
+  and the blend between them wobbled); at a simple probe (and at t = 0 and 1) nothing;
+* each probe's per-vertex amounts fade in and out around it, smoothly and geometrically (a
+  smoothstep in log-strength, from the need down to FLOOR, then to nothing), over LOG_FADE
+  of t per halving: a strong need comes and goes over many frames, a weak one over a few
+  (at least FADE_MIN). Needs fade in no earlier than the first crossing probe and out no
+  later than the last (nor past t = 0 or 1), so frames before and after the folds are
+  untouched; the largest amount wins;
 * where this blend leaves the frame at the half or quarter points of an interval next to a
   fold crossing, that frame becomes a probe too (VERIFY levels).
 
@@ -52,7 +56,10 @@ GROWTH = 2.0  # each rung this many times the last
 RUNGS = 28
 CLUSTER_GAP = 8  # fold vertices further apart than this (in vertices) climb ladders of their own
 SAFETY = 1.25  # a probe's need times this: frames between probes may need a little more
-FADE_PER_EDGE = 1 / 200  # a need fades out over this much of t per mean edge of its diffusion length ...
+SUBSTEPS = 8  # a repair's flow time is taken in this many backward-Euler steps
+MERGE = 2.0  # runs of fold vertices closer than this many reaches (of the stronger) climb as one
+LOG_FADE = 0.08  # a need fades in and out over this much of t per halving of its strength ...
+FLOOR = 0.5  # ... down to this strength (in squared mean edges), then to nothing ...
 FADE_MIN = 1 / 32  # ... and over at least this much
 #: Frames of this many vertices or more look their findings up in a store before probing:
 #: a digest of what the frames are made from and a small file cost less than the probes.
@@ -139,9 +146,19 @@ class _Crossings:
 
 
 def smooth(frame: FloatArray, amount: FloatArray, layout: Layout | None = None) -> FloatArray:
-    """The frame after one masked implicit curvature-flow step of each ring: vertex amounts
-    (N,) in squared mean edges of their ring; vertices away from every weighted edge are
-    returned bit for bit."""
+    """The frame after masked curvature flow for the vertex amounts (N,), in squared mean
+    edges of their ring, taken in SUBSTEPS implicit steps; vertices away from every
+    weighted edge are returned bit for bit."""
+    if not amount.any():
+        return frame
+    part = amount / SUBSTEPS
+    for _ in range(SUBSTEPS):
+        frame = _step(frame, part, layout)
+    return frame
+
+
+def _step(frame: FloatArray, amount: FloatArray, layout: Layout | None = None) -> FloatArray:
+    """One masked implicit curvature-flow step of each ring (see `smooth`)."""
     layout = layout or Layout.single(len(frame))
     out = frame
     for r in range(len(layout.sizes)):
@@ -249,6 +266,50 @@ def _run_masks(layout: Layout, runs: _Runs, strength: FloatArray) -> FloatArray:
     return amount
 
 
+def _merged(runs: _Runs, strength: FloatArray, layout: Layout) -> tuple[_Runs, FloatArray]:
+    """Runs of a ring whose gap is at most MERGE reaches of the stronger of the two joined
+    (going round the ring) into one run of that strength."""
+    joined: list[tuple[int, int, int, float]] = []  # ring, first, length, strength
+    for r in np.unique(runs.ring).tolist():
+        m = layout.sizes[r]
+        mine = np.flatnonzero(runs.ring == r)
+        mine = mine[np.argsort(runs.first[mine])]
+        items = [[int(runs.first[k]), int(runs.length[k]), float(strength[k])] for k in mine]
+        k = 0
+        while len(items) > 1 and k < len(items):
+            here, after = items[k], items[(k + 1) % len(items)]
+            gap = (after[0] - (here[0] + here[1] - 1)) % m
+            if gap <= MERGE * _radius(max(here[2], after[2])):
+                here[1] = min(m, here[1] + gap - 1 + after[1])
+                here[2] = max(here[2], after[2])
+                items.remove(after)
+                k = 0  # a longer run may now reach the one before it
+            else:
+                k += 1
+        joined += [(r, int(first) % m, int(length), s) for first, length, s in items]
+    ring, first, length, merged = (np.array(x) for x in zip(*joined, strict=True))
+    return _Runs(ring.astype(np.int64), first.astype(np.int64), length.astype(np.int64)), merged.astype(np.float64)
+
+
+#: A smoothed ring whose area is below this times its raw ring's squared diagonal has been
+#: flowed to nothing (a sliver GEOS may call simple, which the area schedule then blows up
+#: into crossings): not a repair.
+COLLAPSED = 1e-9
+
+
+def _untangled(repaired: FloatArray, raw: FloatArray, layout: Layout) -> bool:
+    """Whether `repaired` (the raw frame smoothed) is simple and none of its rings collapsed."""
+    if not geometry.is_simple(repaired, layout):
+        return False
+    for r in range(len(layout.sizes)):
+        before, after = layout.ring(raw, r), layout.ring(repaired, r)
+        if after is not before and not np.array_equal(after, before):
+            size = float(np.ptp(before, axis=0).max())
+            if abs(geometry.signed_area(after)) < COLLAPSED * size * size:
+                return False
+    return True
+
+
 def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, bool]:
     """The least repair found that makes `frame` simple: (repaired frame, per-vertex
     amounts, success). Each run of fold vertices climbs its own ladder, and
@@ -265,9 +326,11 @@ def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, 
     amount = np.zeros(n)
     repaired = frame
     for _ in range(2 * RUNGS):
+        if len(runs) > 1:
+            runs, strength = _merged(runs, strength, layout)
         amount = _run_masks(layout, runs, strength)
         repaired = smooth(frame, amount, layout)
-        if geometry.is_simple(repaired, layout):
+        if _untangled(repaired, frame, layout):
             return repaired, amount, True
         # Edges nothing moved cross only where they crossed before, inside some reach.
         left = crossings.sites(repaired, np.any(repaired != frame, axis=1))
@@ -353,7 +416,8 @@ class FoldRepair:
             lo, hi, depth = todo.pop()
             mid = 0.5 * (lo + hi)
             frame = next(iter(raw(np.array([mid]))))
-            if not geometry.is_simple(smooth(frame, self.amount(mid, len(frame)), self._layout(frame)), self._layout(frame)):
+            layout = self._layout(frame)
+            if not _untangled(smooth(frame, self.amount(mid, len(frame)), layout), frame, layout):
                 found[mid] = self._need(mid, frame)
                 self._settle(found)
             if depth + 1 < VERIFY:
@@ -428,12 +492,16 @@ class FoldRepair:
         # square root of its strength: how far it smooths), so a strong repair comes and goes
         # over several frames; it never reaches t = 0 or 1.
         self._lengths = None
-        if crossing:
-            lengths = np.sqrt(np.stack([need.amount for _, need in crossing]))
+        lengths = np.sqrt(np.stack([need.amount for _, need in crossing])) if crossing else np.zeros((0, 0))
+        if lengths.any():  # (needs of nothing at all move nothing)
             self._support = np.flatnonzero(lengths.any(axis=0))
             self._lengths = lengths[:, self._support]
-            self._fade = np.minimum(np.maximum(self._lengths * FADE_PER_EDGE, FADE_MIN),
-                                    np.minimum(self._at, 1.0 - self._at))
+            top = np.maximum(self._lengths.max(axis=1, keepdims=True) ** 2, 1e-300)  # (P, 1) strengths
+            self._top, self._floor = top, np.minimum(FLOOR, 0.5 * top)
+            fade = np.maximum(LOG_FADE * np.log2(top / self._floor), FADE_MIN)
+            first, last = self._at.min(), self._at.max()
+            self._fade_in = np.minimum(fade, np.where(self._at > first, self._at - first, self._at))
+            self._fade_out = np.minimum(fade, np.where(self._at < last, last - self._at, 1.0 - self._at))
 
     def _intervals(self) -> list[tuple[float, float, Need | None, Need | None]]:
         t = self.times.tolist()
@@ -462,15 +530,18 @@ class FoldRepair:
         out = np.zeros(m)
         if self._lengths is None:
             return out
-        x = np.clip(np.abs(t - self._at) / self._fade, 0.0, 1.0)
-        length = (self._lengths * (1.0 - x * x * (3.0 - 2.0 * x))).max(axis=0)
-        out[self._support] = length * length
+        x = np.clip(np.abs(t - self._at) / np.where(t < self._at, self._fade_in, self._fade_out), 0.0, 1.0)
+        x = x * x * (3.0 - 2.0 * x)
+        top, floor = self._top, self._floor
+        # (P, 1): 1 at the probe, down geometrically to floor / top, then 0 where x = 1
+        scale = (top ** (1.0 - x) * floor ** x - floor) / (top - floor)
+        out[self._support] = (scale * self._lengths ** 2).max(axis=0)
         return out
 
     def __call__(self, frame: FloatArray, t: float) -> FloatArray:
         layout = self._layout(frame)
         repaired = smooth(frame, self.amount(t, len(frame)), layout)
-        if 0.0 < t < 1.0 and not geometry.is_simple(repaired, layout):
+        if 0.0 < t < 1.0 and not _untangled(repaired, frame, layout):
             self.fallbacks += 1
             repaired, _, resolved = _ladder(repaired, layout)
             if not resolved:  # e.g. a frame that winds twice: no smoothing makes it simple

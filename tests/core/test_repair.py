@@ -109,3 +109,23 @@ def test_a_restored_repair_makes_the_same_frames_and_bad_states_are_refused():
     for change in bad:
         with pytest.raises(ValueError):
             repair.FoldRepair.restore({**state, **change}, m)
+
+
+def test_smoothing_in_steps_needs_no_blob_on_the_spiral():
+    # One large masked implicit step is not monotone in its strength: a probe of
+    # spiral-to-comb needed 16,384 squared mean edges (a blob) where weaker ones failed.
+    # Taken in SUBSTEPS steps, the least strength that untangles it is far smaller.
+    needs = [need.strength for need in _prepared("spiral-to-comb").repair.crossing_probes]
+    assert needs and max(needs) <= 256
+
+
+def test_a_ring_flowed_to_a_sliver_is_not_a_repair():
+    from polymorph_cli.core.geometry import Layout
+    from polymorph_cli.core.repair import _untangled
+
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    layout = Layout.single(4)
+    centre = square.mean(axis=0)
+    assert _untangled(centre + 0.5 * (square - centre), square, layout)
+    sliver = centre + np.array([1.0, 1e-12]) * (square - centre)  # simple by GEOS, area 1e-12
+    assert not _untangled(sliver, square, layout)
