@@ -291,23 +291,22 @@ def _merged(runs: _Runs, strength: FloatArray, layout: Layout) -> tuple[_Runs, F
     return _Runs(ring.astype(np.int64), first.astype(np.int64), length.astype(np.int64)), merged.astype(np.float64)
 
 
-#: A smoothed ring whose area is below this times its raw ring's squared diagonal has been
-#: flowed to nothing (a sliver GEOS may call simple, which the area schedule then blows up
-#: into crossings): not a repair.
-COLLAPSED = 1e-9
+#: A smoothed frame whose rings' areas add up to less than this part of the raw frame's
+#: has been flowed to nothing (a sliver GEOS may call simple, whose round-off any scaling
+#: turns into crossings): not a repair. (One ring of several may collapse: the shape layer
+#: closes it to a point. A raw frame of no area, a degenerate input, sets no bound.)
+COLLAPSED = 1e-6
 
 
 def _untangled(repaired: FloatArray, raw: FloatArray, layout: Layout) -> bool:
-    """Whether `repaired` (the raw frame smoothed) is simple and none of its rings collapsed."""
+    """Whether `repaired` (the raw frame smoothed) is simple and has not collapsed."""
     if not geometry.is_simple(repaired, layout):
         return False
-    for r in range(len(layout.sizes)):
-        before, after = layout.ring(raw, r), layout.ring(repaired, r)
-        if after is not before and not np.array_equal(after, before):
-            size = float(np.ptp(before, axis=0).max())
-            if abs(geometry.signed_area(after)) < COLLAPSED * size * size:
-                return False
-    return True
+
+    def area(frame: FloatArray) -> float:
+        return sum(abs(geometry.signed_area(layout.ring(frame, r))) for r in range(len(layout.sizes)))
+
+    return area(repaired) >= COLLAPSED * area(raw)
 
 
 def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, bool]:

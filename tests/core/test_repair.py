@@ -129,3 +129,17 @@ def test_a_ring_flowed_to_a_sliver_is_not_a_repair():
     assert _untangled(centre + 0.5 * (square - centre), square, layout)
     sliver = centre + np.array([1.0, 1e-12]) * (square - centre)  # simple by GEOS, area 1e-12
     assert not _untangled(sliver, square, layout)
+    # A raw frame of no area (a degenerate input) sets no bound.
+    flat = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [1.0, 0.0]])
+    assert _untangled(np.array([[0.0, 0.0], [1.0, -1e-9], [2.0, 0.0], [1.0, 1e-9]]), flat, layout)
+
+
+def test_the_area_schedule_scales_by_at_most_its_bound():
+    # A frame smoothed to a sliver is left small rather than blown up a millionfold (which
+    # magnifies its round-off into crossings); within the bound the area is met exactly.
+    from polymorph_cli.core import schedule
+
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    assert geometry.signed_area(schedule.scale_to_area(square, 9.0, 1.0)) == pytest.approx(9.0)
+    grown = schedule.scale_to_area(square, 1e12, 1.0)
+    assert geometry.signed_area(grown) == pytest.approx(schedule.MAX_FACTOR ** 2)
