@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -25,6 +26,9 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=20000)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
+    # Bytecode caches as in a normal installation (pip compiles them; an environment that
+    # forbids writing them would time the compiler in every child, not polymorph).
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     with tempfile.TemporaryDirectory() as tmp:
         case = Path(tmp) / "case.json"
         case.write_text(json.dumps({"source": flower(args.n).tolist(), "target": blob(args.n).tolist(),

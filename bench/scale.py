@@ -46,6 +46,9 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 20000, 200000])
     ap.add_argument("--methods", nargs="+", default=["gg", "gg-plain"])
     args = ap.parse_args()
+    # Bytecode caches as in a normal installation (pip compiles them; an environment that
+    # forbids writing them would time the compiler in every child, not polymorph).
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     print(f"{'n':>7s} {'method':>9s} {'run':>5s} {'wall s':>8s} {'prepare s':>10s} {'frames s':>9s} {'peak MB':>8s}")
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:
