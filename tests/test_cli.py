@@ -277,6 +277,21 @@ def test_geojson_with_overlapping_holes_takes_the_part_less_its_holes(tmp_path):
     assert one.shape.hole == (False, True) and any("less its holes" in w for w in one.warnings)
 
 
+def test_frames_that_wind_twice_are_untangled_and_keep_the_area_schedule(tmp_path):
+    # The winding spirals (found by bench/fuzz.py): eight-step smoothing untangles every
+    # frame, and the schedule's areas are met (a bound on its factor once broke them).
+    from polymorph_cli.core import geometry
+
+    case = Path(__file__).parent / "cases" / "winding-spirals.json"
+    res = run("morph", str(case), "--no-cache", "--precision", "exact", "-o", str(tmp_path / "f.json"))
+    assert res.exit_code == 0 and "self-intersect" not in res.output
+    frames = np.array(json.loads((tmp_path / "f.json").read_text())["frames"])
+    assert all(geometry.is_simple(f) for f in frames)
+    areas = np.array([geometry.signed_area(f) for f in frames])
+    times = np.linspace(0, 1, len(frames))
+    np.testing.assert_allclose(areas, (1 - times) * areas[0] + times * areas[-1], rtol=1e-9, atol=0)
+
+
 def test_frames_the_repair_cannot_untangle_are_reported(tmp_path, monkeypatch):
     # A 12-vertex spiral into one 10^7 times smaller, vertex 1 paired with the last vertex
     # (found by bench/fuzz.py): the middle frames wind twice. Eight-step smoothing now
@@ -285,7 +300,7 @@ def test_frames_the_repair_cannot_untangle_are_reported(tmp_path, monkeypatch):
     from polymorph_cli.core import geometry, repair
 
     monkeypatch.setattr(repair, "_ladder",
-                        lambda frame, layout: (frame, np.full(len(frame), repair.FIRST_STRENGTH), False))
+                        lambda frame, layout, raw=None: (frame, np.full(len(frame), repair.FIRST_STRENGTH), False))
     case = Path(__file__).parent / "cases" / "winding-spirals.json"
     for fmt, out in (("json", tmp_path / "f.json"), ("svg", tmp_path / "frames")):
         res = run("morph", str(case), "--frames", "21", "--format", fmt, "-o", str(out), "--no-cache",

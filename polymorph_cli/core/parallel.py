@@ -46,5 +46,20 @@ def in_parts(work: Callable[[int, int], None], items: int, size: int) -> None:
         work(0, items)
         return
     cuts = [items * k // parts for k in range(parts + 1)]
-    for done in [pool().submit(work, cuts[k], cuts[k + 1]) for k in range(parts)]:
+    for done in _submitted(work, cuts):
         done.result()
+
+
+def _submitted(work: Callable[[int, int], None], cuts: list[int]) -> list:
+    """The parts handed to the pool with Ctrl-C held back: the pool starts its threads on
+    the first submit, and an interrupt between a thread's start and its registration left
+    a thread no exit would ever stop (the process hung at exit)."""
+    import signal
+
+    if not hasattr(signal, "pthread_sigmask"):  # (Windows)
+        return [pool().submit(work, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        return [pool().submit(work, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)

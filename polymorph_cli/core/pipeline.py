@@ -7,6 +7,7 @@ import dataclasses
 import functools
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,6 +20,9 @@ from .reconstruct import reconstruct, reconstruct_even
 from .repair import FoldRepair
 from .representation import Representation
 from .ring import Ring, make_ring
+
+if TYPE_CHECKING:
+    from .shape_pipeline import PreparedShape
 
 #: Computes a ring's representation; the cache layer passes a caching version.
 Represent = Callable[[FloatArray, MorphParams], Representation]
@@ -138,7 +142,7 @@ class Prepared:
     def iter_frames(self, times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
         """The frames one by one (for progress reporting); the ends are the input points bit
         for bit."""
-        return _with_ends(self.raw_frames, self._finish, self.ends, times)
+        return _with_ends(functools.partial(self.raw_frames, direct=_folds(self)), self._finish, self.ends, times)
 
     def _finish(self, frame: FloatArray, t: float) -> FloatArray:
         """The corrections: fold repair, then the area schedule (a uniform scaling, which
@@ -152,9 +156,10 @@ class Prepared:
             frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
         return frame
 
-    def raw_frames(self, times: FloatArray) -> Iterator[FloatArray]:
+    def raw_frames(self, times: FloatArray, direct: bool = False) -> Iterator[FloatArray]:
         """The method's frames before the corrections, in output order; evenly spaced times
-        take the cheaper incremental reconstruction."""
+        take the cheaper incremental reconstruction unless `direct` (whose frames are the
+        same bits however many are asked for)."""
         method = self.params.method
         if method == "linear":
             yield from (baselines.linear(*self.ends, float(t)) for t in times)
@@ -162,11 +167,19 @@ class Prepared:
             yield from (self._intrinsic(float(t)) for t in times)
         else:
             steps = np.diff(times)
-            if len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
+            if not direct and len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
                 polys = reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times))
             else:
                 polys = (reconstruct(self.interpolator, float(t)) for t in times)
             yield from (poly[self._output_order] for poly in polys) if self.source.reversed else polys
+
+
+def _folds(pair: Prepared | PreparedShape) -> bool:
+    """Whether the pair's frames are fold-repaired somewhere. Their raw frames are then made
+    directly, not incrementally: the repair's flow magnifies the incremental frames' round-off
+    (1e-14) a thousandfold, and the frame at a given t would differ in its last printed digits
+    between 21 and 41 frames."""
+    return bool(pair.params.corrections[1] and pair.repair.crossing_probes)
 
 
 def _stack(frames: Iterator[FloatArray], times: Sequence[float] | FloatArray, n: int) -> FloatArray:

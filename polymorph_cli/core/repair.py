@@ -22,9 +22,10 @@ only, never on the frames asked for:
 * each probe's per-vertex amounts fade in and out around it, smoothly and geometrically (a
   smoothstep in log-strength, from the need down to FLOOR, then to nothing), over LOG_FADE
   of t per halving: a strong need comes and goes over many frames, a weak one over a few
-  (at least FADE_MIN). Needs fade in no earlier than the first crossing probe and out no
-  later than the last (nor past t = 0 or 1), so frames before and after the folds are
-  untouched; the largest amount wins;
+  (at least FADE_MIN). Later needs fade in no earlier than the first crossing probe and
+  earlier ones out no later than the last (nothing past t = 0 or 1); the first and last
+  probes' own needs reach beyond them by at most their own fade, so frames well before and
+  after the folds are untouched; the largest amount wins;
 * where this blend leaves the frame at the half or quarter points of an interval next to a
   fold crossing, that frame becomes a probe too (VERIFY levels).
 
@@ -291,10 +292,12 @@ def _merged(runs: _Runs, strength: FloatArray, layout: Layout) -> tuple[_Runs, F
     return _Runs(ring.astype(np.int64), first.astype(np.int64), length.astype(np.int64)), merged.astype(np.float64)
 
 
-#: A smoothed frame whose rings' areas add up to less than this part of the raw frame's
-#: has been flowed to nothing (a sliver GEOS may call simple, whose round-off any scaling
-#: turns into crossings): not a repair. (One ring of several may collapse: the shape layer
-#: closes it to a point. A raw frame of no area, a degenerate input, sets no bound.)
+#: A smoothed frame whose rings' areas add up to less than this part of the area of its raw
+#: frame's convex hull has been flowed to nothing (a sliver GEOS may call simple, whose
+#: round-off the area schedule then scales up into crossings): not a repair. The hull, as
+#: folds do not cancel in it (they do in the raw frame's signed areas); one ring of several
+#: may still collapse (the shape layer closes it to a point); a raw frame of no extent, a
+#: degenerate input, sets no bound.
 COLLAPSED = 1e-6
 
 
@@ -302,18 +305,22 @@ def _untangled(repaired: FloatArray, raw: FloatArray, layout: Layout) -> bool:
     """Whether `repaired` (the raw frame smoothed) is simple and has not collapsed."""
     if not geometry.is_simple(repaired, layout):
         return False
+    if repaired is raw:
+        return True
+    import shapely
 
-    def area(frame: FloatArray) -> float:
-        return sum(abs(geometry.signed_area(layout.ring(frame, r))) for r in range(len(layout.sizes)))
+    hull = float(shapely.convex_hull(shapely.multipoints(raw)).area)
+    area = sum(abs(geometry.signed_area(layout.ring(repaired, r))) for r in range(len(layout.sizes)))
+    return area >= COLLAPSED * hull
 
-    return area(repaired) >= COLLAPSED * area(raw)
 
-
-def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, bool]:
+def _ladder(frame: FloatArray, layout: Layout, raw: FloatArray | None = None) -> tuple[FloatArray, FloatArray, bool]:
     """The least repair found that makes `frame` simple: (repaired frame, per-vertex
     amounts, success). Each run of fold vertices climbs its own ladder, and
     only while crossings remain within its reach, so an easy fold is not smoothed as hard as
-    the hardest one."""
+    the hardest one. `raw`: the frame before any smoothing, if `frame` is smoothed already
+    (what a collapse is measured against)."""
+    raw = frame if raw is None else raw
     n = layout.total
     sites = _fold_sites(frame, layout)
     if len(sites) == 0:  # GEOS saw a touch our candidate test did not: repair everywhere
@@ -329,7 +336,7 @@ def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, 
             runs, strength = _merged(runs, strength, layout)
         amount = _run_masks(layout, runs, strength)
         repaired = smooth(frame, amount, layout)
-        if _untangled(repaired, frame, layout):
+        if _untangled(repaired, raw, layout):
             return repaired, amount, True
         # Edges nothing moved cross only where they crossed before, inside some reach.
         left = crossings.sites(repaired, np.any(repaired != frame, axis=1))
@@ -542,7 +549,7 @@ class FoldRepair:
         repaired = smooth(frame, self.amount(t, len(frame)), layout)
         if 0.0 < t < 1.0 and not _untangled(repaired, frame, layout):
             self.fallbacks += 1
-            repaired, _, resolved = _ladder(repaired, layout)
+            repaired, _, resolved = _ladder(repaired, layout, frame)
             if not resolved:  # e.g. a frame that winds twice: no smoothing makes it simple
                 self.left_crossing.add(t)
         return repaired

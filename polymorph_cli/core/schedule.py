@@ -42,17 +42,9 @@ def scale_shape_to_area(frame: FloatArray, layout: Layout, weights: FloatArray, 
     return _scaled(frame, centre, np.sqrt(area / current))
 
 
-#: The schedule scales a frame by at most this factor either way. A frame whose area is
-#: far from the schedule's has been smoothed to a sliver by the fold repair (or is a ring
-#: about to vanish): blowing it up by a million only magnifies its round-off into crossings.
-MAX_FACTOR = 4.0
-
-
 def _scaled(frame: FloatArray, centre: FloatArray, factor: float) -> FloatArray:
-    """centre + (frame - centre) * factor (factor within MAX_FACTOR either way), column by
-    column (the same bits; numpy runs the (n, 2) broadcast as inner loops of length 2,
-    several times slower)."""
-    factor = min(max(factor, 1.0 / MAX_FACTOR), MAX_FACTOR)
+    """centre + (frame - centre) * factor, column by column (the same bits; numpy runs the
+    (n, 2) broadcast as inner loops of length 2, several times slower)."""
     out = np.empty_like(frame)
     for j in range(frame.shape[1]):
         out[:, j] = centre[j] + (frame[:, j] - centre[j]) * factor

@@ -36,7 +36,7 @@ from . import geometry, matching, schedule
 from .digest import digest
 from .geometry import Layout
 from .matching import RingMatch
-from .pipeline import Prepared, Represent, _stack, _with_ends, prepare, represent
+from .pipeline import Prepared, Represent, _folds, _stack, _with_ends, prepare, represent
 from .repair import FoldRepair
 from .ring import make_ring
 from .shape import Shape
@@ -196,7 +196,7 @@ class PreparedShape:
         return _stack(self.iter_frames(times), times, self.layout.total)
 
     def iter_frames(self, times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
-        return _with_ends(self.raw_frames, self._finish, self.ends, times)
+        return _with_ends(functools.partial(self.raw_frames, direct=_folds(self)), self._finish, self.ends, times)
 
     def _finish(self, frame: FloatArray, t: float) -> FloatArray:
         """Fold repair over all rings, then the area schedule for the whole shape (one
@@ -275,9 +275,10 @@ class PreparedShape:
         """Rings closed by the last resort so far (over all frames made)."""
         return self._counts.get("closed_rings", 0)
 
-    def raw_frames(self, times: FloatArray) -> Iterator[FloatArray]:
-        """Every ring's frame before the fold repair, side by side."""
-        return self._raw(times, self.lifetimes, self.closures)
+    def raw_frames(self, times: FloatArray, direct: bool = False) -> Iterator[FloatArray]:
+        """Every ring's frame before the fold repair, side by side (`direct`: see
+        `Prepared.raw_frames`)."""
+        return self._raw(times, self.lifetimes, self.closures, direct)
 
     @functools.cached_property
     def closures(self) -> dict[int, list[tuple[float, float]]]:
@@ -322,11 +323,11 @@ class PreparedShape:
         return {k: _spans(ts) for k, ts in outside.items() if ts}
 
     def _raw(self, times: FloatArray, lifetimes: tuple[float, ...],
-             closed: dict[int, list[tuple[float, float]]] | None = None) -> Iterator[FloatArray]:
+             closed: dict[int, list[tuple[float, float]]] | None = None, direct: bool = False) -> Iterator[FloatArray]:
         times = np.asarray(times, dtype=np.float64).reshape(-1)
         if closed is None:
             closed = self.closures
-        streams = [iter(r.raw_frames(times)) if isinstance(r, Prepared) else None for r in self.rings]
+        streams = [iter(r.raw_frames(times, direct)) if isinstance(r, Prepared) else None for r in self.rings]
         grown = [k for k, r in enumerate(self.rings) if isinstance(r, _Grown)]
         life = dict(zip(grown, lifetimes, strict=True))
         for t in times.tolist():

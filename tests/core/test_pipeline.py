@@ -390,3 +390,31 @@ def test_a_forked_child_sums_large_frames_too(monkeypatch):
         got = child.apply_async(prepared.frames, (np.linspace(0, 1, 5),)).get(timeout=60)
     np.testing.assert_array_equal(got, want)
     parallel.pool.cache_clear()
+
+
+def test_ctrl_c_as_the_pool_starts_its_threads_does_not_hang_the_exit():
+    # An interrupt between a pool thread's start and its registration once left a thread
+    # that nothing stopped: the process hung at exit. Ctrl-C is now held back while the
+    # parts are handed out, and arrives just after.
+    import subprocess
+    import sys
+
+    script = """
+import signal, sys, threading
+from polymorph_cli.core import parallel
+real_start = threading.Thread.start
+def start(self):
+    real_start(self)
+    if "ThreadPoolExecutor" in self.name:
+        threading.Thread.start = real_start
+        signal.raise_signal(signal.SIGINT)  # Ctrl-C just after the thread started
+threading.Thread.start = start
+parallel.PARALLEL_FROM = 1
+parallel.pool.cache_clear()
+try:
+    parallel.in_parts(lambda lo, hi: None, 100, 100)
+except KeyboardInterrupt:
+    sys.exit(3)
+"""
+    done = subprocess.run([sys.executable, "-c", script], timeout=60)
+    assert done.returncode == 3

@@ -116,7 +116,7 @@ def test_smoothing_in_steps_needs_no_blob_on_the_spiral():
     # spiral-to-comb needed 16,384 squared mean edges (a blob) where weaker ones failed.
     # Taken in SUBSTEPS steps, the least strength that untangles it is far smaller.
     needs = [need.strength for need in _prepared("spiral-to-comb").repair.crossing_probes]
-    assert needs and max(needs) <= 256
+    assert needs and max(needs) <= 128
 
 
 def test_a_ring_flowed_to_a_sliver_is_not_a_repair():
@@ -129,17 +129,20 @@ def test_a_ring_flowed_to_a_sliver_is_not_a_repair():
     assert _untangled(centre + 0.5 * (square - centre), square, layout)
     sliver = centre + np.array([1.0, 1e-12]) * (square - centre)  # simple by GEOS, area 1e-12
     assert not _untangled(sliver, square, layout)
+    # Against a figure eight too, whose lobes' signed areas cancel.
+    eight = np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
+    assert abs(geometry.signed_area(eight)) < 1e-12
+    assert not _untangled(sliver, eight, layout)
     # A raw frame of no area (a degenerate input) sets no bound.
     flat = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [1.0, 0.0]])
     assert _untangled(np.array([[0.0, 0.0], [1.0, -1e-9], [2.0, 0.0], [1.0, 1e-9]]), flat, layout)
 
 
-def test_the_area_schedule_scales_by_at_most_its_bound():
-    # A frame smoothed to a sliver is left small rather than blown up a millionfold (which
-    # magnifies its round-off into crossings); within the bound the area is met exactly.
-    from polymorph_cli.core import schedule
-
-    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    assert geometry.signed_area(schedule.scale_to_area(square, 9.0, 1.0)) == pytest.approx(9.0)
-    grown = schedule.scale_to_area(square, 1e12, 1.0)
-    assert geometry.signed_area(grown) == pytest.approx(schedule.MAX_FACTOR ** 2)
+@pytest.mark.parametrize("name", ["spiral-to-comb", "coast-to-2"])
+def test_repaired_frames_are_the_same_bits_however_many_are_asked_for(name):
+    # The repair's flow magnified the incremental reconstruction's round-off a thousandfold
+    # (21 against 41 frames differed by 1.6e-7 on spiral-to-comb, enough to change printed
+    # digits); folding pairs' frames are made directly.
+    pr = _prepared(name)
+    assert pr.repair.crossing_probes
+    np.testing.assert_array_equal(pr.frames(np.linspace(0, 1, 21)), pr.frames(np.linspace(0, 1, 41))[::2])

@@ -212,8 +212,10 @@ def test_a_hole_pushed_through_its_part_is_held_inside_by_the_repair():
     pr, frames = frames_of(a, b, params=MorphParams(area="free"))  # the repair alone
     assert_valid(pr, frames)
     assert pr.repair.fallbacks == 0
-    for f, g in zip(frames, raw_frames, strict=True):
-        np.testing.assert_array_equal(pr.layout.ring(f, 0), raw.layout.ring(g, 0))
+    # (raw frames made as the repaired ones are: directly, for a pair that folds)
+    inner = np.linspace(0, 1, 21)[1:-1]
+    for f, g in zip(frames[1:-1], pr.raw_frames(inner, direct=True), strict=True):
+        np.testing.assert_array_equal(pr.layout.ring(f, 0), pr.layout.ring(g, 0))
 
 
 def test_vertex_pairs_bind_rings_and_are_held():
