@@ -287,6 +287,8 @@ def _merged(runs: _Runs, strength: FloatArray, layout: Layout) -> tuple[_Runs, F
                 k = 0  # a longer run may now reach the one before it
             else:
                 k += 1
+        if len(items) == 1 and m - items[0][1] <= MERGE * _radius(items[0][2]):
+            items[0][1] = m  # a run whose ends nearly meet round the ring covers it
         joined += [(r, int(first) % m, int(length), s) for first, length, s in items]
     ring, first, length, merged = (np.array(x) for x in zip(*joined, strict=True))
     return _Runs(ring.astype(np.int64), first.astype(np.int64), length.astype(np.int64)), merged.astype(np.float64)

@@ -146,3 +146,17 @@ def test_repaired_frames_are_the_same_bits_however_many_are_asked_for(name):
     pr = _prepared(name)
     assert pr.repair.crossing_probes
     np.testing.assert_array_equal(pr.frames(np.linspace(0, 1, 21)), pr.frames(np.linspace(0, 1, 41))[::2])
+
+
+def test_runs_of_fold_vertices_near_each_other_climb_as_one():
+    from polymorph_cli.core.geometry import Layout
+    from polymorph_cli.core.repair import _merged, _Runs
+
+    # Three runs 5 apart round a 30-vertex ring (reach 7 at strength 1): one run, the ring.
+    runs, strength = _merged(_Runs(np.array([0, 0, 0]), np.array([0, 10, 20]), np.array([5, 5, 5])),
+                             np.array([1.0, 4.0, 1.0]), Layout.single(30))
+    assert (runs.length.tolist(), strength.tolist()) == ([30], [4.0])
+    # Far apart (95 vertices, reach 4.7): left alone.
+    runs, _ = _merged(_Runs(np.array([0, 0]), np.array([0, 100]), np.array([5, 5])),
+                      np.array([0.05, 0.05]), Layout.single(300))
+    assert runs.first.tolist() == [0, 100] and runs.length.tolist() == [5, 5]
