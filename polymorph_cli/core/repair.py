@@ -303,17 +303,21 @@ def _merged(runs: _Runs, strength: FloatArray, layout: Layout) -> tuple[_Runs, F
 COLLAPSED = 1e-6
 
 
-def _untangled(repaired: FloatArray, raw: FloatArray, layout: Layout) -> bool:
-    """Whether `repaired` (the raw frame smoothed) is simple and has not collapsed."""
+def _untangled(repaired: FloatArray, raw: FloatArray, layout: Layout, hull: float | None = None) -> bool:
+    """Whether `repaired` (the raw frame smoothed) is simple and has not collapsed; `hull`:
+    the area of the raw frame's convex hull, if known."""
     if not geometry.is_simple(repaired, layout):
         return False
     if repaired is raw:
         return True
+    area = sum(abs(geometry.signed_area(layout.ring(repaired, r))) for r in range(len(layout.sizes)))
+    return area >= COLLAPSED * (_hull_area(raw) if hull is None else hull)
+
+
+def _hull_area(frame: FloatArray) -> float:
     import shapely
 
-    hull = float(shapely.convex_hull(shapely.multipoints(raw)).area)
-    area = sum(abs(geometry.signed_area(layout.ring(repaired, r))) for r in range(len(layout.sizes)))
-    return area >= COLLAPSED * hull
+    return float(shapely.convex_hull(shapely.multipoints(frame)).area)
 
 
 def _ladder(frame: FloatArray, layout: Layout, raw: FloatArray | None = None) -> tuple[FloatArray, FloatArray, bool]:
@@ -322,6 +326,7 @@ def _ladder(frame: FloatArray, layout: Layout, raw: FloatArray | None = None) ->
     only while crossings remain within its reach, so an easy fold is not smoothed as hard as
     the hardest one. `raw`: the frame before any smoothing, if `frame` is smoothed already
     (what a collapse is measured against)."""
+    hull = _hull_area(frame if raw is None else raw)  # once for every rung
     raw = frame if raw is None else raw
     n = layout.total
     sites = _fold_sites(frame, layout)
@@ -338,7 +343,7 @@ def _ladder(frame: FloatArray, layout: Layout, raw: FloatArray | None = None) ->
             runs, strength = _merged(runs, strength, layout)
         amount = _run_masks(layout, runs, strength)
         repaired = smooth(frame, amount, layout)
-        if _untangled(repaired, raw, layout):
+        if _untangled(repaired, raw, layout, hull):
             return repaired, amount, True
         # Edges nothing moved cross only where they crossed before, inside some reach.
         left = crossings.sites(repaired, np.any(repaired != frame, axis=1))
