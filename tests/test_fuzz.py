@@ -86,3 +86,20 @@ def test_shapes_morph_through_valid_frames(a, b):
     np.testing.assert_array_equal(frames[0], prepared.ends[0])
     np.testing.assert_array_equal(frames[-1], prepared.ends[1])
     event(f"{len(a.rings)} -> {len(b.rings)} rings")
+
+
+def test_a_needle_smoothed_to_a_sliver_never_crosses_silently():
+    # Found by bench/fuzz.py: a 7-vertex needle 1e-15 across into one 1e-22 across, with
+    # pairs. The repair smoothed the frames to slivers that GEOS called simple, and the area
+    # schedule scaled them up into crossings that nothing reported.
+    source = np.array([[0.0, 0.0], [9.99999995e-16, 9.999999983333335e-20],
+                       [9.999504950000826e-16, 4.950999975248334e-16], [3.1780469614305824e-14, 5.031780494720241e-16],
+                       [9.999494950000843e-16, 5.050999974748334e-16], [9.998999950001668e-16, 1.0000999949998334e-15],
+                       [-9.999999983333335e-20, 9.99999995e-16]])
+    target = np.array([[3.1131114793094097e-22, -9.503080390978072e-22], [-6.389968911668663e-22, -1.2616191870287483e-21],
+                       [-7.9309590939268205e-22, -7.912167076753336e-22], [-4.862258850561515e-20, -1.645440551876408e-20],
+                       [-7.962090208719915e-22, -7.817136272843556e-22], [-9.503080390978072e-22, -3.1131114793094097e-22],
+                       [0.0, 0.0]])
+    for frames in (7, 21):
+        outcome = check_morph(source, same_orientation(source, target), [[2, 2], [5, 5], [6, 6]], frames=frames)
+        assert outcome == "ok" or outcome.startswith("CrossingReported")

@@ -148,12 +148,16 @@ class Prepared:
         """The corrections: fold repair, then the area schedule (a uniform scaling, which
         cannot make a frame cross)."""
         area, untangle = self.params.corrections
+        smoothed = False
         if untangle:
-            frame = self.repair(frame, t)
+            repaired = self.repair(frame, t)
+            smoothed, frame = repaired is not frame, repaired
         if area == "linear":
             a0, a1 = self._end_areas
             sign = 1.0 if a0 > 0 else -1.0
             frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
+            if smoothed:
+                self.repair.check_rescaled(frame, t)
         return frame
 
     def raw_frames(self, times: FloatArray, direct: bool = False) -> Iterator[FloatArray]:

@@ -294,40 +294,11 @@ def _merged(runs: _Runs, strength: FloatArray, layout: Layout) -> tuple[_Runs, F
     return _Runs(ring.astype(np.int64), first.astype(np.int64), length.astype(np.int64)), merged.astype(np.float64)
 
 
-#: A smoothed frame whose rings' areas add up to less than this part of the area of its raw
-#: frame's convex hull has been flowed to nothing (a sliver GEOS may call simple, whose
-#: round-off the area schedule then scales up into crossings): not a repair. The hull, as
-#: folds do not cancel in it (they do in the raw frame's signed areas); one ring of several
-#: may still collapse (the shape layer closes it to a point); a raw frame of no extent, a
-#: degenerate input, sets no bound.
-COLLAPSED = 1e-6
-
-
-def _untangled(repaired: FloatArray, raw: FloatArray, layout: Layout, hull: float | None = None) -> bool:
-    """Whether `repaired` (the raw frame smoothed) is simple and has not collapsed; `hull`:
-    the area of the raw frame's convex hull, if known."""
-    if not geometry.is_simple(repaired, layout):
-        return False
-    if repaired is raw:
-        return True
-    area = sum(abs(geometry.signed_area(layout.ring(repaired, r))) for r in range(len(layout.sizes)))
-    return area >= COLLAPSED * (_hull_area(raw) if hull is None else hull)
-
-
-def _hull_area(frame: FloatArray) -> float:
-    import shapely
-
-    return float(shapely.convex_hull(shapely.multipoints(frame)).area)
-
-
-def _ladder(frame: FloatArray, layout: Layout, raw: FloatArray | None = None) -> tuple[FloatArray, FloatArray, bool]:
+def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, bool]:
     """The least repair found that makes `frame` simple: (repaired frame, per-vertex
     amounts, success). Each run of fold vertices climbs its own ladder, and
     only while crossings remain within its reach, so an easy fold is not smoothed as hard as
-    the hardest one. `raw`: the frame before any smoothing, if `frame` is smoothed already
-    (what a collapse is measured against)."""
-    hull = _hull_area(frame if raw is None else raw)  # once for every rung
-    raw = frame if raw is None else raw
+    the hardest one."""
     n = layout.total
     sites = _fold_sites(frame, layout)
     if len(sites) == 0:  # GEOS saw a touch our candidate test did not: repair everywhere
@@ -343,7 +314,7 @@ def _ladder(frame: FloatArray, layout: Layout, raw: FloatArray | None = None) ->
             runs, strength = _merged(runs, strength, layout)
         amount = _run_masks(layout, runs, strength)
         repaired = smooth(frame, amount, layout)
-        if _untangled(repaired, raw, layout, hull):
+        if geometry.is_simple(repaired, layout):
             return repaired, amount, True
         # Edges nothing moved cross only where they crossed before, inside some reach.
         left = crossings.sites(repaired, np.any(repaired != frame, axis=1))
@@ -430,7 +401,7 @@ class FoldRepair:
             mid = 0.5 * (lo + hi)
             frame = next(iter(raw(np.array([mid]))))
             layout = self._layout(frame)
-            if not _untangled(smooth(frame, self.amount(mid, len(frame)), layout), frame, layout):
+            if not geometry.is_simple(smooth(frame, self.amount(mid, len(frame)), layout), layout):
                 found[mid] = self._need(mid, frame)
                 self._settle(found)
             if depth + 1 < VERIFY:
@@ -554,9 +525,16 @@ class FoldRepair:
     def __call__(self, frame: FloatArray, t: float) -> FloatArray:
         layout = self._layout(frame)
         repaired = smooth(frame, self.amount(t, len(frame)), layout)
-        if 0.0 < t < 1.0 and not _untangled(repaired, frame, layout):
+        if 0.0 < t < 1.0 and not geometry.is_simple(repaired, layout):
             self.fallbacks += 1
-            repaired, _, resolved = _ladder(repaired, layout, frame)
+            repaired, _, resolved = _ladder(repaired, layout)
             if not resolved:  # e.g. a frame that winds twice: no smoothing makes it simple
                 self.left_crossing.add(t)
         return repaired
+
+    def check_rescaled(self, frame: FloatArray, t: float) -> None:
+        """`frame`, made by this repair at `t` and then scaled (the area schedule), is
+        recorded in `left_crossing` if it now crosses: a frame smoothed nearly to nothing is
+        a sliver whose round-off a large scaling magnifies into crossings."""
+        if 0.0 < t < 1.0 and not geometry.is_simple(frame, self._layout(frame)):
+            self.left_crossing.add(t)

@@ -202,11 +202,16 @@ class PreparedShape:
         """Fold repair over all rings, then the area schedule for the whole shape (one
         scaling, which keeps a valid frame valid)."""
         area, untangle = self.params.corrections
+        smoothed = False
         if untangle:
-            frame = self._contained(self.repair(frame, t))
+            repaired = self.repair(frame, t)
+            smoothed = repaired is not frame
+            frame = self._contained(repaired)
         if area == "linear":
             a0, a1 = self._end_areas
             frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, (1 - t) * a0 + t * a1)
+            if smoothed:
+                self.repair.check_rescaled(frame, t)
         return frame
 
     @functools.cached_property

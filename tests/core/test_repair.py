@@ -119,23 +119,18 @@ def test_smoothing_in_steps_needs_no_blob_on_the_spiral():
     assert needs and max(needs) <= 128
 
 
-def test_a_ring_flowed_to_a_sliver_is_not_a_repair():
-    from polymorph_cli.core.geometry import Layout
-    from polymorph_cli.core.repair import _untangled
+def test_a_smoothed_frame_the_area_schedule_makes_cross_is_reported():
+    # A frame smoothed nearly to nothing is a sliver whose round-off a large scaling
+    # magnifies into crossings (a fuzz case: a 7-vertex needle, scaled 5 million times);
+    # such a frame is recorded with those the repair could not untangle.
+    from polymorph_cli.core.repair import FoldRepair
 
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    layout = Layout.single(4)
-    centre = square.mean(axis=0)
-    assert _untangled(centre + 0.5 * (square - centre), square, layout)
-    sliver = centre + np.array([1.0, 1e-12]) * (square - centre)  # simple by GEOS, area 1e-12
-    assert not _untangled(sliver, square, layout)
-    # Against a figure eight too, whose lobes' signed areas cancel.
-    eight = np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
-    assert abs(geometry.signed_area(eight)) < 1e-12
-    assert not _untangled(sliver, eight, layout)
-    # A raw frame of no area (a degenerate input) sets no bound.
-    flat = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [1.0, 0.0]])
-    assert _untangled(np.array([[0.0, 0.0], [1.0, -1e-9], [2.0, 0.0], [1.0, 1e-9]]), flat, layout)
+    fix = FoldRepair(lambda times: (square for _ in times))
+    assert not fix.crossing_probes
+    fix.check_rescaled(square, 0.3)
+    fix.check_rescaled(square[[0, 2, 1, 3]], 0.5)  # a bow tie
+    assert fix.left_crossing == {0.5}
 
 
 @pytest.mark.parametrize("name", ["spiral-to-comb", "coast-to-2"])
