@@ -56,10 +56,10 @@ def _submitted(work: Callable[[int, int], None], cuts: list[int]) -> list:
     a thread no exit would ever stop (the process hung at exit)."""
     import signal
 
-    if not hasattr(signal, "pthread_sigmask"):  # (Windows)
-        return [pool().submit(work, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    masks = hasattr(signal, "pthread_sigmask")  # (not on Windows)
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if masks else None
     try:
         return [pool().submit(work, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        if held is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
