@@ -148,14 +148,15 @@ class Prepared:
         """The corrections: fold repair, then the area schedule (a uniform scaling, which
         cannot make a frame cross)."""
         area, untangle = self.params.corrections
-        smoothed = False
+        smoothed, raw = False, frame
         if untangle:
             repaired = self.repair(frame, t)
             smoothed, frame = repaired is not frame, repaired
         if area == "linear":
             a0, a1 = self._end_areas
             sign = 1.0 if a0 > 0 else -1.0
-            frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign)
+            limit = schedule.extent_limit(raw, self.ends) if smoothed else np.inf
+            frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign, limit)
             if smoothed:
                 self.repair.check_rescaled(frame, t)
         return frame

@@ -1,7 +1,8 @@
 """Beyond the paper: the area schedule, applied to each interpolated frame after the fold
 repair (core.repair): scale the frame uniformly about its centroid so its area follows
 the linear interpolation of the two end areas. A uniform scaling cannot create a crossing
-(of a ring, or between the rings of a shape) and keeps a similar copy similar.
+(of a ring, or between the rings of a shape) and keeps a similar copy similar. A frame
+the repair changed is scaled no larger than its raw frame or either end (`extent_limit`).
 """
 
 from __future__ import annotations
@@ -13,13 +14,14 @@ from . import geometry
 from .geometry import Layout
 
 
-def scale_to_area(frame: FloatArray, area: float, orientation: float) -> FloatArray:
+def scale_to_area(frame: FloatArray, area: float, orientation: float, max_extent: float = np.inf) -> FloatArray:
     """`frame` scaled about its centroid so that its signed area (times `orientation`)
-    equals `area`; unchanged if either is not positive."""
+    equals `area`, or less where its bounding-box diagonal would pass `max_extent`;
+    unchanged if either area is not positive."""
     current = orientation * geometry.signed_area(frame)
     if current <= 0 or area <= 0:
         return frame
-    return _scaled(frame, geometry.area_centroid(frame), np.sqrt(area / current))
+    return _scaled(frame, geometry.area_centroid(frame), _factor(frame, area / current, max_extent))
 
 
 def filled_area(frame: FloatArray, layout: Layout, weights: FloatArray) -> float:
@@ -28,18 +30,34 @@ def filled_area(frame: FloatArray, layout: Layout, weights: FloatArray) -> float
     return float(sum(w * geometry.signed_area(layout.ring(frame, r)) for r, w in enumerate(weights.tolist())))
 
 
-def scale_shape_to_area(frame: FloatArray, layout: Layout, weights: FloatArray, area: float) -> FloatArray:
+def scale_shape_to_area(frame: FloatArray, layout: Layout, weights: FloatArray, area: float,
+                        max_extent: float = np.inf) -> FloatArray:
     """The frame of several rings scaled about its centroid so that its `filled_area`
-    equals `area` (one ring: `scale_to_area`); unchanged if either is not positive."""
+    equals `area` (one ring: `scale_to_area`), within `max_extent` as there; unchanged if
+    either area is not positive."""
     if len(layout.sizes) == 1:
-        return scale_to_area(frame, area, float(weights[0]))
+        return scale_to_area(frame, area, float(weights[0]), max_extent)
     parts = [(w, geometry.signed_area(layout.ring(frame, r)), layout.ring(frame, r))
              for r, w in enumerate(weights.tolist())]
     current = sum(w * a for w, a, _ in parts)
     if current <= 0 or area <= 0:
         return frame
     centre = sum(w * a * geometry.area_centroid(ring) for w, a, ring in parts if a != 0) / current
-    return _scaled(frame, centre, np.sqrt(area / current))
+    return _scaled(frame, centre, _factor(frame, area / current, max_extent))
+
+
+def extent_limit(raw: FloatArray, ends: tuple[FloatArray, FloatArray]) -> float:
+    """How large a repaired frame may be scaled: its raw frame's extent, or either end's.
+    A frame whose repair smoothed or closed much of its area away is otherwise scaled up
+    past anything the morph shows (a pair of icons went 7 times their size)."""
+    return max(geometry.diameter_bound(p) for p in (raw, *ends))
+
+
+def _factor(frame: FloatArray, area_ratio: float, max_extent: float) -> float:
+    factor = float(np.sqrt(area_ratio))
+    if np.isfinite(max_extent):
+        factor = min(factor, max_extent / geometry.diameter_bound(frame))
+    return factor
 
 
 def _scaled(frame: FloatArray, centre: FloatArray, factor: float) -> FloatArray:

@@ -202,14 +202,15 @@ class PreparedShape:
         """Fold repair over all rings, then the area schedule for the whole shape (one
         scaling, which keeps a valid frame valid)."""
         area, untangle = self.params.corrections
-        smoothed = False
+        smoothed, raw = False, frame
         if untangle:
             repaired = self.repair(frame, t)
             smoothed = repaired is not frame
             frame = self._contained(repaired)
         if area == "linear":
             a0, a1 = self._end_areas
-            frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, (1 - t) * a0 + t * a1)
+            limit = schedule.extent_limit(raw, self.ends) if frame is not raw else np.inf
+            frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, (1 - t) * a0 + t * a1, limit)
             if smoothed:
                 self.repair.check_rescaled(frame, t)
         return frame

@@ -155,3 +155,26 @@ def test_runs_of_fold_vertices_near_each_other_climb_as_one():
     runs, _ = _merged(_Runs(np.array([0, 0]), np.array([0, 100]), np.array([5, 5])),
                       np.array([0.05, 0.05]), Layout.single(300))
     assert runs.first.tolist() == [0, 100] and runs.length.tolist() == [5, 5]
+
+
+@pytest.mark.parametrize("layer", ["ring", "shape"])
+def test_a_repair_that_loses_area_is_not_scaled_past_the_morphs_extent(layer, monkeypatch):
+    # A repair that smooths or closes away most of a frame's area (a pair of icons, most of
+    # whose probes fold) was scaled back to the scheduled area: up to 7 times the icons.
+    from polymorph_cli.core.repair import FoldRepair
+    from polymorph_cli.core.shape import from_parts
+    from polymorph_cli.core.shape_pipeline import prepare_shape
+
+    case = load_sample("spiral-to-comb")
+    if layer == "ring":
+        pr = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams())
+    else:
+        pr = prepare_shape(from_parts([[case["source"]]]), from_parts([[case["target"]]]),
+                           case.get("correspondence"), MorphParams())
+    raw = next(iter(pr.raw_frames(np.array([0.5]), direct=True)))
+    monkeypatch.setattr(FoldRepair, "__call__", lambda self, frame, t: frame * [1.0, 1e-3])  # a sliver
+    frame = pr.frame(0.5)
+    limit = max(geometry.diameter_bound(p) for p in (raw, *pr.ends))
+    assert geometry.diameter_bound(frame) == pytest.approx(limit, rel=1e-12)
+    a0, a1 = (abs(geometry.signed_area(end)) for end in pr.ends)
+    assert abs(geometry.signed_area(frame)) < 0.1 * (a0 + a1) / 2  # the schedule's area is not forced
