@@ -387,6 +387,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             atomic.write_text(output, render.smil_svg(frames, duration, loop, precision, style, sizes))
         elif fmt == "sheet":
             output = output or Path(f"{stem}-sheet.svg")
+            if output.suffix.lower() == ".png":  # the PNG's name given: the SVG goes beside it
+                output = output.with_suffix(".svg")
             _not_an_input(output, inputs)
             _not_an_input(output.with_suffix(".png"), inputs)
             src, tgt = prepared.ends

@@ -117,6 +117,14 @@ def test_sheet_writes_svg_and_png(tmp_path):
     assert Image.open(tmp_path / "sheet.png").size[0] == 7 * 160
 
 
+def test_sheet_named_by_its_png_writes_both(tmp_path):
+    # -o x.png once wrote the PNG and then the SVG over it, under the one name
+    res = run("morph", CASE, "--format", "sheet", "-o", str(tmp_path / "x.png"))
+    assert res.exit_code == 0
+    assert Image.open(tmp_path / "x.png").format == "PNG"
+    assert (tmp_path / "x.svg").read_text().count("<polygon") == 7
+
+
 def test_bad_colour_is_one_line(tmp_path):
     res = CliRunner().invoke(main, ["morph", CASE, "--format", "gif", "--fill", "notacolour",
                                     "-o", str(tmp_path / "a.gif")])
