@@ -131,19 +131,18 @@ def signed_area(p: FloatArray) -> float:
 
 def area_centroid(p: FloatArray) -> FloatArray:
     """Centroid of the region an (n, 2) simple ring encloses (vertex mean if degenerate)."""
-    # Column by column, with running sums: the same bits as the (n, 2) form
-    # (p - p.mean(axis=0), ((q + nxt) * cross[:, None]).sum(axis=0)), several times faster,
-    # since numpy runs (n, 2) broadcasts and row reductions as inner loops of length 2.
+    # Column by column with 1-D (pairwise) sums: numpy runs (n, 2) broadcasts and row
+    # reductions as inner loops of length 2, several times slower.
     x, y = p[:, 0], p[:, 1]
     n = len(p)
-    mean = np.array([np.cumsum(x)[-1], np.cumsum(y)[-1]]) / n
+    mean = np.array([x.sum(), y.sum()]) / n
     qx, qy = x - mean[0], y - mean[1]  # centring keeps the shoelace sums well conditioned
     nx, ny = roll(qx, -1), roll(qy, -1)
     cross = qx * ny - nx * qy
     a = cross.sum()
     if abs(a) <= 1e-300:
         return mean
-    c = np.array([np.cumsum((qx + nx) * cross)[-1], np.cumsum((qy + ny) * cross)[-1]]) / (3.0 * a)
+    c = np.array([((qx + nx) * cross).sum(), ((qy + ny) * cross).sum()]) / (3.0 * a)
     return c + mean
 
 
