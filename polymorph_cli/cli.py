@@ -325,7 +325,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             meta = _metadata(prepared.pairs[0], use_pairs) if one_ring else _shape_metadata(prepared, use_pairs)
         frames: np.ndarray | None = None
         if streaming:
-            chunks = jsonio.frames_chunks(times, _iter_with_progress(prepared, times, quiet), precision, meta, sizes)
+            chunks = jsonio.frames_chunks(times, _iter_with_progress(prepared, times, quiet, streamed=True), precision,
+                                          meta, sizes)
             atomic.write_stream(output, (c.encode("utf-8") for c in chunks))  # type: ignore[arg-type]
         elif not two_passes:
             frames = _frames_with_progress(prepared, times, quiet)
@@ -622,16 +623,22 @@ def check(frames_file: Path, reference: Path, tolerance: float) -> None:
     sys.exit(1)
 
 
-def _iter_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool) -> Iterator[np.ndarray]:
+def _iter_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool,
+                        streamed: bool = False) -> Iterator[np.ndarray]:
     """The frames one by one, with a progress bar on stderr when it is a terminal and the
-    job is long."""
+    job is long; `streamed`: each large frame made while the caller writes the one before."""
+    from .core import parallel
+
     depth = max((ring.depth for ring in prepared.pairs), default=0)
     big = len(times) * prepared.layout.total * (depth + 1) > 5e6
+    frames = prepared.iter_frames(times)
+    if streamed:
+        frames = parallel.ahead(frames, prepared.layout.total * (depth + 1))
     if quiet or not big or not sys.stderr.isatty():
-        yield from prepared.iter_frames(times)
+        yield from frames
         return
     with click.progressbar(length=len(times), label="frames", file=sys.stderr) as bar:
-        for frame in prepared.iter_frames(times):
+        for frame in frames:
             yield frame
             bar.update(1)
 

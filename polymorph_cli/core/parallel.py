@@ -4,10 +4,11 @@ would be in one piece, so results are the same bits however many threads there a
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
-from collections.abc import Callable
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Iterable, Iterator
+from typing import TYPE_CHECKING, TypeVar
 
 if TYPE_CHECKING:
     from concurrent.futures import ThreadPoolExecutor
@@ -24,9 +25,43 @@ def pool() -> ThreadPoolExecutor:
     return ThreadPoolExecutor(max_workers=workers())
 
 
-# A forked child inherits the pool but not its threads: it would wait on them for ever.
+@functools.cache
+def _ahead_pool() -> ThreadPoolExecutor:
+    """One thread apart from `pool`, whose threads the items' own work may need."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    return ThreadPoolExecutor(max_workers=1)
+
+
+# A forked child inherits the pools but not their threads: it would wait on them for ever.
 if hasattr(os, "register_at_fork"):  # (not on Windows, which does not fork)
     os.register_at_fork(after_in_child=pool.cache_clear)
+    os.register_at_fork(after_in_child=_ahead_pool.cache_clear)
+
+Item = TypeVar("Item")
+_END = object()
+
+
+def ahead(items: Iterable[Item], size: int) -> Iterator[Item]:
+    """`items` in order, each next one made in a thread of its own while the caller uses
+    this one, when an item is work of PARALLEL_FROM elements (`size`) or more (a frame is
+    then made while the one before is written); the same items, made one at a time."""
+    it = iter(items)
+    if size < PARALLEL_FROM:
+        yield from it
+        return
+    coming = _submitted_one(_ahead_pool(), next, it, _END)
+    try:
+        while (item := coming.result()) is not _END:
+            coming = _submitted_one(_ahead_pool(), next, it, _END)
+            yield item
+    finally:
+        coming.cancel()
+        if not coming.cancelled():  # under way: let it finish before `items` is dropped
+            try:
+                coming.result()
+            except BaseException:  # noqa: BLE001 - the caller's own error is the one to see
+                pass
 
 
 def workers() -> int:
@@ -51,15 +86,27 @@ def in_parts(work: Callable[[int, int], None], items: int, size: int) -> None:
 
 
 def _submitted(work: Callable[[int, int], None], cuts: list[int]) -> list:
-    """The parts handed to the pool with Ctrl-C held back: the pool starts its threads on
-    the first submit, and an interrupt between a thread's start and its registration left
-    a thread no exit would ever stop (the process hung at exit)."""
+    """The parts handed to the pool (see `_held_back`)."""
+    with _held_back():
+        return [pool().submit(work, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
+
+
+def _submitted_one(executor: ThreadPoolExecutor, fn: Callable, *args: object):  # noqa: ANN202
+    with _held_back():
+        return executor.submit(fn, *args)
+
+
+@contextlib.contextmanager
+def _held_back() -> Iterator[None]:
+    """Ctrl-C held back while work is submitted: a pool starts its threads on the first
+    submit, and an interrupt between a thread's start and its registration left a thread
+    no exit would ever stop (the process hung at exit)."""
     import signal
 
     masks = hasattr(signal, "pthread_sigmask")  # (not on Windows)
     held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if masks else None
     try:
-        return [pool().submit(work, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
+        yield
     finally:
         if held is not None:
             signal.pthread_sigmask(signal.SIG_SETMASK, held)

@@ -418,3 +418,47 @@ except KeyboardInterrupt:
 """
     done = subprocess.run([sys.executable, "-c", script], timeout=60)
     assert done.returncode == 3
+
+
+def test_items_made_ahead_come_in_order_from_another_thread_and_errors_pass_through():
+    import threading
+
+    from polymorph_cli.core import parallel
+
+    made_in = []
+
+    def items(n, fail_at=None):
+        for k in range(n):
+            made_in.append(threading.get_ident())
+            if k == fail_at:
+                raise ValueError(f"item {k}")
+            yield k
+
+    assert list(parallel.ahead(items(5), parallel.PARALLEL_FROM)) == [0, 1, 2, 3, 4]
+    assert len(set(made_in)) == 1 and made_in[0] != threading.get_ident()
+    made_in.clear()
+    assert list(parallel.ahead(items(3), 1)) == [0, 1, 2] and set(made_in) == {threading.get_ident()}
+    with pytest.raises(ValueError, match="item 2"):
+        list(parallel.ahead(items(5, fail_at=2), parallel.PARALLEL_FROM))
+    some = parallel.ahead(items(100), parallel.PARALLEL_FROM)
+    assert next(some) == 0
+    some.close()  # a caller that stops early waits for at most the item under way
+    assert parallel._ahead_pool().submit(lambda: 7).result(timeout=5) == 7
+
+
+def test_frames_made_ahead_of_the_writer_are_the_same_file(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    from polymorph_cli.cli import main
+    from polymorph_cli.core import parallel
+    from tests.conftest import SAMPLES
+
+    case = str(SAMPLES / "hand-to-turned-comb.json")
+    outs = []
+    for threshold in (parallel.PARALLEL_FROM, 1):  # 1: every frame made ahead
+        monkeypatch.setattr(parallel, "PARALLEL_FROM", threshold)
+        out = tmp_path / f"f{threshold}.json"
+        assert CliRunner().invoke(main, ["morph", case, "--no-cache", "-o", str(out)]).exit_code == 0
+        outs.append(out.read_bytes())
+    parallel.pool.cache_clear()
+    assert outs[0] == outs[1]
