@@ -412,8 +412,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
 def _warn_left_crossing(prepared: PreparedShape, frame_count: int, warn: Callable[[str], None]) -> None:
     """Say so if some frames were written crossing (the repair's last resort failed)."""
     if prepared.params.corrections[1] and prepared.repair.left_crossing:
-        warn(f"{len(prepared.repair.left_crossing)} of {frame_count} frames still self-intersect: the fold "
-             "repair could not untangle them (the correspondence winds; other --pairs may help)")
+        warn(f"{len(prepared.repair.left_crossing)} of {frame_count} frames still self-intersect or run inside "
+             "out: the fold repair could not untangle them (the correspondence winds; other --pairs may help)")
 
 
 def _naming(message: str, inputs: tuple[Path, ...], output: Path | None) -> str:

@@ -158,11 +158,14 @@ def check_morph(source: np.ndarray, target: np.ndarray, pairs: list[list[int]] |
     for ring, pos in zip(rings, (prepared.source_index, prepared.target_index), strict=True):
         whole = set(pos[pos == np.floor(pos)].astype(int).tolist())
         assert set(ring.input_index.tolist()) <= whole, "an input vertex is missing from the frames"
-    # Frames are simple (GEOS), but for those the repair could not untangle and says so.
+    # Frames are simple (GEOS) and run round as the ends do, but for those the repair could
+    # not untangle and says so.
     times = np.linspace(0.0, 1.0, frames).tolist()
-    crossing = {t for t, frame in zip(times, out, strict=True) if not geometry.is_simple(frame)}
+    sign = np.sign(geometry.signed_area(out[0]))
+    crossing = {t for t, frame in zip(times, out, strict=True)
+                if not geometry.is_simple(frame) or geometry.signed_area(frame) * sign < 0}
     silent = crossing - prepared.repair.left_crossing
-    assert not silent, f"frames at t = {sorted(silent)} cross, and the repair did not say so"
+    assert not silent, f"frames at t = {sorted(silent)} cross or run inside out, and the repair did not say so"
     for i, j in pairs or []:  # each pair is one output vertex at both ends
         # A run of repeated input vertices is held at its first vertex.
         si = rings[0].input_index[rings[0].from_input[i]]

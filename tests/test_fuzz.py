@@ -3,6 +3,9 @@ long): only PolymorphError escapes, frames are finite, the ends are the input po
 exactly, pairs are held, and every frame is simple (GEOS) unless the fold repair reports it
 could not untangle it."""
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, event, given, settings
@@ -103,3 +106,12 @@ def test_a_needle_smoothed_to_a_sliver_never_crosses_silently():
     for frames in (7, 21):
         outcome = check_morph(source, same_orientation(source, target), [[2, 2], [5, 5], [6, 6]], frames=frames)
         assert outcome == "ok" or outcome.startswith("CrossingReported")
+
+
+def test_frames_the_repair_turns_inside_out_are_reported():
+    # Found by bench/fuzz.py: a 91-vertex star 4e-6 across into a 7-vertex needle, with
+    # pairs. The raw frames fold with the reversed loop the larger; the repair smoothed them
+    # into simple rings running clockwise between two anticlockwise ends, and nothing said so.
+    case = json.loads((Path(__file__).parent / "cases" / "star-into-needle-inside-out.json").read_text())
+    source, target = np.array(case["source"]), np.array(case["target"])
+    assert check_morph(source, target, case["correspondence"]).startswith("CrossingReported")

@@ -157,8 +157,8 @@ class Prepared:
             sign = 1.0 if a0 > 0 else -1.0
             limit = schedule.extent_limit(raw, self.ends) if smoothed else np.inf
             frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign, limit)
-            if smoothed:
-                self.repair.check_rescaled(frame, t)
+        if smoothed:
+            self.repair.check_made(frame, t, np.sign(self._end_areas[:1]))
         return frame
 
     def raw_frames(self, times: FloatArray, direct: bool = False) -> Iterator[FloatArray]:

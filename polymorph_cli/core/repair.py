@@ -370,7 +370,7 @@ class FoldRepair:
         self.fallbacks = 0  # frames that needed a repair of their own
         self.restored = False  # made by `restore`, not by probing
         self.kept = False  # findings handed to the store
-        self.left_crossing: set[float] = set()  # times of frames no rung made simple
+        self.left_crossing: set[float] = set()  # times of frames no rung made simple (or made inside out)
         kept = store if layout is not None else None
         total = layout.total if layout is not None else 0
         if kept is not None and total >= LOOK_UP_FIRST_FROM and self._restored_from(kept, total):
@@ -539,9 +539,16 @@ class FoldRepair:
                 self.left_crossing.add(t)
         return repaired
 
-    def check_rescaled(self, frame: FloatArray, t: float) -> None:
-        """`frame`, made by this repair at `t` and then scaled (the area schedule), is
-        recorded in `left_crossing` if it now crosses: a frame smoothed nearly to nothing is
-        a sliver whose round-off a large scaling magnifies into crossings."""
-        if 0.0 < t < 1.0 and not geometry.is_simple(frame, self._layout(frame)):
+    def check_made(self, frame: FloatArray, t: float, orientation: FloatArray) -> None:
+        """`frame`, made by this repair at `t` and then scaled by the area schedule, is
+        recorded in `left_crossing` if it crosses, or if a ring runs the wrong way round
+        (its signed area against `orientation`, each ring's sign at the ends). A frame
+        smoothed nearly to nothing is a sliver whose round-off a large scaling magnifies
+        into crossings; a fold whose reversed loop is the larger smooths into a simple ring
+        turned inside out, which no further smoothing turns back."""
+        if not 0.0 < t < 1.0:
+            return
+        layout = self._layout(frame)
+        areas = np.array([geometry.signed_area(layout.ring(frame, r)) for r in range(len(layout.sizes))])
+        if np.any(areas * orientation < 0) or not geometry.is_simple(frame, layout):
             self.left_crossing.add(t)

@@ -211,14 +211,21 @@ class PreparedShape:
             a0, a1 = self._end_areas
             limit = schedule.extent_limit(raw, self.ends) if frame is not raw else np.inf
             frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, (1 - t) * a0 + t * a1, limit)
-            if smoothed:
-                self.repair.check_rescaled(frame, t)
+        if smoothed:
+            self.repair.check_made(frame, t, self._orientations)
         return frame
 
     @functools.cached_property
     def _end_areas(self) -> tuple[float, float]:
         a0, a1 = (schedule.filled_area(end, self.layout, self.weights) for end in self.ends)
         return a0, a1
+
+    @functools.cached_property
+    def _orientations(self) -> FloatArray:
+        """Each ring's sign of signed area at the ends (at the end where it is not a point)."""
+        first, last = (np.sign([geometry.signed_area(self.layout.ring(end, r)) for r in range(len(self.layout.sizes))])
+                       for end in self.ends)
+        return np.where(first != 0, first, last)
 
     def _contained(self, frame: FloatArray) -> FloatArray:
         """Last resort for what the repair cannot see (it sees crossings; a ring smoothed

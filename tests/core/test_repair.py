@@ -119,18 +119,22 @@ def test_smoothing_in_steps_needs_no_blob_on_the_spiral():
     assert needs and max(needs) <= 128
 
 
-def test_a_smoothed_frame_the_area_schedule_makes_cross_is_reported():
+def test_a_smoothed_frame_that_crosses_or_runs_inside_out_is_reported():
     # A frame smoothed nearly to nothing is a sliver whose round-off a large scaling
     # magnifies into crossings (a fuzz case: a 7-vertex needle, scaled 5 million times);
-    # such a frame is recorded with those the repair could not untangle.
+    # a fold whose reversed loop is the larger smooths into a simple ring that runs the
+    # wrong way round (fuzz: a star into a needle, with pairs). Both are recorded with the
+    # frames the repair could not untangle.
     from polymorph_cli.core.repair import FoldRepair
 
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     fix = FoldRepair(lambda times: (square for _ in times))
     assert not fix.crossing_probes
-    fix.check_rescaled(square, 0.3)
-    fix.check_rescaled(square[[0, 2, 1, 3]], 0.5)  # a bow tie
-    assert fix.left_crossing == {0.5}
+    fix.check_made(square, 0.3, np.array([1.0]))
+    fix.check_made(square[[0, 2, 1, 3]], 0.5, np.array([1.0]))  # a bow tie
+    fix.check_made(square[::-1], 0.7, np.array([1.0]))  # clockwise, where the ends run anticlockwise
+    fix.check_made(square[::-1], 0.9, np.array([-1.0]))
+    assert fix.left_crossing == {0.5, 0.7}
 
 
 @pytest.mark.parametrize("name", ["spiral-to-comb", "coast-to-2"])
