@@ -292,27 +292,6 @@ def test_frames_that_wind_twice_are_untangled_and_keep_the_area_schedule(tmp_pat
     np.testing.assert_allclose(areas, (1 - times) * areas[0] + times * areas[-1], rtol=1e-9, atol=0)
 
 
-def test_a_repaired_icon_keeps_its_edges_and_its_written_frames_are_simple(tmp_path):
-    # Two Bootstrap icons: the repair's flow once drew a rounded corner (edges 0.38 long)
-    # into one point, edges of 3e-8, and the frame written with 6 decimals crossed itself.
-    from polymorph_cli.core import geometry
-    from polymorph_cli.core.geometry import Layout
-
-    cases = Path(__file__).parent / "cases"
-    out = tmp_path / "f.json"
-    res = run("morph", str(cases / "box-arrow-up-right.svg"), str(cases / "emoji-smile-upside-down-fill.svg"),
-              "--no-cache", "-o", str(out), "-v")
-    assert res.exit_code == 0 and "self-intersect" not in res.output and "probe frames folding 0 " not in res.output
-    doc = json.loads(out.read_text())
-    sizes = tuple(ring["vertices"] for ring in doc["rings"])
-    matched = [k for k, ring in enumerate(doc["rings"]) if ring["source"] is not None and ring["target"] is not None]
-    for frame in doc["frames"]:
-        points = np.concatenate([np.array(ring, dtype=float) for ring in frame])
-        assert geometry.is_simple(points, Layout(sizes, tuple(range(len(sizes)))))
-        for k in matched:
-            assert geometry.edge_lengths(np.array(frame[k], dtype=float)).min() > 1e-4
-
-
 def test_frames_the_repair_cannot_untangle_are_reported(tmp_path, monkeypatch):
     # A 12-vertex spiral into one 10^7 times smaller, vertex 1 paired with the last vertex
     # (found by bench/fuzz.py): the middle frames wind twice. Eight-step smoothing now

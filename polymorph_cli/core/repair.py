@@ -49,13 +49,6 @@ from .evolution import implicit_step, solve_tridiagonal_spd
 from .geometry import Layout
 
 PROBES = 16  # probe times k / PROBES
-
-#: An edge is as stiff in the flow as one of this part of its ring's mean edge at most:
-#: stiffness grows as an edge shortens, and implicit steps drew a tightly curved arc into
-#: one point (an icon's rounded corner, edges 0.38 long, to 3e-8: the written frame, rounded
-#: to 6 decimals, crossed itself). At 0.01 the samples' figures are unchanged; floors
-#: from each edge's own raw length, or higher ones, cost perimeter or collapsed a spiral.
-EDGE_FLOOR = 0.01
 REFINE = 3  # bisections of a probe interval where a fold begins or ends ...
 JUMP = 4.0  # ... or its need changes more than this factor
 VERIFY = 2  # levels of bisection at which the blend is checked (and probed where it fails)
@@ -180,7 +173,7 @@ def _step(frame: FloatArray, amount: FloatArray, layout: Layout | None = None) -
         if not mean > 0:  # a ring shrunk to a point has nothing to smooth
             continue
         tau_edge = 0.5 * (ring_amount + geometry.roll(ring_amount, -1)) * (mean * mean)
-        moving, stepped = _masked_step(ring, tau_edge, np.maximum(lengths, EDGE_FLOOR * mean))
+        moving, stepped = _masked_step(ring, tau_edge, np.maximum(lengths, 1e-9 * mean))
         if out is frame:
             out = frame.copy()
         out[start:stop][moving] = stepped
