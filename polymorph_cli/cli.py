@@ -23,6 +23,7 @@ if TYPE_CHECKING:  # the core, the cache and the renderers are imported by the c
     from .io import render
 
 FORMATS = ("json", "svg", "smil", "gif", "apng", "webp", "sheet")
+VECTOR = ("json", "svg", "smil", "sheet")  # written with --precision decimals
 ANIMATED = ("smil", "gif", "apng", "webp")
 EASES = ("linear", "in-out")
 DEFAULTS = MorphParams()
@@ -318,6 +319,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         sizes = None if one_ring else prepared.layout.sizes
         prepared_at = time.perf_counter()
         times = _ease(np.linspace(0.0, 1.0, frame_count), ease)
+        # what vector output is rounded to: repaired frames are also checked as written
+        decimals = precision if isinstance(precision, int) and fmt in VECTOR else None
         if to_file:
             _not_an_input(output, inputs)  # type: ignore[arg-type]
         meta = None
@@ -325,11 +328,11 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             meta = _metadata(prepared.pairs[0], use_pairs) if one_ring else _shape_metadata(prepared, use_pairs)
         frames: np.ndarray | None = None
         if streaming:
-            chunks = jsonio.frames_chunks(times, _iter_with_progress(prepared, times, quiet, streamed=True), precision,
-                                          meta, sizes)
+            made = _iter_with_progress(prepared, times, quiet, decimals, streamed=True)
+            chunks = jsonio.frames_chunks(times, made, precision, meta, sizes)
             atomic.write_stream(output, (c.encode("utf-8") for c in chunks))  # type: ignore[arg-type]
         elif not two_passes:
-            frames = _frames_with_progress(prepared, times, quiet)
+            frames = _frames_with_progress(prepared, times, quiet, decimals)
         done = time.perf_counter()
         if verbose:
             for k, ring in enumerate(prepared.pairs):
@@ -364,7 +367,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             assert frames is not None and meta is not None
             text = jsonio.frames_document(times, frames, precision, meta, sizes)
             if not to_file:
-                _warn_left_crossing(prepared, frame_count, warn)
+                _warn_left_crossing(prepared, frame_count, warn, decimals)
                 _to_stdout(text)
                 return
             atomic.write_text(output, text)  # type: ignore[arg-type]
@@ -378,7 +381,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
                 from .io.render import frame_box
 
                 box = frame_box(prepared.iter_frames(times))
-            svgs = frame_svgs(frames if frames is not None else _iter_with_progress(prepared, times, quiet),
+            svgs = frame_svgs(frames if frames is not None else _iter_with_progress(prepared, times, quiet, decimals),
                               precision=precision, fill=fill, stroke=stroke, y_down=loaded.y_down,
                               sizes=sizes, box=box)
             atomic.write_files(output, ((f"frame-{k:0{digits}d}.svg", svg) for k, svg in enumerate(svgs)))
@@ -403,17 +406,26 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             _not_an_input(output, inputs)
             images = _raster_with_progress(frames, pixels, style, quiet, sizes)
             atomic.write_bytes(output, render.encode_animation(images, fmt, fps, loop))
-        _warn_left_crossing(prepared, frame_count, warn)
+        _warn_left_crossing(prepared, frame_count, warn, decimals)
         _say(quiet, f"wrote {output}")
     except PolymorphError as exc:
         raise click.ClickException(_naming(str(exc), inputs, output)) from None
 
 
-def _warn_left_crossing(prepared: PreparedShape, frame_count: int, warn: Callable[[str], None]) -> None:
-    """Say so if some frames were written crossing (the repair's last resort failed)."""
-    if prepared.params.corrections[1] and prepared.repair.left_crossing:
-        warn(f"{len(prepared.repair.left_crossing)} of {frame_count} frames still self-intersect or run inside "
+def _warn_left_crossing(prepared: PreparedShape, frame_count: int, warn: Callable[[str], None],
+                        decimals: int | None) -> None:
+    """Say so if some frames were written crossing: the repair could not untangle them, or a
+    repaired frame crosses once rounded to `decimals`."""
+    if not prepared.params.corrections[1]:
+        return
+    repair = prepared.repair
+    if repair.left_crossing:
+        warn(f"{len(repair.left_crossing)} of {frame_count} frames still self-intersect or run inside "
              "out: the fold repair could not untangle them (the correspondence winds; other --pairs may help)")
+    if repair.left_rounded - repair.left_crossing:
+        warn(f"{len(repair.left_rounded - repair.left_crossing)} of {frame_count} frames cross once rounded to "
+             f"{decimals} decimals: the fold repair left detail finer than that (a higher --precision, or exact, "
+             "keeps them simple)")
 
 
 def _naming(message: str, inputs: tuple[Path, ...], output: Path | None) -> str:
@@ -623,15 +635,16 @@ def check(frames_file: Path, reference: Path, tolerance: float) -> None:
     sys.exit(1)
 
 
-def _iter_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool,
+def _iter_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool, decimals: int | None,
                         streamed: bool = False) -> Iterator[np.ndarray]:
     """The frames one by one, with a progress bar on stderr when it is a terminal and the
-    job is long; `streamed`: each large frame made while the caller writes the one before."""
+    job is long; `decimals` they are written with, if rounded; `streamed`: each large
+    frame made while the caller writes the one before."""
     from .core import parallel
 
     depth = max((ring.depth for ring in prepared.pairs), default=0)
     big = len(times) * prepared.layout.total * (depth + 1) > 5e6
-    frames = prepared.iter_frames(times)
+    frames = prepared.iter_frames(times, decimals)
     if streamed:
         frames = parallel.ahead(frames, prepared.layout.total * (depth + 1))
     if quiet or not big or not sys.stderr.isatty():
@@ -643,10 +656,10 @@ def _iter_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool,
             bar.update(1)
 
 
-def _frames_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool) -> np.ndarray:
+def _frames_with_progress(prepared: PreparedShape, times: np.ndarray, quiet: bool, decimals: int | None) -> np.ndarray:
     """All frames, (F, N, 2)."""
     out = np.empty((len(times), prepared.layout.total, 2))
-    for k, frame in enumerate(_iter_with_progress(prepared, times, quiet)):
+    for k, frame in enumerate(_iter_with_progress(prepared, times, quiet, decimals)):
         out[k] = frame
     return out
 

@@ -292,6 +292,31 @@ def test_frames_that_wind_twice_are_untangled_and_keep_the_area_schedule(tmp_pat
     np.testing.assert_allclose(areas, (1 - times) * areas[0] + times * areas[-1], rtol=1e-9, atol=0)
 
 
+def test_repaired_frames_that_cross_once_rounded_are_reported(tmp_path):
+    # Two Bootstrap icons: the repair's flow draws a rounded corner (edges 0.38 long) into
+    # one point, edges of 3e-8; the frame at t = 0.3 written with 6 decimals crosses itself,
+    # and once nothing said so. With 9 decimals every written frame is simple.
+    from polymorph_cli.core import geometry
+    from polymorph_cli.core.geometry import Layout
+
+    cases = Path(__file__).parent / "cases"
+    pair = (str(cases / "box-arrow-up-right.svg"), str(cases / "emoji-smile-upside-down-fill.svg"))
+    crossing = {}
+    for precision in ("6", "9"):
+        out = tmp_path / f"f{precision}.json"
+        res = run("morph", *pair, "--no-cache", "--precision", precision, "-o", str(out))
+        assert res.exit_code == 0 and "self-intersect" not in res.output
+        doc = json.loads(out.read_text())
+        layout = Layout(tuple(r["vertices"] for r in doc["rings"]), tuple(range(len(doc["rings"]))))
+        crossing[precision] = sum(not geometry.is_simple(np.concatenate([np.array(r, dtype=float) for r in f]), layout)
+                                  for f in doc["frames"])
+        said = [line for line in res.output.splitlines() if "cross once rounded" in line]
+        assert said == ([f"warning: {crossing[precision]} of 21 frames cross once rounded to {precision} decimals: "
+                         "the fold repair left detail finer than that (a higher --precision, or exact, keeps them "
+                         "simple)"] if crossing[precision] else [])
+    assert crossing == {"6": 1, "9": 0}
+
+
 def test_frames_the_repair_cannot_untangle_are_reported(tmp_path, monkeypatch):
     # A 12-vertex spiral into one 10^7 times smaller, vertex 1 paired with the last vertex
     # (found by bench/fuzz.py): the middle frames wind twice. Eight-step smoothing now

@@ -161,8 +161,8 @@ def test_a_json_file_is_written_frame_by_frame_and_whole_or_not_at_all(tmp_path,
     made = []
     real = shape_pipeline.PreparedShape.iter_frames
 
-    def failing(self, times):
-        for k, frame in enumerate(real(self, times)):
+    def failing(self, times, decimals=None):
+        for k, frame in enumerate(real(self, times, decimals)):
             if k == 4:
                 raise shape_pipeline.CorrespondenceError("made up failure half way")
             made.append(k)

@@ -139,12 +139,14 @@ class Prepared:
         """(F, M, 2) intermediate polygons."""
         return _stack(self.iter_frames(times), times, len(self._output_order))
 
-    def iter_frames(self, times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
+    def iter_frames(self, times: Sequence[float] | FloatArray, decimals: int | None = None) -> Iterator[FloatArray]:
         """The frames one by one (for progress reporting); the ends are the input points bit
-        for bit."""
-        return _with_ends(functools.partial(self.raw_frames, direct=_folds(self)), self._finish, self.ends, times)
+        for bit. `decimals`: the frames are to be written rounded so (see
+        FoldRepair.check_made)."""
+        return _with_ends(functools.partial(self.raw_frames, direct=_folds(self)),
+                          functools.partial(self._finish, decimals=decimals), self.ends, times)
 
-    def _finish(self, frame: FloatArray, t: float) -> FloatArray:
+    def _finish(self, frame: FloatArray, t: float, decimals: int | None = None) -> FloatArray:
         """The corrections: fold repair, then the area schedule (a uniform scaling, which
         cannot make a frame cross)."""
         area, untangle = self.params.corrections
@@ -158,7 +160,7 @@ class Prepared:
             limit = schedule.extent_limit(raw, self.ends) if smoothed else np.inf
             frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign, limit)
         if smoothed:
-            self.repair.check_made(frame, t, np.sign(self._end_areas[:1]))
+            self.repair.check_made(frame, t, np.sign(self._end_areas[:1]), decimals)
         return frame
 
     def raw_frames(self, times: FloatArray, direct: bool = False) -> Iterator[FloatArray]:

@@ -364,6 +364,7 @@ class FoldRepair:
         self.restored = False  # made by `restore`, not by probing
         self.kept = False  # findings handed to the store
         self.left_crossing: set[float] = set()  # times of frames no rung made simple (or made inside out)
+        self.left_rounded: set[float] = set()  # times of repaired frames that cross once rounded
         kept = store if layout is not None else None
         total = layout.total if layout is not None else 0
         if kept is not None and total >= LOOK_UP_FIRST_FROM and self._restored_from(kept, total):
@@ -459,6 +460,7 @@ class FoldRepair:
         self.restored = True
         self.kept = False
         self.left_crossing = set()
+        self.left_rounded = set()
         found: dict[float, Need | None] = dict.fromkeys(times.tolist())
         for k, row in zip(crossing.tolist(), amounts, strict=True):
             amount = np.zeros(total)
@@ -532,16 +534,20 @@ class FoldRepair:
                 self.left_crossing.add(t)
         return repaired
 
-    def check_made(self, frame: FloatArray, t: float, orientation: FloatArray) -> None:
+    def check_made(self, frame: FloatArray, t: float, orientation: FloatArray, decimals: int | None = None) -> None:
         """`frame`, made by this repair at `t` and then scaled by the area schedule, is
         recorded in `left_crossing` if it crosses, or if a ring runs the wrong way round
-        (its signed area against `orientation`, each ring's sign at the ends). A frame
+        (its signed area against `orientation`, each ring's sign at the ends), and in
+        `left_rounded` if it crosses once rounded to `decimals` (as it is written). A frame
         smoothed nearly to nothing is a sliver whose round-off a large scaling magnifies
         into crossings; a fold whose reversed loop is the larger smooths into a simple ring
-        turned inside out, which no further smoothing turns back."""
+        turned inside out, which no further smoothing turns back; and the flow can draw a
+        tight arc or a thin ring finer than the written decimals."""
         if not 0.0 < t < 1.0:
             return
         layout = self._layout(frame)
         areas = np.array([geometry.signed_area(layout.ring(frame, r)) for r in range(len(layout.sizes))])
         if np.any(areas * orientation < 0) or not geometry.is_simple(frame, layout):
             self.left_crossing.add(t)
+        elif decimals is not None and not geometry.is_simple(np.round(frame, decimals) + 0.0, layout):
+            self.left_rounded.add(t)

@@ -195,10 +195,12 @@ class PreparedShape:
         """(F, N, 2) frames, rings stored as `layout` says."""
         return _stack(self.iter_frames(times), times, self.layout.total)
 
-    def iter_frames(self, times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
-        return _with_ends(functools.partial(self.raw_frames, direct=_folds(self)), self._finish, self.ends, times)
+    def iter_frames(self, times: Sequence[float] | FloatArray, decimals: int | None = None) -> Iterator[FloatArray]:
+        """See `Prepared.iter_frames`."""
+        return _with_ends(functools.partial(self.raw_frames, direct=_folds(self)),
+                          functools.partial(self._finish, decimals=decimals), self.ends, times)
 
-    def _finish(self, frame: FloatArray, t: float) -> FloatArray:
+    def _finish(self, frame: FloatArray, t: float, decimals: int | None = None) -> FloatArray:
         """Fold repair over all rings, then the area schedule for the whole shape (one
         scaling, which keeps a valid frame valid)."""
         area, untangle = self.params.corrections
@@ -212,7 +214,7 @@ class PreparedShape:
             limit = schedule.extent_limit(raw, self.ends) if frame is not raw else np.inf
             frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, (1 - t) * a0 + t * a1, limit)
         if smoothed:
-            self.repair.check_made(frame, t, self._orientations)
+            self.repair.check_made(frame, t, self._orientations, decimals)
         return frame
 
     @functools.cached_property
