@@ -22,10 +22,10 @@ only, never on the frames asked for:
 * each probe's per-vertex amounts fade in and out around it, smoothly and geometrically (a
   smoothstep in log-strength, from the need down to FLOOR, then to nothing), over LOG_FADE
   of t per halving: a strong need comes and goes over many frames, a weak one over a few
-  (at least FADE_MIN). Later needs fade in no earlier than the first crossing probe and
-  earlier ones out no later than the last (nothing past t = 0 or 1); the first and last
-  probes' own needs reach beyond them by at most their own fade, so frames well before and
-  after the folds are untouched; the largest amount wins;
+  (at least FADE_MIN). Later needs fade in no earlier than the first crossing probe, and
+  earlier ones out no later than the last probe's own need (nothing past t = 0 or 1); the
+  first and last probes' own needs reach beyond them by at most their own fade, so frames
+  well before and after the folds are untouched; the largest amount wins;
 * where this blend leaves the frame at the half or quarter points of an interval next to a
   fold crossing, that frame becomes a probe too (VERIFY levels).
 
@@ -485,9 +485,13 @@ class FoldRepair:
             top = np.maximum(self._lengths.max(axis=1, keepdims=True) ** 2, 1e-300)  # (P, 1) strengths
             self._top, self._floor = top, np.minimum(FLOOR, 0.5 * top)
             fade = np.maximum(LOG_FADE * np.log2(top / self._floor), FADE_MIN)
-            first, last = self._at.min(), self._at.max()
+            # Needs fade in from the first crossing probe (before it the frames are raw, and at
+            # it only its own need acts) and out until the last probe's own need has faded (an
+            # earlier strong need cut off at the last probe un-formed its blob in two frames).
+            first, last = self._at.min(), int(self._at.argmax())
+            stop = float(self._at[last, 0] + min(fade[last, 0], 1.0 - self._at[last, 0]))
             self._fade_in = np.minimum(fade, np.where(self._at > first, self._at - first, self._at))
-            self._fade_out = np.minimum(fade, np.where(self._at < last, last - self._at, 1.0 - self._at))
+            self._fade_out = np.minimum(fade, stop - self._at)
 
     def _intervals(self) -> list[tuple[float, float, Need | None, Need | None]]:
         t = self.times.tolist()

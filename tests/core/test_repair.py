@@ -182,3 +182,17 @@ def test_a_repair_that_loses_area_is_not_scaled_past_the_morphs_extent(layer, mo
     assert geometry.diameter_bound(frame) == pytest.approx(limit, rel=1e-12)
     a0, a1 = (abs(geometry.signed_area(end)) for end in pr.ends)
     assert abs(geometry.signed_area(frame)) < 0.1 * (a0 + a1) / 2  # the schedule's area is not forced
+
+
+@pytest.mark.parametrize(("name", "most"), [("hand-to-turned-comb", 0.05), ("coast-to-2", 0.05),
+                                            ("spiral-to-comb", 0.1)])
+def test_repaired_frames_do_not_pop(name, most):
+    # The largest second difference of a vertex path over 21 frames, in diagonals: the
+    # target is 0.05, met except on spiral-to-comb, whose whole spiral tangles (0.086; 0.125
+    # when earlier needs were cut off at the last crossing probe and its blob un-formed in
+    # two frames).
+    from polymorph_cli.core.metrics import score
+
+    pr = _prepared(name)
+    times = np.linspace(0, 1, 21)
+    assert score(times, pr.frames(times)).popping <= most
