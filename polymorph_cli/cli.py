@@ -23,7 +23,7 @@ if TYPE_CHECKING:  # the core, the cache and the renderers are imported by the c
     from .io import render
 
 FORMATS = ("json", "svg", "smil", "gif", "apng", "webp", "sheet")
-VECTOR = ("json", "svg", "smil", "sheet")  # written with --precision decimals
+VECTOR = ("json", "svg", "smil")  # every frame written with --precision decimals
 ANIMATED = ("smil", "gif", "apng", "webp")
 EASES = ("linear", "in-out")
 DEFAULTS = MorphParams()
@@ -391,29 +391,30 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             atomic.write_text(output, render.smil_svg(frames, duration, loop, precision, style, sizes))
         elif fmt == "sheet":
             output = output or Path(f"{stem}-sheet.svg")
+            png_path = output.with_suffix(".png")
             if output.suffix.lower() == ".png":  # the PNG's name given: the SVG goes beside it
-                output = output.with_suffix(".svg")
+                png_path, output = output, output.with_suffix(".svg")
             _not_an_input(output, inputs)
-            _not_an_input(output.with_suffix(".png"), inputs)
+            _not_an_input(png_path, inputs)
             src, tgt = prepared.ends
             picks = frames[np.linspace(1, len(frames) - 2, min(5, len(frames) - 2)).round().astype(int)] \
                 if len(frames) > 2 else frames
             png = render.sheet_png(src, tgt, picks, style, sizes=sizes)
             svg_text = render.sheet_svg(src, tgt, picks, precision, style, sizes)
-            atomic.write_all([(output.with_suffix(".png"), png), (output, svg_text.encode("utf-8"))])
+            atomic.write_all([(png_path, png), (output, svg_text.encode("utf-8"))])
         else:
             output = output or Path(f"{stem}.{'png' if fmt == 'apng' else fmt}")
             _not_an_input(output, inputs)
             images = _raster_with_progress(frames, pixels, style, quiet, sizes)
             atomic.write_bytes(output, render.encode_animation(images, fmt, fps, loop))
-        _warn_left_crossing(prepared, frame_count, warn, decimals)
+        _warn_left_crossing(prepared, frame_count, warn, decimals, fmt == "json")
         _say(quiet, f"wrote {output}")
     except PolymorphError as exc:
         raise click.ClickException(_naming(str(exc), inputs, output)) from None
 
 
 def _warn_left_crossing(prepared: PreparedShape, frame_count: int, warn: Callable[[str], None],
-                        decimals: int | None) -> None:
+                        decimals: int | None, exact_allowed: bool = True) -> None:
     """Say so if some frames were written crossing: the repair could not untangle them, or a
     repaired frame crosses once rounded to `decimals`."""
     if not prepared.params.corrections[1]:
@@ -423,9 +424,9 @@ def _warn_left_crossing(prepared: PreparedShape, frame_count: int, warn: Callabl
         warn(f"{len(repair.left_crossing)} of {frame_count} frames still self-intersect or run inside "
              "out: the fold repair could not untangle them (the correspondence winds; other --pairs may help)")
     if repair.left_rounded - repair.left_crossing:
+        higher = "a higher --precision, or exact," if exact_allowed else "a higher --precision"
         warn(f"{len(repair.left_rounded - repair.left_crossing)} of {frame_count} frames cross once rounded to "
-             f"{decimals} decimals: the fold repair left detail finer than that (a higher --precision, or exact, "
-             "keeps them simple)")
+             f"{decimals} decimals: the fold repair left detail finer than that ({higher} keeps them simple)")
 
 
 def _naming(message: str, inputs: tuple[Path, ...], output: Path | None) -> str:

@@ -161,9 +161,9 @@ def check_morph(source: np.ndarray, target: np.ndarray, pairs: list[list[int]] |
     # Frames are simple (GEOS) and run round as the ends do, but for those the repair could
     # not untangle and says so.
     times = np.linspace(0.0, 1.0, frames).tolist()
-    sign = np.sign(geometry.signed_area(out[0]))
+    sign = geometry.orientation(out[0])
     crossing = {t for t, frame in zip(times, out, strict=True)
-                if not geometry.is_simple(frame) or geometry.signed_area(frame) * sign < 0}
+                if not geometry.is_simple(frame) or geometry.orientation(frame) * sign < 0}
     silent = crossing - prepared.repair.left_crossing
     assert not silent, f"frames at t = {sorted(silent)} cross or run inside out, and the repair did not say so"
     for i, j in pairs or []:  # each pair is one output vertex at both ends

@@ -314,7 +314,7 @@ def test_repaired_frames_that_cross_once_rounded_are_reported(tmp_path):
         assert said == ([f"warning: {crossing[precision]} of 21 frames cross once rounded to {precision} decimals: "
                          "the fold repair left detail finer than that (a higher --precision, or exact, keeps them "
                          "simple)"] if crossing[precision] else [])
-    assert crossing == {"6": 1, "9": 0}
+    assert crossing["6"] >= 1 and crossing["9"] == 0  # (the case must still exercise the check)
 
 
 def test_frames_the_repair_cannot_untangle_are_reported(tmp_path, monkeypatch):

@@ -119,10 +119,12 @@ def test_sheet_writes_svg_and_png(tmp_path):
 
 def test_sheet_named_by_its_png_writes_both(tmp_path):
     # -o x.png once wrote the PNG and then the SVG over it, under the one name
-    res = run("morph", CASE, "--format", "sheet", "-o", str(tmp_path / "x.png"))
-    assert res.exit_code == 0
-    assert Image.open(tmp_path / "x.png").format == "PNG"
-    assert (tmp_path / "x.svg").read_text().count("<polygon") == 7
+    for name in ("x.png", "y.PNG"):
+        res = run("morph", CASE, "--format", "sheet", "-o", str(tmp_path / name))
+        assert res.exit_code == 0
+        assert Image.open(tmp_path / name).format == "PNG"
+        assert (tmp_path / name).with_suffix(".svg").read_text().count("<polygon") == 7
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.png", "x.svg", "y.PNG", "y.svg"]
 
 
 def test_bad_colour_is_one_line(tmp_path):

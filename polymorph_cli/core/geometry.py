@@ -129,6 +129,16 @@ def signed_area(p: FloatArray) -> float:
     return 0.5 * float((x * roll(y, -1) - roll(x, -1) * y).sum())
 
 
+def orientation(p: FloatArray) -> float:
+    """+1 for a counter-clockwise ring, -1 for a clockwise one, 0 for one whose area is
+    round-off (at most 1e-12 of its squared extent). Centred first: far from the origin the
+    shoelace sums cancel, and their rounding could decide the orientation of a thin ring."""
+    area = signed_area(p - p.mean(axis=0))
+    if not abs(area) > 1e-12 * diameter_bound(p) ** 2:
+        return 0.0
+    return 1.0 if area > 0 else -1.0
+
+
 def area_centroid(p: FloatArray) -> FloatArray:
     """Centroid of the region an (n, 2) simple ring encloses (vertex mean if degenerate)."""
     # Column by column with 1-D (pairwise) sums: numpy runs (n, 2) broadcasts and row

@@ -1,6 +1,7 @@
 """Work split into parts, one thread per processor: numpy's loops release the interpreter
 lock, so elementwise work over large arrays runs on every core. Each part is computed as it
-would be in one piece, so results are the same bits however many threads there are."""
+would be in one piece, so results are the same bits however many threads there are.
+`ahead` makes the next of a sequence of large items (frames) while the caller uses one."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import contextlib
 import functools
 import os
 from collections.abc import Callable, Iterable, Iterator
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, TypeVar, cast
 
 if TYPE_CHECKING:
     from concurrent.futures import ThreadPoolExecutor
@@ -43,18 +44,21 @@ _END = object()
 
 
 def ahead(items: Iterable[Item], size: int) -> Iterator[Item]:
-    """`items` in order, each next one made in a thread of its own while the caller uses
-    this one, when an item is work of PARALLEL_FROM elements (`size`) or more (a frame is
-    then made while the one before is written); the same items, made one at a time."""
+    """`items` in order, each next one made in a thread apart from `pool` while the caller
+    uses this one, when an item is work of PARALLEL_FROM elements (`size`) or more (a frame
+    is then made while the one before is written); the same items, made one at a time. Not
+    nested: the thread is one."""
     it = iter(items)
     if size < PARALLEL_FROM:
         yield from it
         return
-    coming = _submitted_one(_ahead_pool(), next, it, _END)
+    with _held_back():  # (assigned inside: an interrupt as it ends must not lose the future)
+        coming = _ahead_pool().submit(next, it, _END)
     try:
         while (item := coming.result()) is not _END:
-            coming = _submitted_one(_ahead_pool(), next, it, _END)
-            yield item
+            with _held_back():
+                coming = _ahead_pool().submit(next, it, _END)
+            yield cast(Item, item)
     finally:
         coming.cancel()
         if not coming.cancelled():  # under way: let it finish before `items` is dropped
@@ -87,13 +91,11 @@ def in_parts(work: Callable[[int, int], None], items: int, size: int) -> None:
 
 def _submitted(work: Callable[[int, int], None], cuts: list[int]) -> list:
     """The parts handed to the pool (see `_held_back`)."""
+    parts = []
     with _held_back():
-        return [pool().submit(work, lo, hi) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
-
-
-def _submitted_one(executor: ThreadPoolExecutor, fn: Callable, *args: object):  # noqa: ANN202
-    with _held_back():
-        return executor.submit(fn, *args)
+        for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
+            parts.append(pool().submit(work, lo, hi))
+    return parts
 
 
 @contextlib.contextmanager

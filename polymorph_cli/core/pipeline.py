@@ -157,11 +157,17 @@ class Prepared:
         if area == "linear":
             a0, a1 = self._end_areas
             sign = 1.0 if a0 > 0 else -1.0
-            limit = schedule.extent_limit(raw, self.ends) if smoothed else np.inf
-            frame = schedule.scale_to_area(frame, sign * ((1 - t) * a0 + t * a1), sign, limit)
-        if smoothed:
-            self.repair.check_made(frame, t, np.sign(self._end_areas[:1]), decimals)
+            wanted = sign * ((1 - t) * a0 + t * a1)
+            limit = schedule.extent_limit(raw, sign * geometry.signed_area(raw), wanted, self.ends) if smoothed else np.inf
+            frame = schedule.scale_to_area(frame, wanted, sign, limit)
+        if untangle:
+            self.repair.check_made(frame, t, self._orientation, decimals, smoothed)
         return frame
+
+    @functools.cached_property
+    def _orientation(self) -> FloatArray:
+        """(1,): the ring's turn at the ends (both run round alike in output order)."""
+        return np.array([geometry.orientation(self.ends[0])])
 
     def raw_frames(self, times: FloatArray, direct: bool = False) -> Iterator[FloatArray]:
         """The method's frames before the corrections, in output order; evenly spaced times

@@ -538,20 +538,22 @@ class FoldRepair:
                 self.left_crossing.add(t)
         return repaired
 
-    def check_made(self, frame: FloatArray, t: float, orientation: FloatArray, decimals: int | None = None) -> None:
-        """`frame`, made by this repair at `t` and then scaled by the area schedule, is
-        recorded in `left_crossing` if it crosses, or if a ring runs the wrong way round
-        (its signed area against `orientation`, each ring's sign at the ends), and in
-        `left_rounded` if it crosses once rounded to `decimals` (as it is written). A frame
-        smoothed nearly to nothing is a sliver whose round-off a large scaling magnifies
-        into crossings; a fold whose reversed loop is the larger smooths into a simple ring
-        turned inside out, which no further smoothing turns back; and the flow can draw a
-        tight arc or a thin ring finer than the written decimals."""
+    def check_made(self, frame: FloatArray, t: float, orientation: FloatArray, decimals: int | None = None,
+                   repaired: bool = True) -> None:
+        """`frame`, finished at `t` (repaired by this repair if `repaired`, then scaled by
+        the area schedule), is recorded in `left_crossing` if a ring runs the wrong way round
+        (against `orientation`, each ring's turn at the ends) or, if repaired, it crosses;
+        and in `left_rounded` if, repaired, it crosses once rounded to `decimals` (as it is
+        written). A frame smoothed nearly to nothing is a sliver whose round-off a large
+        scaling magnifies into crossings; a fold whose reversed loop is the larger smooths
+        into a simple ring turned inside out, which no further smoothing turns back (or
+        such a frame is simple unrepaired); and the flow can draw a tight arc or a thin ring
+        finer than the written decimals. (An unrepaired frame was found simple already.)"""
         if not 0.0 < t < 1.0:
             return
         layout = self._layout(frame)
-        areas = np.array([geometry.signed_area(layout.ring(frame, r)) for r in range(len(layout.sizes))])
-        if np.any(areas * orientation < 0) or not geometry.is_simple(frame, layout):
+        turns = np.array([geometry.orientation(layout.ring(frame, r)) for r in range(len(layout.sizes))])
+        if np.any(turns * orientation < 0) or (repaired and not geometry.is_simple(frame, layout)):
             self.left_crossing.add(t)
-        elif decimals is not None and not geometry.is_simple(np.round(frame, decimals) + 0.0, layout):
+        elif repaired and decimals is not None and not geometry.is_simple(np.round(frame, decimals) + 0.0, layout):
             self.left_rounded.add(t)

@@ -113,10 +113,8 @@ def make_ring(vertices: object, name: str = "polygon") -> Ring:
         raise PolygonError(
             f"{name}: polygon is {extent:.3g} across, below {MIN_EXTENT:g}; scale the polygon up"
         )
-    # Centred first: far from the origin the shoelace sums cancel, and their rounding
-    # could decide the orientation of a thin polygon.
-    area = geometry.signed_area(pts - pts.mean(axis=0))
-    if abs(area) <= 1e-12 * geometry.diameter_bound(pts) ** 2:
+    turn = geometry.orientation(pts)
+    if turn == 0:
         raise PolygonError(f"{name}: polygon has zero area")
     crossing = np.zeros((0, 2), dtype=np.int64) if geometry.is_simple(pts) else geometry.crossing_edges(pts, limit=1)
     if len(crossing):
@@ -130,7 +128,7 @@ def make_ring(vertices: object, name: str = "polygon") -> Ring:
             f"{name}: polygon is not simple: edge {edge(i)} meets edge {edge(j)} "
             "(edges named by their input vertex indices)"
         )
-    reverse = area < 0
+    reverse = turn < 0
     if reverse:
         order = (-np.arange(len(pts))) % len(pts)  # keeps vertex 0 first
         pts = pts[order]

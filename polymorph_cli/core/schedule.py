@@ -46,11 +46,14 @@ def scale_shape_to_area(frame: FloatArray, layout: Layout, weights: FloatArray, 
     return _scaled(frame, centre, _factor(frame, area / current, max_extent))
 
 
-def extent_limit(raw: FloatArray, ends: tuple[FloatArray, FloatArray]) -> float:
-    """How large a repaired frame may be scaled: its raw frame's extent, or either end's.
-    A frame whose repair smoothed or closed much of its area away is otherwise scaled up
-    past anything the morph shows (a pair of icons went 7 times their size)."""
-    return max(geometry.diameter_bound(p) for p in (raw, *ends))
+def extent_limit(raw: FloatArray, raw_area: float, area: float, ends: tuple[FloatArray, FloatArray]) -> float:
+    """How large a repaired frame may be scaled: as large as the schedule makes its raw
+    frame (of area `raw_area`, scaled to `area`), or either end. A frame whose repair
+    smoothed or closed much of its area away is otherwise scaled up past anything the morph
+    shows (a pair of icons went 7 times their size); a weak repair is capped where its raw
+    frame would be, so the cap sets in continuously."""
+    factor = float(np.sqrt(area / raw_area)) if raw_area > 0 and area > 0 else 1.0
+    return max(factor * geometry.diameter_bound(raw), *(geometry.diameter_bound(p) for p in ends))
 
 
 def _factor(frame: FloatArray, area_ratio: float, max_extent: float) -> float:

@@ -211,10 +211,12 @@ class PreparedShape:
             frame = self._contained(repaired)
         if area == "linear":
             a0, a1 = self._end_areas
-            limit = schedule.extent_limit(raw, self.ends) if frame is not raw else np.inf
-            frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, (1 - t) * a0 + t * a1, limit)
-        if smoothed:
-            self.repair.check_made(frame, t, self._orientations, decimals)
+            wanted = (1 - t) * a0 + t * a1
+            limit = np.inf if frame is raw else schedule.extent_limit(
+                raw, schedule.filled_area(raw, self.layout, self.weights), wanted, self.ends)
+            frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, wanted, limit)
+        if untangle:
+            self.repair.check_made(frame, t, self._orientations, decimals, smoothed)
         return frame
 
     @functools.cached_property
@@ -225,7 +227,7 @@ class PreparedShape:
     @functools.cached_property
     def _orientations(self) -> FloatArray:
         """Each ring's sign of signed area at the ends (at the end where it is not a point)."""
-        first, last = (np.sign([geometry.signed_area(self.layout.ring(end, r)) for r in range(len(self.layout.sizes))])
+        first, last = (np.array([geometry.orientation(self.layout.ring(end, r)) for r in range(len(self.layout.sizes))])
                        for end in self.ends)
         return np.where(first != 0, first, last)
 

@@ -440,9 +440,21 @@ def test_items_made_ahead_come_in_order_from_another_thread_and_errors_pass_thro
     assert list(parallel.ahead(items(3), 1)) == [0, 1, 2] and set(made_in) == {threading.get_ident()}
     with pytest.raises(ValueError, match="item 2"):
         list(parallel.ahead(items(5, fail_at=2), parallel.PARALLEL_FROM))
-    some = parallel.ahead(items(100), parallel.PARALLEL_FROM)
+    import time
+
+    finished = []
+
+    def slow():
+        yield 0
+        time.sleep(0.2)
+        finished.append(1)
+        yield 1
+
+    some = parallel.ahead(slow(), parallel.PARALLEL_FROM)
     assert next(some) == 0
-    some.close()  # a caller that stops early waits for at most the item under way
+    time.sleep(0.05)  # item 1 under way now
+    some.close()  # a caller that stops early waits for the item under way (one not begun is cancelled)
+    assert finished == [1]
     assert parallel._ahead_pool().submit(lambda: 7).result(timeout=5) == 7
 
 

@@ -176,12 +176,26 @@ def test_a_repair_that_loses_area_is_not_scaled_past_the_morphs_extent(layer, mo
         pr = prepare_shape(from_parts([[case["source"]]]), from_parts([[case["target"]]]),
                            case.get("correspondence"), MorphParams())
     raw = next(iter(pr.raw_frames(np.array([0.5]), direct=True)))
+    a0, a1 = (abs(geometry.signed_area(end)) for end in pr.ends)
+    as_scheduled = np.sqrt(0.5 * (a0 + a1) / abs(geometry.signed_area(raw)))  # the raw frame's factor
     monkeypatch.setattr(FoldRepair, "__call__", lambda self, frame, t: frame * [1.0, 1e-3])  # a sliver
     frame = pr.frame(0.5)
-    limit = max(geometry.diameter_bound(p) for p in (raw, *pr.ends))
+    limit = max(as_scheduled * geometry.diameter_bound(raw), *(geometry.diameter_bound(p) for p in pr.ends))
     assert geometry.diameter_bound(frame) == pytest.approx(limit, rel=1e-12)
-    a0, a1 = (abs(geometry.signed_area(end)) for end in pr.ends)
     assert abs(geometry.signed_area(frame)) < 0.1 * (a0 + a1) / 2  # the schedule's area is not forced
+
+
+def test_the_extent_cap_sets_in_continuously():
+    # The cap once applied at the raw frame's own extent as soon as the repair moved
+    # anything: spiral-to-comb's first barely repaired frame shrank by 6 units of 167 within
+    # 0.0005 of t (its area schedule, which inflates the raw frames there, was cut off).
+    pr = _prepared("spiral-to-comb")
+    times = np.linspace(0.09, 0.13, 81)  # the repair fades in from about t = 0.107
+    assert pr.repair.amount(0.09, len(pr.source_index)).max() == 0 < pr.repair.amount(0.13, len(pr.source_index)).max()
+    steps = np.abs(np.diff([geometry.diameter_bound(pr.frame(float(t))) for t in times]))
+    assert steps.max() <= 3 * np.median(steps)
+    areas = [geometry.signed_area(pr.frame(float(t))) for t in (0.0, 0.12, 1.0)]
+    assert areas[1] == pytest.approx(0.88 * areas[0] + 0.12 * areas[2], rel=1e-12)
 
 
 @pytest.mark.parametrize(("name", "most"), [("hand-to-turned-comb", 0.05), ("coast-to-2", 0.05),
