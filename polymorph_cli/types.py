@@ -62,7 +62,8 @@ class MorphParams:
         The paper's in/out heuristic; off interpolates every vector pair by rotation.
     area:
         ``"free"``: areas as the method gives them; ``"linear"``: every frame scaled about
-        its centroid so its area is the linear interpolation of the end areas.
+        its centroid so its area is the linear interpolation of the end areas (a repaired
+        frame no larger than its raw frame so scaled, or either end: see core.schedule).
     untangle:
         Repair folds locally, by an amount continuous in t and zero at both ends (see
         core.repair).

@@ -2,7 +2,8 @@
 repair (core.repair): scale the frame uniformly about its centroid so its area follows
 the linear interpolation of the two end areas. A uniform scaling cannot create a crossing
 (of a ring, or between the rings of a shape) and keeps a similar copy similar. A frame
-the repair changed is scaled no larger than its raw frame or either end (`extent_limit`).
+the repair changed is scaled no larger than the schedule makes its raw frame, or than
+either end (`extent_limit`).
 """
 
 from __future__ import annotations
