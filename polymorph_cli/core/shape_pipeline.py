@@ -204,19 +204,18 @@ class PreparedShape:
         """Fold repair over all rings, then the area schedule for the whole shape (one
         scaling, which keeps a valid frame valid)."""
         area, untangle = self.params.corrections
-        smoothed, raw = False, frame
-        if untangle:
-            repaired = self.repair(frame, t)
-            smoothed = repaired is not frame
-            frame = self._contained(repaired)
+        raw = frame
+        if untangle:  # smoothed by the repair, or rings closed by the last resort
+            frame = self._contained(self.repair(frame, t))
+        changed = frame is not raw
         if area == "linear":
             a0, a1 = self._end_areas
             wanted = (1 - t) * a0 + t * a1
-            limit = np.inf if frame is raw else schedule.extent_limit(
-                raw, schedule.filled_area(raw, self.layout, self.weights), wanted, self.ends)
+            limit = schedule.extent_limit(
+                raw, schedule.filled_area(raw, self.layout, self.weights), wanted, self.ends) if changed else np.inf
             frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, wanted, limit)
         if untangle:
-            self.repair.check_made(frame, t, self._orientations, decimals, smoothed)
+            self.repair.check_made(frame, t, self._orientations, decimals, changed)
         return frame
 
     @functools.cached_property
