@@ -124,7 +124,10 @@ def sorted_unique(a: np.ndarray) -> np.ndarray:
 
 def signed_area(p: FloatArray) -> float:
     """Shoelace area of an (n, 2) ring; positive for counter-clockwise order."""
-    x, y = p[:, 0], p[:, 1]
+    return _shoelace(p[:, 0], p[:, 1])
+
+
+def _shoelace(x: FloatArray, y: FloatArray) -> float:
     # Elementwise, not np.dot: BLAS on strided columns costs ten times more here.
     return 0.5 * float((x * roll(y, -1) - roll(x, -1) * y).sum())
 
@@ -135,8 +138,7 @@ def orientation(p: FloatArray) -> float:
     shoelace sums cancel, and their rounding could decide the orientation of a thin ring."""
     # Column by column (numpy runs (n, 2) reductions as inner loops of length 2: ten times
     # slower at 23,500 vertices).
-    x, y = p[:, 0] - p[:, 0].mean(), p[:, 1] - p[:, 1].mean()
-    area = 0.5 * float((x * roll(y, -1) - roll(x, -1) * y).sum())
+    area = _shoelace(p[:, 0] - p[:, 0].mean(), p[:, 1] - p[:, 1].mean())
     if not abs(area) > 1e-12 * diameter_bound(p) ** 2:
         return 0.0
     return 1.0 if area > 0 else -1.0

@@ -225,10 +225,9 @@ class PreparedShape:
 
     @functools.cached_property
     def _orientations(self) -> FloatArray:
-        """Each ring's sign of signed area at the ends (at the end where it is not a point)."""
-        first, last = (np.array([geometry.orientation(self.layout.ring(end, r)) for r in range(len(self.layout.sizes))])
-                       for end in self.ends)
-        return np.where(first != 0, first, last)
+        """Each ring's turn at the ends (+1 counter-clockwise): its weight, less the hole's
+        sign."""
+        return np.where(self.layout.holes, -self.weights, self.weights)
 
     def _contained(self, frame: FloatArray) -> FloatArray:
         """Last resort for what the repair cannot see (it sees crossings; a ring smoothed
@@ -602,10 +601,8 @@ def _carries(built: list[Prepared | _Grown], layout: Layout) -> tuple[_Carry | N
 def _weights(built: list[Prepared | _Grown], layout: Layout) -> FloatArray:
     out = np.empty(len(built))
     for k, ring in enumerate(built):
-        end = _end(ring, True)
-        if not geometry.signed_area(end):  # a ring that appears: its orientation at the end
-            end = _end(ring, False)
-        sign = 1.0 if geometry.signed_area(end) > 0 else -1.0
+        # (a ring that appears or vanishes: its orientation at the end where it is a ring)
+        sign = geometry.orientation(_end(ring, True)) or geometry.orientation(_end(ring, False)) or 1.0
         out[k] = -sign if layout.holes[k] else sign
     return out
 
