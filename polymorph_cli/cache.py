@@ -205,7 +205,9 @@ class _Behind:
         self.lock = threading.Lock()  # two rings are evolved, and stored, side by side
 
     def submit(self, *task: object) -> None:
-        with self.lock:
+        from .core.parallel import held_back
+
+        with self.lock, held_back():  # (the writer thread starts here: see held_back)
             if self.writer is None:
                 from concurrent.futures import ThreadPoolExecutor
 

@@ -52,11 +52,11 @@ def ahead(items: Iterable[Item], size: int) -> Iterator[Item]:
     if size < PARALLEL_FROM:
         yield from it
         return
-    with _held_back():  # (assigned inside: an interrupt as it ends must not lose the future)
+    with held_back():  # (assigned inside: an interrupt as it ends must not lose the future)
         coming = _ahead_pool().submit(next, it, _END)
     try:
         while (item := coming.result()) is not _END:
-            with _held_back():
+            with held_back():
                 coming = _ahead_pool().submit(next, it, _END)
             yield cast(Item, item)
     finally:
@@ -90,16 +90,16 @@ def in_parts(work: Callable[[int, int], None], items: int, size: int) -> None:
 
 
 def _submitted(work: Callable[[int, int], None], cuts: list[int]) -> list:
-    """The parts handed to the pool (see `_held_back`)."""
+    """The parts handed to the pool (see `held_back`)."""
     parts = []
-    with _held_back():
+    with held_back():
         for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
             parts.append(pool().submit(work, lo, hi))
     return parts
 
 
 @contextlib.contextmanager
-def _held_back() -> Iterator[None]:
+def held_back() -> Iterator[None]:
     """Ctrl-C held back while work is submitted: a pool starts its threads on the first
     submit, and an interrupt between a thread's start and its registration left a thread
     no exit would ever stop (the process hung at exit)."""
