@@ -341,7 +341,7 @@ def pair_key(source: FloatArray, target: FloatArray, pairs: object, params: Morp
         return None
     pairs_array = None if pairs is None else np.asarray(pairs, dtype=np.int64)
     return digest(f"polymorph-pair/{ALGORITHM_VERSION}/{FORMAT}", code, params.representation_key(),
-                  params.completion_used, params.use_in_out, rotation, source, target, pairs_array)[:32]
+                  params.completion_used, params.align_used, params.use_in_out, rotation, source, target, pairs_array)[:32]
 
 
 class PairCache:

@@ -15,7 +15,7 @@ import numpy as np
 from . import __version__
 from .errors import PolymorphError
 from .io import atomic, jsonio
-from .types import AREAS, COMPLETIONS, METHODS, SCHEMES, MorphParams
+from .types import ALIGNMENTS, AREAS, COMPLETIONS, METHODS, SCHEMES, MorphParams
 
 if TYPE_CHECKING:  # the core, the cache and the renderers are imported by the commands using them
     from .core.pipeline import Prepared
@@ -226,6 +226,9 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 @click.option("--completion", type=click.Choice(COMPLETIONS), default=DEFAULTS.completion, show_default=True,
               help="insert: no duplicated vertices (points inserted on the other polygon's edges); "
                    "closest: the paper's closest-vertex rule, duplicating vertices (gg-plain always).")
+@click.option("--align", type=click.Choice(ALIGNMENTS), default=DEFAULTS.align, show_default=True,
+              help="features: match the corners of both outlines (between any given pairs), the "
+                   "rest by arc length; arc: by arc length alone, as the paper (gg-plain always).")
 @click.option("--scheme", type=click.Choice(SCHEMES), default=DEFAULTS.scheme, show_default=True,
               help="Evolution scheme: implicit (log-time semi-implicit) or explicit (the paper's).")
 @click.option("--max-levels", type=click.IntRange(1, 100000), default=DEFAULTS.max_levels,
@@ -245,7 +248,7 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, frame_count: int, fmt: str,
           output: Path | None, precision: int | str, ease: str, duration: float, fps: float,
           loop: bool, pingpong: bool, size: str, fill: str, stroke: str, background: str,
-          method: str, area: str, untangle: bool, completion: str,
+          method: str, area: str, untangle: bool, completion: str, align: str,
           scheme: str, max_levels: int, in_out: bool, source_id: str | None,
           target_id: str | None, tolerance: float, cache_dir: Path | None, no_cache: bool,
           verbose: bool, quiet: bool) -> None:
@@ -271,7 +274,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
     pixels = _size(size)
     if len(inputs) not in (1, 2):
         raise click.UsageError("give one case file or a source and a target shape file")
-    params = MorphParams(method=method, area=area, untangle=untangle, completion=completion,  # type: ignore[arg-type]
+    params = MorphParams(method=method, area=area, untangle=untangle, completion=completion, align=align,  # type: ignore[arg-type]
                          scheme=scheme,
                          max_levels=max_levels, use_in_out=in_out)
     warn = (lambda m: None) if quiet else (lambda m: click.echo(f"warning: {m}", err=True))

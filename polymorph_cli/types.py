@@ -23,6 +23,8 @@ AREAS = ("free", "linear")
 Area = Literal["free", "linear"]
 COMPLETIONS = ("insert", "closest")
 Completion = Literal["insert", "closest"]
+ALIGNMENTS = ("features", "arc")
+Alignment = Literal["features", "arc"]
 
 #: Bumped whenever a change alters representations, so caches keyed on it go stale.
 ALGORITHM_VERSION = 2
@@ -58,6 +60,11 @@ class MorphParams:
         ``"insert"`` (default): no vertex is duplicated; a vertex without a partner is matched
         to a point inserted on the other polygon's edge. ``"closest"``: the paper's
         closest-vertex rule, duplicating vertices (always used by ``gg-plain``).
+    align:
+        ``"features"`` (default): between the given (or automatic) pairs, the corners of
+        both outlines are matched by least cost (see core.correspondence.align), then the
+        rest by arc length; ``"arc"``: by arc length alone, as the paper (always used by
+        ``gg-plain``, and for shapes the start choice finds similar).
     use_in_out:
         The paper's in/out heuristic; off interpolates every vector pair by rotation.
     area:
@@ -77,6 +84,7 @@ class MorphParams:
     max_steps: int = 20000
     merge_distance: float | None = None
     completion: Completion = "insert"
+    align: Alignment = "features"
     use_in_out: bool = True
     area: Area = "linear"
     untangle: bool = True
@@ -88,6 +96,8 @@ class MorphParams:
             raise InputError(f"unknown area schedule {self.area!r}; choose one of {', '.join(AREAS)}")
         if self.completion not in COMPLETIONS:
             raise InputError(f"unknown completion {self.completion!r}; choose one of {', '.join(COMPLETIONS)}")
+        if self.align not in ALIGNMENTS:
+            raise InputError(f"unknown alignment {self.align!r}; choose one of {', '.join(ALIGNMENTS)}")
         if self.scheme not in SCHEMES:
             raise InputError(f"unknown scheme {self.scheme!r}; choose one of {', '.join(SCHEMES)}")
         if not (isinstance(self.max_levels, int) and self.max_levels >= 1):
@@ -110,6 +120,10 @@ class MorphParams:
     @property
     def completion_used(self) -> str:
         return "closest" if self.method == "gg-plain" else self.completion
+
+    @property
+    def align_used(self) -> str:
+        return "arc" if self.method == "gg-plain" else self.align
 
     @property
     def corrections(self) -> tuple[str, bool]:

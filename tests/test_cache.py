@@ -119,7 +119,7 @@ def test_a_rerun_of_a_folding_pair_takes_its_fold_repair_from_the_cache(tmp_path
     from polymorph_cli.cache import REPAIR_SUFFIX
 
     runner = CliRunner()
-    case = str(SAMPLES / "hand-to-turned-comb.json")
+    case = str(SAMPLES / "coast-to-2.json")
 
     def run(out, *extra):
         res = runner.invoke(main, ["morph", case, "-v", "--cache-dir", str(tmp_path), "-o", str(tmp_path / out), *extra])
@@ -207,13 +207,13 @@ def test_a_fold_repair_entry_under_another_pairs_name_is_not_used(tmp_path):
 
     runner = CliRunner()
     out = []
-    for name in ("hand-to-turned-comb", "spiral-to-comb"):
+    for name in ("coast-to-2", "spiral-to-comb"):
         res = runner.invoke(main, ["morph", str(SAMPLES / f"{name}.json"), "-q", "--cache-dir", str(tmp_path / name),
                                    "-o", str(tmp_path / f"{name}.json")])
         assert res.exit_code == 0, res.output
         (entry,) = (tmp_path / name).glob(f"*{REPAIR_SUFFIX}")
         out.append(entry)
-    out[1].write_bytes(out[0].read_bytes())  # hand's findings under spiral's name
+    out[1].write_bytes(out[0].read_bytes())  # the coast's findings under spiral's name
     case = str(SAMPLES / "spiral-to-comb.json")
     res = runner.invoke(main, ["morph", case, "-v", "--cache-dir", str(tmp_path / "spiral-to-comb"),
                                "-o", str(tmp_path / "again.json")])

@@ -32,6 +32,7 @@ class StartChoice:
     rotation: float  # radians, the rotation the fit implies (0 for an upright choice)
     fit: float  # normalised correlation in [0, 1]
     rotation_aware: bool
+    similar: bool = False  # the outlines' best turned fit is at least SIMILAR_FIT
 
 
 def check_range(pairs: IntArray, n_p: int, n_q: int) -> None:
@@ -221,6 +222,150 @@ def _on_edges(knots: FloatArray, at: FloatArray, vertex: IntArray) -> tuple[IntA
     return edge, np.clip(frac, 0.0, np.nextafter(1.0, 0.0))
 
 
+#: Feature matching (beyond the paper, which completes by arc length alone): a vertex's
+#: turn is the turning of the outline within this fraction of the perimeter either side
+#: (a rounded corner drawn with many vertices turns as much as a sharp one) ...
+FEATURE_WINDOW = 0.03
+#: ... and it is a feature (a corner, or the tip of a spike or a finger) where that turn
+#: exceeds this (radians) and is the largest within its window ...
+FEATURE_TURN = 0.5
+#: ... the sharpest this many of a ring at most.
+FEATURE_COUNT = 128
+#: Matching two features this far apart in normalised arc length along their segment costs
+#: weight * gap^2: a gap of a tenth of the segment costs as much as turns 1 radian apart.
+DRIFT_WEIGHT = 100.0
+#: ... and features whose places on the coarsest (convex) level lie apart cost this times
+#: their squared distance, the source's turned by the pair's rotation, both about their
+#: centroids in units of their rms radius: the global rotation is taken from that level,
+#: so matches far apart there turn the morph (L into T turned by 37 degrees without this).
+POSITION_WEIGHT = 3.0
+
+
+def _turns(p: FloatArray) -> FloatArray:
+    """The turn of the outline at each vertex, in (-pi, pi], positive to the left."""
+    e, _ = geometry.edge_vectors(p)
+    heading = np.arctan2(e[:, 1], e[:, 0])
+    return np.pi - np.mod(np.pi - (heading - geometry.roll(heading, 1)), 2 * np.pi)
+
+
+def features(p: FloatArray) -> tuple[IntArray, FloatArray]:
+    """(vertices, turns) of the ring's features, sorted by vertex: where the turning within
+    FEATURE_WINDOW of the perimeter either side exceeds FEATURE_TURN, at the vertex where
+    that turning weighted by a triangle over the window peaks, none within a window of
+    another (at most FEATURE_COUNT, the sharpest)."""
+    s, perimeter = geometry.arc_length_params(p)
+    if not perimeter > 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    u = s / perimeter
+    turn = _turns(p)
+    # Turning within the window, from sums over three laps (the window wraps round); where
+    # they peak is found from turns weighted by a triangle over the window, which peaks at
+    # the corner itself (a box's sum is as large a few vertices either side).
+    laps = np.concatenate([u - 1.0, u, u + 1.0])
+    turns = np.tile(turn, 3)
+    total = np.concatenate([[0.0], np.cumsum(turns)])
+    moment = np.concatenate([[0.0], np.cumsum(turns * laps)])
+    lo = np.searchsorted(laps, u - FEATURE_WINDOW, side="left")
+    mid = np.searchsorted(laps, u, side="right")
+    hi = np.searchsorted(laps, u + FEATURE_WINDOW, side="right")
+    windowed = total[hi] - total[lo]
+    before, after = total[mid] - total[lo], total[hi] - total[mid]
+    size = np.abs(before + after - (u * (before - after) - (moment[mid] - moment[lo]) + (moment[hi] - moment[mid]))
+                  / FEATURE_WINDOW)
+    candidates = np.flatnonzero(np.abs(windowed) > FEATURE_TURN)
+    candidates = candidates[np.argsort(-size[candidates], kind="stable")][:4 * FEATURE_COUNT]
+    taken: list[int] = []
+    for k in candidates.tolist():  # the sharpest first; nothing else within its window
+        gap = np.abs(u[np.array(taken, dtype=np.int64)] - u[k])
+        if np.all(np.minimum(gap, 1.0 - gap) > FEATURE_WINDOW):
+            taken.append(k)
+            if len(taken) == FEATURE_COUNT:
+                break
+    chosen = np.sort(np.array(taken, dtype=np.int64))
+    return chosen, windowed[chosen]
+
+
+def _match(up: FloatArray, tp: FloatArray, uq: FloatArray, tq: FloatArray,
+           apart: np.ndarray | None = None) -> list[tuple[int, int]]:
+    """The least-cost order-keeping matching of two sequences of features (positions u in
+    their segment, turns t): a matched pair costs the squared difference of the turns plus
+    DRIFT_WEIGHT times the squared gap in position, a feature left unmatched its squared
+    turn (it is matched to a point where the other outline runs straight). By dynamic
+    programming, row by row; (index in up, index in uq) pairs in order. `apart` (m, n):
+    a further cost of each match."""
+    m, n = len(up), len(uq)
+    if m == 0 or n == 0:
+        return []
+    skip_q = np.concatenate([[0.0], np.cumsum(tq * tq)])  # leaving target features 1..j unmatched
+    row = skip_q.copy()
+    diagonal = np.zeros((m + 1, n + 1), dtype=bool)
+    leftward = np.zeros((m + 1, n + 1), dtype=bool)
+    leftward[0, 1:] = True
+    for i in range(1, m + 1):
+        paired = row[:-1] + (tp[i - 1] - tq) ** 2 + DRIFT_WEIGHT * (up[i - 1] - uq) ** 2
+        if apart is not None:
+            paired += apart[i - 1]
+        best = row + tp[i - 1] ** 2  # source feature i unmatched
+        diagonal[i, 1:] = paired < best[1:]
+        best[1:][diagonal[i, 1:]] = paired[diagonal[i, 1:]]
+        # then target features unmatched along the row: min over k <= j of best[k] + skips k+1..j
+        relative = best - skip_q
+        running = np.minimum.accumulate(relative)
+        leftward[i] = running < relative
+        row = running + skip_q
+    pairs: list[tuple[int, int]] = []
+    i, j = m, n
+    while i > 0 or j > 0:
+        if leftward[i, j]:
+            j -= 1
+        elif diagonal[i, j]:
+            pairs.append((i - 1, j - 1))
+            i, j = i - 1, j - 1
+        else:
+            i -= 1
+    return pairs[::-1]
+
+
+def align(p: FloatArray, q: FloatArray, pairs: IntArray, rotation: float | None = None,
+          p_coarse: FloatArray | None = None, q_coarse: FloatArray | None = None) -> IntArray:
+    """`pairs` (validated, sorted by source vertex: `check_pairs`) with the features of both
+    rings matched in every segment between consecutive pairs (`features`, `_match`), so that
+    corners, tips and notches meet their counterparts instead of whatever arc length puts
+    there; sorted by source vertex. `rotation`: the turn the pair is taken to make (None:
+    the one the pairs make about the centroids); `p_coarse`, `q_coarse`: each vertex's
+    place on the coarsest level (see POSITION_WEIGHT; the rings themselves if not given)."""
+    m, n = len(p), len(q)
+    fp, tp = features(p)
+    fq, tq = features(q)
+    zp, zq = _as_complex(p if p_coarse is None else p_coarse), _as_complex(q if q_coarse is None else q_coarse)
+    if rotation is None:
+        rotation = float(np.angle(np.vdot(zp[pairs[:, 0]], zq[pairs[:, 1]])))
+    rp, rq = (max(float(np.sqrt(np.mean(np.abs(z) ** 2))), 1e-300) for z in (zp, zq))
+    apart = POSITION_WEIGHT * np.abs(zq[fq][None, :] / rq - zp[fp][:, None] * (np.exp(1j * rotation) / rp)) ** 2
+    s_p, len_p = geometry.arc_length_params(p)
+    s_q, len_q = geometry.arc_length_params(q)
+    found = [pairs]
+    k = len(pairs)
+    for idx in range(k):
+        i0, j0 = (int(v) for v in pairs[idx])
+        i1, j1 = (int(v) for v in pairs[(idx + 1) % k])
+        a = (i1 - i0) % m or m
+        b = (j1 - j0) % n or n
+        u = _segment_params(s_p, len_p, i0, a)
+        w = _segment_params(s_q, len_q, j0, b)
+        offset_p, offset_q = (fp - i0) % m, (fq - j0) % n
+        inside_p, inside_q = np.flatnonzero((offset_p > 0) & (offset_p < a)), np.flatnonzero((offset_q > 0) & (offset_q < b))
+        inside_p = inside_p[np.argsort(offset_p[inside_p])]
+        inside_q = inside_q[np.argsort(offset_q[inside_q])]
+        matched = _match(u[offset_p[inside_p]], tp[inside_p], w[offset_q[inside_q]], tq[inside_q],
+                         apart[np.ix_(inside_p, inside_q)])
+        if matched:
+            a_idx, b_idx = (np.array(x, dtype=np.int64) for x in zip(*matched, strict=True))
+            found.append(np.stack([fp[inside_p[a_idx]], fq[inside_q[b_idx]]], axis=1))
+    out = np.concatenate(found)
+    return out[np.argsort(out[:, 0], kind="stable")]
+
+
 def resample(p: FloatArray, count: int, values: FloatArray | None = None) -> FloatArray:
     """`count` points evenly spaced by arc length of p, the first at vertex 0; with `values`
     ((n, 2), one per vertex), those are interpolated at the same parameters instead."""
@@ -280,7 +425,7 @@ def choose_start(
     back = np.array([[np.cos(rotation), np.sin(rotation)], [-np.sin(rotation), np.cos(rotation)]])
     start = _choose_start(p, q @ back.T, p_coarse, None if q_coarse is None else q_coarse @ back.T,
                           samples, upright=True)
-    return StartChoice(start.source_vertex, start.target_vertex, rotation, start.fit, rotation != 0.0)
+    return StartChoice(start.source_vertex, start.target_vertex, rotation, start.fit, rotation != 0.0, start.similar)
 
 
 def _choose_start(p: FloatArray, q: FloatArray, p_coarse: FloatArray | None, q_coarse: FloatArray | None,
@@ -335,6 +480,7 @@ def _choose_start(p: FloatArray, q: FloatArray, p_coarse: FloatArray | None, q_c
         rotation=rotation,
         fit=float(score[shift]),
         rotation_aware=rotation_aware,
+        similar=residual_turned <= 1.0 - SIMILAR_FIT,
     )
 
 

@@ -75,7 +75,7 @@ class Prepared:
     @functools.cached_property
     def repair(self) -> FoldRepair:
         """The pair's fold repair (probes its raw frames on first use)."""
-        return FoldRepair(self.raw_frames)
+        return FoldRepair(self.raw_frames, geometry.Layout.single(len(self.source_index)))
 
     @functools.cached_property
     def digest(self) -> str:
@@ -109,7 +109,7 @@ class Prepared:
                 and all(x.dtype == np.float64 for x in floats)
                 and a.shape == b.shape == omega.shape and a.shape[1] >= 1 and centroids.shape == (2,)
                 and rotation.shape == () and levels.shape == (4,) and levels.dtype.kind == "i"
-                and start.shape in ((0,), (5,)) and source_pos.shape == target_pos.shape == (m,)):
+                and start.shape in ((0,), (6,)) and source_pos.shape == target_pos.shape == (m,)):
             raise ValueError("pair values of the wrong shapes")
         for x in (*floats, a, b, centroids):
             if not np.isfinite(x).all():
@@ -121,7 +121,7 @@ class Prepared:
         ends = (geometry.at_positions(np.asarray(source, dtype=np.float64), source_pos),
                 geometry.at_positions(np.asarray(target, dtype=np.float64), target_pos))
         choice = None if len(start) == 0 else correspondence.StartChoice(
-            int(start[0]), int(start[1]), float(start[2]), float(start[3]), bool(start[4]))
+            int(start[0]), int(start[1]), float(start[2]), float(start[3]), bool(start[4]), bool(start[5]))
         return cls(params=params, source=p, target=q, source_index=source_pos, target_index=target_pos,
                    depth_source=int(levels[0]), depth_target=int(levels[1]), steps_source=int(levels[2]),
                    steps_target=int(levels[3]), start=choice,
@@ -298,6 +298,10 @@ def prepare(
         ring_pairs = correspondence.check_pairs(ring_pairs, p.n, q.n)
     except CorrespondenceError as exc:
         raise CorrespondenceError(f"{exc} (after orienting both polygons counter-clockwise)") from None
+    # A similar pair is aligned by arc length already; rounding would only move its features.
+    if params.align_used == "features" and not (start is not None and start.similar):
+        ring_pairs = correspondence.align(p.points, q.points, ring_pairs, None if start is None else start.rotation,
+                                          rep_p.coarsest(), rep_q.coarsest())
     full = correspondence.complete(p.points, q.points, ring_pairs, params.completion_used)
     r0, r1 = representation.correlate(rep_p.take(full.source, full.source_fraction),
                                       rep_q.take(full.target, full.target_fraction))

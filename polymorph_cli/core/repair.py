@@ -26,8 +26,11 @@ only, never on the frames asked for:
   earlier ones out no later than the last probe's own need (nothing past t = 0 or 1); the
   first and last probes' own needs reach beyond them by at most their own fade, so frames
   well before and after the folds are untouched; the largest amount wins;
-* where this blend leaves the frame at the half or quarter points of an interval next to a
-  fold crossing, that frame becomes a probe too (VERIFY levels).
+* between two neighbouring probes that both fold, each vertex keeps at least the lesser of
+  their needs (the fades of similar needs dip between them);
+* where this blend leaves the frame at the half, quarter or eighth points of an interval
+  next to a fold crossing, that frame becomes a probe too (VERIFY levels), and so does a
+  frame of a finer scan of small frames (`probe_count`) that folds where the blend leaves it.
 
 So the correction is a continuous function of t, zero at both ends, and the frame at a
 given t is the same however many frames are asked for. A frame that still crosses (a fold
@@ -49,9 +52,15 @@ from .evolution import implicit_step, solve_tridiagonal_spd
 from .geometry import Layout
 
 PROBES = 16  # probe times k / PROBES
+#: Small frames are scanned for folds at up to four times as many times, scans times vertices
+#: at most this: a fold that lives less than 1/16 of t slips between the probes
+#: (hand-to-turned-comb's at t = 0.17, with its features matched, which the last resort then
+#: repaired apart from its neighbours). Only folds the blend leaves become probes (each probe
+#: more sets the blend, and needs close together fade in steeply).
+SCAN_BUDGET = 1 << 18
 REFINE = 3  # bisections of a probe interval where a fold begins or ends ...
 JUMP = 4.0  # ... or its need changes more than this factor
-VERIFY = 2  # levels of bisection at which the blend is checked (and probed where it fails)
+VERIFY = 3  # levels of bisection at which the blend is checked (and probed where it fails)
 FIRST_STRENGTH = 0.05  # flow time of the first rung, in squared mean edges
 GROWTH = 2.0  # each rung this many times the last
 RUNGS = 28
@@ -78,6 +87,15 @@ class Need:
     @property
     def strength(self) -> float:
         return float(self.amount.max())
+
+
+def probe_count(total: int) -> int:
+    """Scan times (a power of two) for frames of `total` vertices: PROBES, doubled while
+    twice as many cost at most SCAN_BUDGET vertex frames, at most 4 PROBES."""
+    count = PROBES
+    while count < 8 * PROBES and 2 * count * total <= SCAN_BUDGET:
+        count *= 2
+    return count
 
 
 def _bump(x: FloatArray) -> FloatArray:
@@ -369,8 +387,11 @@ class FoldRepair:
         total = layout.total if layout is not None else 0
         if kept is not None and total >= LOOK_UP_FIRST_FROM and self._restored_from(kept, total):
             return
-        grid = np.arange(1, PROBES) / PROBES
-        frames = list(raw(grid))
+        # Small frames are also scanned at a finer grid (`probe_count`): a fold found there
+        # only that the blend of the probes' needs leaves crossing becomes a probe too.
+        count = probe_count(total) if layout is not None else PROBES
+        scan = np.arange(1, count) / count
+        frames = list(raw(scan))
         crossing = [not geometry.is_simple(f, self._layout(f)) for f in frames]
         # Smaller frames ask the store only when the probes fold (a repair's ladders cost
         # more than any probe), and keep findings only then.
@@ -380,8 +401,12 @@ class FoldRepair:
             elif self._restored_from(kept, total):
                 return
         found: dict[float, Need | None] = {0.0: None, 1.0: None}
-        for t, frame, folds in zip(grid.tolist(), frames, crossing, strict=True):
+        every = count // PROBES
+        for t, frame, folds in zip(scan[every - 1::every].tolist(), frames[every - 1::every], crossing[every - 1::every],
+                                   strict=True):
             found[t] = self._need(t, frame) if folds else None
+        scanned = [(t, frame) for k, (t, frame, folds) in enumerate(zip(scan.tolist(), frames, crossing, strict=True))
+                   if folds and (k + 1) % every]
         del frames
         # Where a fold begins or ends between two probes, or its need changes more than
         # JUMP-fold, bisect towards the change.
@@ -407,6 +432,11 @@ class FoldRepair:
                 self._settle(found)
             if depth + 1 < VERIFY:
                 todo += [(lo, mid, depth + 1), (mid, hi, depth + 1)]
+        for t, frame in scanned:
+            layout = self._layout(frame)
+            if t not in found and not geometry.is_simple(smooth(frame, self.amount(t, len(frame)), layout), layout):
+                found[t] = self._need(t, frame)
+                self._settle(found)
         if kept is not None:
             kept.save(self.state())
             self.kept = True
@@ -492,6 +522,14 @@ class FoldRepair:
             stop = float(self._at[last, 0] + min(fade[last, 0], 1.0 - self._at[last, 0]))
             self._fade_in = np.minimum(fade, np.where(self._at > first, self._at - first, self._at))
             self._fade_out = np.minimum(fade, stop - self._at)
+            # Between two neighbouring probes that both fold, each vertex keeps at least the
+            # lesser of their needs: the fades of similar needs dip between them, and the fold
+            # in between (which needs about as much) crossed in the dip.
+            index = np.flatnonzero([need is not None for need in self.needs])
+            joined = np.flatnonzero(np.diff(index) == 1)
+            self._bridge_from = self.times[index[joined]]
+            self._bridge_to = self.times[index[joined + 1]]
+            self._bridge = np.minimum(self._lengths[joined], self._lengths[joined + 1]) ** 2
 
     def _intervals(self) -> list[tuple[float, float, Need | None, Need | None]]:
         t = self.times.tolist()
@@ -526,6 +564,9 @@ class FoldRepair:
         # (P, 1): 1 at the probe, down geometrically to floor / top, then 0 where x = 1
         scale = (top ** (1.0 - x) * floor ** x - floor) / (top - floor)
         out[self._support] = (scale * self._lengths ** 2).max(axis=0)
+        b = int(np.searchsorted(self._bridge_from, t, side="right")) - 1
+        if b >= 0 and t <= self._bridge_to[b]:
+            out[self._support] = np.maximum(out[self._support], self._bridge[b])
         return out
 
     def __call__(self, frame: FloatArray, t: float) -> FloatArray:

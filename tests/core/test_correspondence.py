@@ -134,9 +134,7 @@ def test_start_pair_on_dense_equal_counts_is_exact(rng):
 
 
 @pytest.mark.parametrize("name, completion", [
-    ("S-to-2", "insert"), ("S-to-2", "closest"), ("L-to-T", "closest"),
-    pytest.param("L-to-T", "insert", marks=pytest.mark.xfail(
-        strict=True, reason="known weakness: with inserted points L-to-T turns by 19 degrees")),
+    ("S-to-2", "insert"), ("S-to-2", "closest"), ("L-to-T", "closest"), ("L-to-T", "insert"),
 ])
 def test_upright_pairs_of_different_shapes_do_not_spin(name, completion):
     case = load_sample(name)
@@ -161,3 +159,54 @@ def test_equal_counts_refinement_of_a_large_ring_finds_the_shift(rng):
     p = star_polygon(rng, 40000, spread=0.3)
     q = similarity(np.roll(p, 1234, axis=0), 135.0, 1.3)
     assert correspondence._refine_equal_counts(p, q, 1234 + 30, True, window=80) == 1234
+
+
+def _regular_star(tips: int, inner: float = 0.4, per_edge: int = 1) -> np.ndarray:
+    """A star with `tips` points, each edge cut into `per_edge` pieces (counter-clockwise)."""
+    angles = np.arange(2 * tips) * np.pi / tips
+    radius = np.where(np.arange(2 * tips) % 2 == 0, 1.0, inner)
+    corners = np.stack([radius * np.cos(angles), radius * np.sin(angles)], axis=1)
+    ends = np.roll(corners, -1, axis=0)
+    t = (np.arange(per_edge) / per_edge)[None, :, None]
+    return (corners[:, None] + t * (ends - corners)[:, None]).reshape(-1, 2)
+
+
+def test_features_are_the_corners_however_finely_the_edges_are_cut():
+    for per_edge in (1, 7):
+        star = _regular_star(5, per_edge=per_edge)
+        vertices, turns = correspondence.features(star)
+        assert vertices.tolist() == list(range(0, len(star), per_edge))
+        assert np.all(turns[::2] > 0) and np.all(turns[1::2] < 0)  # tips turn left, notches right
+    # A round outline has none: a circle turns 2 pi * 2 FEATURE_WINDOW (0.38) within a window.
+    angles = np.arange(400) / 400 * 2 * np.pi
+    assert len(correspondence.features(np.stack([np.cos(angles), np.sin(angles)], axis=1))[0]) == 0
+
+
+def test_features_are_matched_alike_to_alike_in_order():
+    u = np.array([0.1, 0.3, 0.5, 0.7])
+    tips = np.array([1.5, -1.0, 1.5, -1.0])
+    assert correspondence._match(u, tips, u + 0.01, tips) == [(0, 0), (1, 1), (2, 2), (3, 3)]
+    # A tip is not matched to a notch: with the target's notches gone, tips meet tips.
+    assert correspondence._match(u, tips, u[[0, 2]], tips[[0, 2]]) == [(0, 0), (2, 1)]
+    assert correspondence._match(u, tips, u[:0], tips[:0]) == []
+
+
+def test_aligned_pairs_keep_the_given_ones_and_run_round_in_order():
+    star, cross = (make_ring(load_sample("star-to-cross")[k]).points for k in ("source", "target"))
+    given = correspondence.check_pairs(np.array([[0, 3], [5, 9]]), len(star), len(cross))
+    aligned = correspondence.align(star, cross, given)
+    assert len(aligned) > len(given)
+    assert {tuple(p) for p in given.tolist()} <= {tuple(p) for p in aligned.tolist()}
+    np.testing.assert_array_equal(correspondence.check_pairs(aligned, len(star), len(cross)), aligned)
+
+
+def test_matched_corners_keep_the_outline_of_a_star_into_a_cross():
+    # By arc length alone the star's tips land between the cross's corners and the middle
+    # frames lose a fifth of their outline; with the corners matched, the tips become arms.
+    from polymorph_cli.core.metrics import score
+
+    case = load_sample("star-to-cross")
+    times = np.linspace(0, 1, 21)
+    deviation = {align: score(times, prepare(case["source"], case["target"], params=MorphParams(align=align))
+                              .frames(times)).perimeter_deviation for align in ("arc", "features")}
+    assert deviation["features"] < 0.5 * deviation["arc"]
