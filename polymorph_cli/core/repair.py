@@ -52,8 +52,8 @@ from .evolution import implicit_step, solve_tridiagonal_spd
 from .geometry import Layout
 
 PROBES = 16  # probe times k / PROBES
-#: Small frames are scanned for folds at up to four times as many times, scans times vertices
-#: at most this: a fold that lives less than 1/16 of t slips between the probes
+#: Small frames that fold are scanned at up to eight times as many times, scans times
+#: vertices at most this: a fold that lives less than 1/16 of t slips between the probes
 #: (hand-to-turned-comb's at t = 0.17, with its features matched, which the last resort then
 #: repaired apart from its neighbours). Only folds the blend leaves become probes (each probe
 #: more sets the blend, and needs close together fade in steeply).
@@ -387,11 +387,8 @@ class FoldRepair:
         total = layout.total if layout is not None else 0
         if kept is not None and total >= LOOK_UP_FIRST_FROM and self._restored_from(kept, total):
             return
-        # Small frames are also scanned at a finer grid (`probe_count`): a fold found there
-        # only that the blend of the probes' needs leaves crossing becomes a probe too.
-        count = probe_count(total) if layout is not None else PROBES
-        scan = np.arange(1, count) / count
-        frames = list(raw(scan))
+        grid = np.arange(1, PROBES) / PROBES
+        frames = list(raw(grid))
         crossing = [not geometry.is_simple(f, self._layout(f)) for f in frames]
         # Smaller frames ask the store only when the probes fold (a repair's ladders cost
         # more than any probe), and keep findings only then.
@@ -401,13 +398,16 @@ class FoldRepair:
             elif self._restored_from(kept, total):
                 return
         found: dict[float, Need | None] = {0.0: None, 1.0: None}
-        every = count // PROBES
-        for t, frame, folds in zip(scan[every - 1::every].tolist(), frames[every - 1::every], crossing[every - 1::every],
-                                   strict=True):
+        for t, frame, folds in zip(grid.tolist(), frames, crossing, strict=True):
             found[t] = self._need(t, frame) if folds else None
-        scanned = [(t, frame) for k, (t, frame, folds) in enumerate(zip(scan.tolist(), frames, crossing, strict=True))
-                   if folds and (k + 1) % every]
         del frames
+        # Small frames that fold somewhere are scanned at a finer grid too (`probe_count`): a
+        # fold found there that the blend of the probes' needs leaves becomes a probe (below).
+        count = probe_count(total) if layout is not None and any(crossing) else PROBES
+        fine = np.arange(1, count) / count
+        fine = fine[np.arange(1, count) % (count // PROBES) != 0]
+        scanned = [(t, frame) for t, frame in zip(fine.tolist(), raw(fine) if len(fine) else (), strict=True)
+                   if not geometry.is_simple(frame, self._layout(frame))]
         # Where a fold begins or ends between two probes, or its need changes more than
         # JUMP-fold, bisect towards the change.
         times = sorted(found)
