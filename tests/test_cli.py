@@ -292,29 +292,28 @@ def test_frames_that_wind_twice_are_untangled_and_keep_the_area_schedule(tmp_pat
     np.testing.assert_allclose(areas, (1 - times) * areas[0] + times * areas[-1], rtol=1e-9, atol=0)
 
 
-def test_repaired_frames_that_cross_once_rounded_are_reported(tmp_path):
-    # Two Bootstrap icons: the repair's flow draws detail finer than 6 decimals, so the
-    # frame at t = 0.55 written with them crosses itself (once nothing said so; the icon
-    # bench found it). With 9 decimals every written frame is simple.
-    from polymorph_cli.core import geometry
-    from polymorph_cli.core.geometry import Layout
+def test_repaired_frames_that_cross_once_rounded_are_reported(tmp_path, monkeypatch):
+    # The repair's flow can draw detail finer than the written decimals (a rounded corner
+    # into edges of 3e-8: two icon pairs did, each in one frame, until the correspondence
+    # changed). The check itself is tested in tests/core/test_repair.py; here what the
+    # command says when it finds such frames, each repaired frame taken to cross.
+    from polymorph_cli.core.repair import FoldRepair
 
-    cases = Path(__file__).parent / "cases"
-    pair = (str(cases / "database-gear.svg"), str(cases / "rewind-fill.svg"))
-    crossing = {}
-    for precision in ("6", "9"):
-        out = tmp_path / f"f{precision}.json"
-        res = run("morph", *pair, "--no-cache", "--precision", precision, "-o", str(out))
-        assert res.exit_code == 0 and "self-intersect" not in res.output
-        doc = json.loads(out.read_text())
-        layout = Layout(tuple(r["vertices"] for r in doc["rings"]), tuple(range(len(doc["rings"]))))
-        crossing[precision] = sum(not geometry.is_simple(np.concatenate([np.array(r, dtype=float) for r in f]), layout)
-                                  for f in doc["frames"])
-        said = [line for line in res.output.splitlines() if "cross once rounded" in line]
-        assert said == ([f"warning: {crossing[precision]} of 21 frames cross once rounded to {precision} decimals: "
-                         "the fold repair left detail finer than that (a higher --precision, or exact, keeps them "
-                         "simple)"] if crossing[precision] else [])
-    assert crossing["6"] >= 1 and crossing["9"] == 0  # (the case must still exercise the check)
+    check = FoldRepair.check_made
+    repaired = set()
+
+    def rounded_crossing(self, frame, t, orientation, decimals=None, repaired_frame=True):
+        check(self, frame, t, orientation, decimals, repaired_frame)
+        if repaired_frame and decimals == 6:
+            self.left_rounded.add(t)
+            repaired.add(t)
+
+    monkeypatch.setattr(FoldRepair, "check_made", rounded_crossing)
+    res = run("morph", str(SAMPLES / "coast-to-2.json"), "--no-cache", "--precision", "6", "-o", str(tmp_path / "a.json"))
+    assert res.exit_code == 0 and repaired
+    said = [line for line in res.output.splitlines() if "cross once rounded" in line]
+    assert said == [f"warning: {len(repaired)} of 21 frames cross once rounded to 6 decimals: the fold repair left "
+                    "detail finer than that (a higher --precision, or exact, keeps them simple)"]
 
 
 def test_frames_the_repair_cannot_untangle_are_reported(tmp_path, monkeypatch):

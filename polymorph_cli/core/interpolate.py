@@ -183,6 +183,13 @@ def _mean_edge(z: np.ndarray) -> float:
     return max(float(np.abs(np.diff(z, append=z[:1])).mean()), 1e-300)
 
 
+def global_turn(root0: np.ndarray, root1: np.ndarray) -> float:
+    """The global rotation of two sequences of root vectors (centroid to the convex level):
+    the angle of sum root1 conj(root0), 0 if that vanishes."""
+    cross = (root1 * np.conj(root0)).sum()
+    return float(np.angle(cross)) if abs(cross) > 0 else 0.0
+
+
 def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool = True) -> Interpolator:
     """Coefficients for interpolating two representations of equal shape (M, D+1)."""
     v0, v1 = r0.vectors, r1.vectors
@@ -221,8 +228,7 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
         trust_t[:, rows], vague_t[:, rows], flip_t[:, rows], loose_t[:, rows] = trust.T, vague.T, flip.T, loose.T
 
     parallel.in_parts(elementwise, m, v0.size)
-    cross = (v1[:, 0] * np.conj(v0[:, 0])).sum()
-    global_rotation = float(np.angle(cross)) if abs(cross) > 0 else 0.0
+    global_rotation = global_turn(v0[:, 0], v1[:, 0])
     widest = (m - 1) // 2
     half = min(int(UNTRUSTED_FRAME * m), widest)
     every = max(1, m // 8192)  # a level's median length: of 8k paths or more, evenly spread

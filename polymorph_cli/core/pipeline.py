@@ -15,7 +15,7 @@ from ..errors import CorrespondenceError, InputError
 from ..types import FloatArray, IntArray, MorphParams
 from . import baselines, correspondence, evolution, geometry, representation, schedule
 from .digest import digest
-from .interpolate import Interpolator, make_interpolator
+from .interpolate import Interpolator, global_turn, make_interpolator
 from .reconstruct import reconstruct, reconstruct_even
 from .repair import FoldRepair
 from .representation import Representation
@@ -255,6 +255,22 @@ def _both(represent_fn: Represent, p: FloatArray, q: FloatArray,
         return rep_p, later.result()
 
 
+#: Matched features are kept unless the morph's global rotation they imply (read off the
+#: coarsest level, as the interpolation does) lies further from the pair's own (the start
+#: choice's, or by arc length) than arc length's by more than this: matching an outline's
+#: ends to another's corners can swing it round (a slider into a bracket: 84 degrees; the
+#: spiral of spiral-to-comb, which then folded at once and popped twice as much).
+EXTRA_TURN = np.radians(10.0)
+
+
+def _wrap(angle: float) -> float:
+    return float(np.pi - np.mod(np.pi - angle, 2 * np.pi))
+
+
+def _global_turn(rep_p: Representation, rep_q: Representation, full: correspondence.Completion) -> float:
+    return global_turn(rep_p.roots(full.source, full.source_fraction), rep_q.roots(full.target, full.target_fraction))
+
+
 def prepare(
     source: object,
     target: object,
@@ -298,11 +314,16 @@ def prepare(
         ring_pairs = correspondence.check_pairs(ring_pairs, p.n, q.n)
     except CorrespondenceError as exc:
         raise CorrespondenceError(f"{exc} (after orienting both polygons counter-clockwise)") from None
+    full = correspondence.complete(p.points, q.points, ring_pairs, params.completion_used)
     # A similar pair is aligned by arc length already; rounding would only move its features.
     if params.align_used == "features" and not (start is not None and start.similar):
-        ring_pairs = correspondence.align(p.points, q.points, ring_pairs, None if start is None else start.rotation,
-                                          rep_p.coarsest(), rep_q.coarsest())
-    full = correspondence.complete(p.points, q.points, ring_pairs, params.completion_used)
+        aligned = correspondence.complete(p.points, q.points, correspondence.align(
+            p.points, q.points, ring_pairs, None if start is None else start.rotation, rep_p.coarsest(),
+            rep_q.coarsest()), params.completion_used)
+        by_arc = _global_turn(rep_p, rep_q, full)
+        upright = by_arc if start is None else start.rotation
+        if abs(_wrap(_global_turn(rep_p, rep_q, aligned) - upright)) <= abs(_wrap(by_arc - upright)) + EXTRA_TURN:
+            full = aligned
     r0, r1 = representation.correlate(rep_p.take(full.source, full.source_fraction),
                                       rep_q.take(full.target, full.target_fraction))
     interp = make_interpolator(r0, r1, use_in_out=params.use_in_out)

@@ -48,6 +48,15 @@ class Representation:
         z = self.centroid + self.vectors[:, 0]
         return np.stack([z.real, z.imag], axis=1)
 
+    def roots(self, index: IntArray, fraction: FloatArray) -> np.ndarray:
+        """(M,) root vectors (centroid to the convex level) of the given points, as `take`
+        makes them."""
+        roots = self.vectors[index, 0]
+        inside = np.flatnonzero(fraction > 0)
+        lam = fraction[inside]
+        roots[inside] = (1.0 - lam) * self.vectors[index[inside], 0] + lam * self.vectors[(index[inside] + 1) % len(self.vectors), 0]
+        return roots
+
     def take(self, index: IntArray, fraction: FloatArray | None = None) -> "Representation":
         """Paths of the given points of the ring, (M,) vertex indices and, optionally, (M,)
         fractions in [0, 1) along the edge from that vertex to the next.

@@ -210,3 +210,16 @@ def test_matched_corners_keep_the_outline_of_a_star_into_a_cross():
     deviation = {align: score(times, prepare(case["source"], case["target"], params=MorphParams(align=align))
                               .frames(times)).perimeter_deviation for align in ("arc", "features")}
     assert deviation["features"] < 0.5 * deviation["arc"]
+
+
+def test_features_that_would_swing_the_morph_round_are_not_kept():
+    # spiral-to-comb's ends matched to the comb's corners would turn the morph by 38 degrees
+    # against 27 by arc length (it then folded at once and popped 0.18): arc length is kept.
+    # L-to-T's matched corners turn it less than arc length (-19 degrees): they are kept.
+    for name, kept in (("spiral-to-comb", False), ("L-to-T", True)):
+        case = load_sample(name)
+        pairs = {align: prepare(case["source"], case["target"], params=MorphParams(align=align))
+                 for align in ("arc", "features")}
+        same = all(np.array_equal(getattr(pairs["arc"], k), getattr(pairs["features"], k))
+                   for k in ("source_index", "target_index"))
+        assert same != kept

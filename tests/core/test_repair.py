@@ -208,19 +208,15 @@ def test_the_extent_cap_sets_in_continuously():
     assert areas[1] == pytest.approx(0.88 * areas[0] + 0.12 * areas[2], rel=1e-12)
 
 
-@pytest.mark.parametrize(("name", "align", "most"), [
-    ("hand-to-turned-comb", "features", 0.05), ("coast-to-2", "features", 0.05), ("spiral-to-comb", "arc", 0.1),
-    pytest.param("spiral-to-comb", "features", 0.1, marks=pytest.mark.xfail(strict=True, reason=(
-        "known: with its ends matched to the comb's corners the spiral folds at once (a need of 16 "
-        "within 0.008 of t) and pops 0.18"))),
-])
-def test_repaired_frames_do_not_pop(name, align, most):
+@pytest.mark.parametrize(("name", "most"), [("hand-to-turned-comb", 0.05), ("coast-to-2", 0.05),
+                                            ("spiral-to-comb", 0.1)])
+def test_repaired_frames_do_not_pop(name, most):
     # The largest second difference of a vertex path over 21 frames, in diagonals: the
-    # target is 0.05, met except on spiral-to-comb, whose whole spiral tangles (by arc
-    # length 0.088; 0.125 when earlier needs were cut off at the last crossing probe and its
-    # blob un-formed in two frames).
+    # target is 0.05, met except on spiral-to-comb, whose whole spiral tangles (0.088; 0.125
+    # when earlier needs were cut off at the last crossing probe and its blob un-formed in
+    # two frames; 0.18 with its ends matched to the comb's corners, which swung it round).
     from polymorph_cli.core.metrics import score
 
-    pr = _prepared(name, align=align)
+    pr = _prepared(name, align="features")
     times = np.linspace(0, 1, 21)
     assert score(times, pr.frames(times)).popping <= most
