@@ -5,6 +5,7 @@ All indices here are into counter-clockwise rings (`ring.Ring.points`).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,22 +126,29 @@ def complete(p: FloatArray, q: FloatArray, pairs: IntArray, mode: str = "insert"
     if mode not in COMPLETIONS:
         raise ValueError(f"unknown completion {mode!r}")
     m, n = len(p), len(q)
+    parts = []
+    for i0, j0, a, b, u, w in _segments(p, q, pairs):
+        pa, pb, fa, fb = (_closest if mode == "closest" else _inserted)(u, w)
+        keep = ~((pa == a) & (pb == b))  # the closing pair starts the next segment
+        parts.append(((i0 + pa[keep]) % m, (j0 + pb[keep]) % n, fa[keep], fb[keep]))
+    src, tgt, fs, ft = (np.concatenate(col) for col in zip(*parts, strict=True))
+    return Completion(src, tgt, fs, ft)
+
+
+def _segments(p: FloatArray, q: FloatArray,
+              pairs: IntArray) -> Iterator[tuple[int, int, int, int, FloatArray, FloatArray]]:
+    """For each segment between consecutive pairs: its first pair (i0, j0), its edge counts
+    a and b on either ring, and the normalised arc length of its vertices on either ring."""
+    m, n = len(p), len(q)
     s_p, len_p = geometry.arc_length_params(p)
     s_q, len_q = geometry.arc_length_params(q)
-    parts = []
     k = len(pairs)
     for idx in range(k):
         i0, j0 = (int(v) for v in pairs[idx])
         i1, j1 = (int(v) for v in pairs[(idx + 1) % k])
         a = (i1 - i0) % m or m
         b = (j1 - j0) % n or n
-        u = _segment_params(s_p, len_p, i0, a)
-        w = _segment_params(s_q, len_q, j0, b)
-        pa, pb, fa, fb = (_closest if mode == "closest" else _inserted)(u, w)
-        keep = ~((pa == a) & (pb == b))  # the closing pair starts the next segment
-        parts.append(((i0 + pa[keep]) % m, (j0 + pb[keep]) % n, fa[keep], fb[keep]))
-    src, tgt, fs, ft = (np.concatenate(col) for col in zip(*parts, strict=True))
-    return Completion(src, tgt, fs, ft)
+        yield i0, j0, a, b, _segment_params(s_p, len_p, i0, a), _segment_params(s_q, len_q, j0, b)
 
 
 def _closest(u: FloatArray, w: FloatArray) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
@@ -342,17 +350,8 @@ def align(p: FloatArray, q: FloatArray, pairs: IntArray, rotation: float | None 
         rotation = float(np.angle(np.vdot(zp[pairs[:, 0]], zq[pairs[:, 1]])))
     rp, rq = (max(float(np.sqrt(np.mean(np.abs(z) ** 2))), 1e-300) for z in (zp, zq))
     apart = POSITION_WEIGHT * np.abs(zq[fq][None, :] / rq - zp[fp][:, None] * (np.exp(1j * rotation) / rp)) ** 2
-    s_p, len_p = geometry.arc_length_params(p)
-    s_q, len_q = geometry.arc_length_params(q)
     found = [pairs]
-    k = len(pairs)
-    for idx in range(k):
-        i0, j0 = (int(v) for v in pairs[idx])
-        i1, j1 = (int(v) for v in pairs[(idx + 1) % k])
-        a = (i1 - i0) % m or m
-        b = (j1 - j0) % n or n
-        u = _segment_params(s_p, len_p, i0, a)
-        w = _segment_params(s_q, len_q, j0, b)
+    for i0, j0, a, b, u, w in _segments(p, q, pairs):
         offset_p, offset_q = (fp - i0) % m, (fq - j0) % n
         inside_p, inside_q = np.flatnonzero((offset_p > 0) & (offset_p < a)), np.flatnonzero((offset_q > 0) & (offset_q < b))
         inside_p = inside_p[np.argsort(offset_p[inside_p])]
