@@ -477,3 +477,14 @@ def test_a_write_behind_that_fails_warns_and_the_block_still_ends(tmp_path, rng,
         RepresentationCache(tmp_path, warnings.append).represent(star_polygon(rng, 400), MorphParams())
     assert len(warnings) == 1 and "cannot write cache entry" in warnings[0]
     assert not list(tmp_path.glob("*.rep.npz"))
+
+
+def test_pairs_matched_by_features_and_by_arc_length_are_kept_apart(tmp_path):
+    from polymorph_cli import cache
+
+    p = np.array([[0, 0], [2, 0], [2, 1], [0, 1]], dtype=float)
+    keys = {align: cache.pair_key(p, p, None, MorphParams(align=align), None) for align in ("features", "arc")}
+    assert keys["features"] != keys["arc"]
+    # gg-plain always completes by arc length: its key does not depend on the setting
+    assert (cache.pair_key(p, p, None, MorphParams(method="gg-plain", align="features"), None)
+            == cache.pair_key(p, p, None, MorphParams(method="gg-plain", align="arc"), None))

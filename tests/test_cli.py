@@ -338,3 +338,18 @@ def test_frames_the_repair_cannot_untangle_are_reported(tmp_path, monkeypatch):
     assert 0 < crossing < 21
     quiet = run("morph", str(case), "-q", "-o", str(tmp_path / "q.json"), "--no-cache")
     assert quiet.exit_code == 0 and quiet.output == ""
+
+
+def test_align_chooses_how_the_outlines_are_matched(tmp_path):
+    outs = {}
+    for align in ("features", "arc"):
+        out = tmp_path / f"{align}.json"
+        res = run("morph", CASE, "--align", align, "--no-cache", "-o", str(out))
+        assert res.exit_code == 0
+        outs[align] = json.loads(out.read_text())
+        assert outs[align]["params"]["align"] == align
+    # the star's tips meet the cross's corners only with features matched
+    assert outs["features"]["correspondence"] != outs["arc"]["correspondence"]
+    assert outs["features"]["frames"][10] != outs["arc"]["frames"][10]
+    res = run("morph", CASE, "--align", "corners", "-o", str(tmp_path / "x.json"))
+    assert res.exit_code == 2 and "corners" in res.output and not (tmp_path / "x.json").exists()

@@ -280,15 +280,17 @@ def features(p: FloatArray) -> tuple[IntArray, FloatArray]:
     before, after = total[mid] - total[lo], total[hi] - total[mid]
     size = np.abs(before + after - (u * (before - after) - (moment[mid] - moment[lo]) + (moment[hi] - moment[mid]))
                   / FEATURE_WINDOW)
+    n = len(p)
     candidates = np.flatnonzero(np.abs(windowed) > FEATURE_TURN)
-    candidates = candidates[np.argsort(-size[candidates], kind="stable")][:4 * FEATURE_COUNT]
     taken: list[int] = []
-    for k in candidates.tolist():  # the sharpest first; nothing else within its window
-        gap = np.abs(u[np.array(taken, dtype=np.int64)] - u[k])
-        if np.all(np.minimum(gap, 1.0 - gap) > FEATURE_WINDOW):
-            taken.append(k)
-            if len(taken) == FEATURE_COUNT:
-                break
+    blocked = np.zeros(n, dtype=bool)
+    for k in candidates[np.argsort(-size[candidates], kind="stable")].tolist():  # the sharpest first
+        if blocked[k]:
+            continue
+        taken.append(k)
+        if len(taken) == FEATURE_COUNT:
+            break
+        blocked[np.arange(lo[k], hi[k]) % n] = True  # nothing else within its window
     chosen = np.sort(np.array(taken, dtype=np.int64))
     return chosen, windowed[chosen]
 

@@ -315,15 +315,16 @@ def prepare(
     except CorrespondenceError as exc:
         raise CorrespondenceError(f"{exc} (after orienting both polygons counter-clockwise)") from None
     full = correspondence.complete(p.points, q.points, ring_pairs, params.completion_used)
-    # A similar pair is aligned by arc length already; rounding would only move its features.
+    # A similar pair is aligned by arc length already: matching could only move it off that.
     if params.align_used == "features" and not (start is not None and start.similar):
-        aligned = correspondence.complete(p.points, q.points, correspondence.align(
-            p.points, q.points, ring_pairs, None if start is None else start.rotation, rep_p.coarsest(),
-            rep_q.coarsest()), params.completion_used)
-        by_arc = _global_turn(rep_p, rep_q, full)
-        upright = by_arc if start is None else start.rotation
-        if abs(_wrap(_global_turn(rep_p, rep_q, aligned) - upright)) <= abs(_wrap(by_arc - upright)) + EXTRA_TURN:
-            full = aligned
+        anchors = correspondence.align(p.points, q.points, ring_pairs, None if start is None else start.rotation,
+                                       rep_p.coarsest(), rep_q.coarsest())
+        if len(anchors) > len(ring_pairs):
+            aligned = correspondence.complete(p.points, q.points, anchors, params.completion_used)
+            by_arc = _global_turn(rep_p, rep_q, full)
+            upright = by_arc if start is None else start.rotation
+            if abs(_wrap(_global_turn(rep_p, rep_q, aligned) - upright)) <= abs(_wrap(by_arc - upright)) + EXTRA_TURN:
+                full = aligned
     r0, r1 = representation.correlate(rep_p.take(full.source, full.source_fraction),
                                       rep_q.take(full.target, full.target_fraction))
     interp = make_interpolator(r0, r1, use_in_out=params.use_in_out)

@@ -30,7 +30,8 @@ only, never on the frames asked for:
   their needs (the fades of similar needs dip between them);
 * where this blend leaves the frame at the half, quarter or eighth points of an interval
   next to a fold crossing, that frame becomes a probe too (VERIFY levels), and so does a
-  frame of a finer scan of small frames (`probe_count`) that folds where the blend leaves it.
+  frame of a finer scan of small folding frames (`probe_count`) that folds where the blend
+  leaves it; these checks are repeated while they add probes (VERIFY_ROUNDS).
 
 So the correction is a continuous function of t, zero at both ends, and the frame at a
 given t is the same however many frames are asked for. A frame that still crosses (a fold
@@ -61,6 +62,7 @@ SCAN_BUDGET = 1 << 18
 REFINE = 3  # bisections of a probe interval where a fold begins or ends ...
 JUMP = 4.0  # ... or its need changes more than this factor
 VERIFY = 3  # levels of bisection at which the blend is checked (and probed where it fails)
+VERIFY_ROUNDS = 3  # rounds of those checks, while any adds a probe
 FIRST_STRENGTH = 0.05  # flow time of the first rung, in squared mean edges
 GROWTH = 2.0  # each rung this many times the last
 RUNGS = 28
@@ -91,7 +93,7 @@ class Need:
 
 def probe_count(total: int) -> int:
     """Scan times (a power of two) for frames of `total` vertices: PROBES, doubled while
-    twice as many cost at most SCAN_BUDGET vertex frames, at most 4 PROBES."""
+    twice as many cost at most SCAN_BUDGET vertex frames, at most 8 PROBES."""
     count = PROBES
     while count < 8 * PROBES and 2 * count * total <= SCAN_BUDGET:
         count *= 2
@@ -406,7 +408,7 @@ class FoldRepair:
         count = probe_count(total) if layout is not None and any(crossing) else PROBES
         fine = np.arange(1, count) / count
         fine = fine[np.arange(1, count) % (count // PROBES) != 0]
-        scanned = [(t, frame) for t, frame in zip(fine.tolist(), raw(fine) if len(fine) else (), strict=True)
+        scanned = [t for t, frame in zip(fine.tolist(), raw(fine) if len(fine) else (), strict=True)
                    if not geometry.is_simple(frame, self._layout(frame))]
         # Where a fold begins or ends between two probes, or its need changes more than
         # JUMP-fold, bisect towards the change.
@@ -419,24 +421,33 @@ class FoldRepair:
                 found[mid] = self._need(mid, next(iter(raw(np.array([mid])))))
                 todo += [(lo, mid, depth + 1), (mid, hi, depth + 1)]
         self._settle(found)
-        # The blend is checked at the half (and quarter) points of every interval next to a
-        # fold; where it leaves the frame crossing, that frame becomes a probe too.
-        todo = [(lo, hi, 0) for lo, hi, a, b in self._intervals() if a is not None or b is not None]
-        while todo:
-            lo, hi, depth = todo.pop()
-            mid = 0.5 * (lo + hi)
-            frame = next(iter(raw(np.array([mid]))))
-            layout = self._layout(frame)
-            if not geometry.is_simple(smooth(frame, self.amount(mid, len(frame)), layout), layout):
-                found[mid] = self._need(mid, frame)
-                self._settle(found)
-            if depth + 1 < VERIFY:
-                todo += [(lo, mid, depth + 1), (mid, hi, depth + 1)]
-        for t, frame in scanned:
-            layout = self._layout(frame)
-            if t not in found and not geometry.is_simple(smooth(frame, self.amount(t, len(frame)), layout), layout):
-                found[t] = self._need(t, frame)
-                self._settle(found)
+        # The blend is checked at the half, quarter and eighth points of every interval next to
+        # a fold, and at the scanned folds; a frame that folds raw and crossing there is left
+        # by the blend becomes a probe too. A probe added can lower the blend elsewhere (it
+        # splits a bridge), so the checks are repeated until none adds one (VERIFY_ROUNDS).
+        checks: set[float] = set(scanned)
+        for lo, hi, a, b in self._intervals():
+            if a is not None or b is not None:
+                checks.update((lo + (hi - lo) * np.arange(1, 2 ** VERIFY) / 2 ** VERIFY).tolist())
+        todo_checks = sorted(checks)
+        for _ in range(VERIFY_ROUNDS):
+            added: list[float] = []
+            for t in todo_checks:
+                if t in found:
+                    continue
+                frame = next(iter(raw(np.array([t]))))
+                layout = self._layout(frame)
+                if not geometry.is_simple(smooth(frame, self.amount(t, len(frame)), layout), layout):
+                    need = self._need(t, frame)
+                    if need is not None:
+                        found[t] = need
+                        self._settle(found)
+                        added.append(t)
+            # again where a bridge was split: between each added probe's neighbouring probes
+            spans = [(self.times[k - 1], self.times[k + 1]) for k in np.searchsorted(self.times, added)]
+            todo_checks = [t for t in sorted(checks) if any(lo < t < hi for lo, hi in spans)]
+            if not todo_checks:
+                break
         if kept is not None:
             kept.save(self.state())
             self.kept = True

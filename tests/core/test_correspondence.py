@@ -172,11 +172,19 @@ def _regular_star(tips: int, inner: float = 0.4, per_edge: int = 1) -> np.ndarra
 
 
 def test_features_are_the_corners_however_finely_the_edges_are_cut():
-    for per_edge in (1, 7):
+    for per_edge in (1, 7, 50, 1000):
         star = _regular_star(5, per_edge=per_edge)
         vertices, turns = correspondence.features(star)
         assert vertices.tolist() == list(range(0, len(star), per_edge))
         assert np.all(turns[::2] > 0) and np.all(turns[1::2] < 0)  # tips turn left, notches right
+    # A house, its edges cut evenly: corners of 90 and 45 degrees and its apex are found at
+    # any density (once the sharpest corner's neighbours crowded the weaker corners out).
+    house = np.array([[0, 0], [4, 0], [4, 3], [2, 5], [0, 3]], dtype=float)
+    edges = np.roll(house, -1, axis=0) - house
+    for count in (50, 20000):
+        pieces = np.maximum(1, np.round(count * np.hypot(*edges.T) / np.hypot(*edges.T).sum())).astype(int)
+        ring = np.concatenate([house[k] + (np.arange(c) / c)[:, None] * edges[k] for k, c in enumerate(pieces)])
+        assert correspondence.features(ring)[0].tolist() == np.concatenate([[0], np.cumsum(pieces)[:-1]]).tolist()
     # A round outline has none: a circle turns 2 pi * 2 FEATURE_WINDOW (0.38) within a window.
     angles = np.arange(400) / 400 * 2 * np.pi
     assert len(correspondence.features(np.stack([np.cos(angles), np.sin(angles)], axis=1))[0]) == 0

@@ -11,9 +11,7 @@ from tests.conftest import load_sample
 FOLDING = ["hand-to-turned-comb", "spiral-to-comb", "coast-to-2"]
 
 
-def _prepared(name, align="arc", **kw):
-    # By arc length, as the paper: these samples fold there (with their features matched,
-    # the default, hand-to-turned-comb does not).
+def _prepared(name, align="features", **kw):
     case = load_sample(name)
     return prepare(case["source"], case["target"], case.get("correspondence"), MorphParams(align=align, **kw))
 
@@ -63,7 +61,7 @@ def test_repair_is_zero_at_the_ends_and_continuous_in_t(name):
 
 @pytest.mark.parametrize("name", ["hand-to-turned-comb", "S-to-2", "coast-to-2"])
 def test_repaired_frames_move_continuously(name):
-    pr = _prepared(name, align="features")
+    pr = _prepared(name)
     diag = geometry.diameter_bound(np.concatenate(pr.ends))
     for t in np.linspace(0.01, 0.99, 50):
         a, b = pr.frame(float(t)), pr.frame(float(t) + 1e-6)
@@ -217,6 +215,32 @@ def test_repaired_frames_do_not_pop(name, most):
     # two frames; 0.18 with its ends matched to the comb's corners, which swung it round).
     from polymorph_cli.core.metrics import score
 
-    pr = _prepared(name, align="features")
+    pr = _prepared(name)
     times = np.linspace(0, 1, 21)
     assert score(times, pr.frames(times)).popping <= most
+
+
+def test_between_two_folding_probes_each_vertex_keeps_the_lesser_need():
+    # The fades of two similar needs dip between their probes (coast-to-2's fold in between
+    # crossed in the dip); a probe that does not fold between them ends the bridge.
+    needs = np.array([[4.0, 4.0, 0.5, 0.0], [4.0, 0.5, 4.0, 0.0]])
+    state = {"times": np.array([0.0, 0.3, 0.5, 1.0]), "crossing": np.array([1, 2]), "support": np.arange(4),
+             "amounts": needs, "unresolved": np.array(0)}
+    fix = repair.FoldRepair.restore(state, 6)
+    for t in np.linspace(0.3, 0.5, 21):
+        assert np.all(fix.amount(float(t), 6)[:4] >= needs.min(axis=0))
+    for t in (0.3, 0.5):  # continuous where a bridge begins or ends
+        assert np.abs(fix.amount(t + 1e-9, 6) - fix.amount(t, 6)).max() < 1e-6
+        assert np.abs(fix.amount(t - 1e-9, 6) - fix.amount(t, 6)).max() < 1e-6
+    apart = repair.FoldRepair.restore({**state, "times": np.array([0.0, 0.3, 0.4, 0.5, 1.0]),
+                                       "crossing": np.array([1, 3])}, 6)
+    assert apart.amount(0.4, 6)[0] < 4.0  # nothing held across a probe that does not fold
+
+
+def test_small_folding_frames_are_scanned_more_finely():
+    assert repair.probe_count(200_000) == repair.probe_count(20_000) == repair.PROBES
+    assert repair.probe_count(100) == 8 * repair.PROBES
+    sizes = (10, 300, 1000, 3000, 10_000)
+    counts = [repair.probe_count(n) for n in sizes]
+    assert counts == sorted(counts, reverse=True)
+    assert all(c * n <= repair.SCAN_BUDGET or c == repair.PROBES for c, n in zip(counts, sizes, strict=True))
