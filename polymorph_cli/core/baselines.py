@@ -17,10 +17,6 @@ def linear(a: FloatArray, b: FloatArray, t: float) -> FloatArray:
     return (1.0 - t) * a + t * b
 
 
-def _wrap(x: np.ndarray) -> np.ndarray:
-    return np.pi - np.mod(np.pi - x, 2 * np.pi)
-
-
 def _edge_angles(p: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Edge lengths and directions; a zero-length edge takes the previous edge's direction
     (so its turning angles are 0), the ring's first ones the last real edge's."""
@@ -45,10 +41,10 @@ class Intrinsic:
     def __init__(self, a: FloatArray, b: FloatArray) -> None:
         self.la, th_a = _edge_angles(a)
         self.lb, th_b = _edge_angles(b)
-        self.turn_a = _wrap(np.diff(th_a))
-        self.turn_b = _wrap(np.diff(th_b))
+        self.turn_a = geometry.wrap_angle(np.diff(th_a))
+        self.turn_b = geometry.wrap_angle(np.diff(th_b))
         self.first_a = float(th_a[0])
-        self.first_b = float(th_a[0] + _wrap(th_b[0] - th_a[0]))
+        self.first_b = float(th_a[0] + geometry.wrap_angle(th_b[0] - th_a[0]))
         spread = np.abs(self.la - self.lb)
         tol = 1e-4 * max(float(spread.max()), 1e-9 * float(np.mean(self.la + self.lb)))
         self.weight = np.maximum(spread, tol) ** 2

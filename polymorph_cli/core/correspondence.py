@@ -253,7 +253,7 @@ def _turns(p: FloatArray) -> FloatArray:
     """The turn of the outline at each vertex, in (-pi, pi], positive to the left."""
     e, _ = geometry.edge_vectors(p)
     heading = np.arctan2(e[:, 1], e[:, 0])
-    return np.pi - np.mod(np.pi - (heading - geometry.roll(heading, 1)), 2 * np.pi)
+    return geometry.wrap_angle(heading - geometry.roll(heading, 1))
 
 
 def features(p: FloatArray) -> tuple[IntArray, FloatArray]:

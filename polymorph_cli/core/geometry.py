@@ -248,6 +248,11 @@ def at_positions(p: FloatArray, positions: FloatArray) -> FloatArray:
     return out
 
 
+def wrap_angle(x: FloatArray | float) -> FloatArray:
+    """Angles into (-pi, pi] (a 0-d array for a number)."""
+    return np.pi - np.mod(np.pi - np.asarray(x, dtype=np.float64), 2 * np.pi)
+
+
 def arc_length_params(p: FloatArray) -> tuple[FloatArray, float]:
     """Cumulative arc length at each vertex (starting at 0) and the perimeter."""
     lengths = edge_lengths(p)

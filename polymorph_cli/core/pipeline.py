@@ -263,10 +263,6 @@ def _both(represent_fn: Represent, p: FloatArray, q: FloatArray,
 EXTRA_TURN = np.radians(10.0)
 
 
-def _wrap(angle: float) -> float:
-    return float(np.pi - np.mod(np.pi - angle, 2 * np.pi))
-
-
 def _global_turn(rep_p: Representation, rep_q: Representation, full: correspondence.Completion) -> float:
     return global_turn(rep_p.roots(full.source, full.source_fraction), rep_q.roots(full.target, full.target_fraction))
 
@@ -323,7 +319,8 @@ def prepare(
             aligned = correspondence.complete(p.points, q.points, anchors, params.completion_used)
             by_arc = _global_turn(rep_p, rep_q, full)
             upright = by_arc if start is None else start.rotation
-            if abs(_wrap(_global_turn(rep_p, rep_q, aligned) - upright)) <= abs(_wrap(by_arc - upright)) + EXTRA_TURN:
+            turn = _global_turn(rep_p, rep_q, aligned)
+            if abs(geometry.wrap_angle(turn - upright)) <= abs(geometry.wrap_angle(by_arc - upright)) + EXTRA_TURN:
                 full = aligned
     r0, r1 = representation.correlate(rep_p.take(full.source, full.source_fraction),
                                       rep_q.take(full.target, full.target_fraction))
