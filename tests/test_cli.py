@@ -353,3 +353,17 @@ def test_align_chooses_how_the_outlines_are_matched(tmp_path):
     assert outs["features"]["frames"][10] != outs["arc"]["frames"][10]
     res = run("morph", CASE, "--align", "corners", "-o", str(tmp_path / "x.json"))
     assert res.exit_code == 2 and "corners" in res.output and not (tmp_path / "x.json").exists()
+
+
+def test_verbose_says_how_many_features_were_matched(tmp_path):
+    said = {}
+    for name in ("star-to-cross", "spiral-to-comb"):
+        res = run("morph", str(SAMPLES / f"{name}.json"), "--no-cache", "-v", "-o", str(tmp_path / f"{name}.json"))
+        assert res.exit_code == 0
+        said[name] = [line for line in res.output.splitlines() if line.startswith("features matched:")]
+    assert said["star-to-cross"] == ["features matched: 8"]  # the star's ten corners, the cross's twelve
+    # the spiral's matched ends would swing it round: arc length is kept, and -v says so
+    assert said["spiral-to-comb"] == ["features matched: 0 (by arc length: none found, a similar pair, or they "
+                                      "would turn the morph)"]
+    res = run("morph", CASE, "--no-cache", "-v", "--align", "arc", "-o", str(tmp_path / "arc.json"))
+    assert "features matched" not in res.output

@@ -49,7 +49,7 @@ CACHE_TEMPORARY = re.compile(r"\..+\.(rep|pair|fold)\.npz\..+\.tmp")
 # just after the Nth temporary file or folder is made (still empty). N = 0: no kill, the
 # number of calls on stderr.
 KILL_AT = r"""
-import atexit, os, runpy, signal, sys, tempfile
+import atexit, os, runpy, signal, sys, tempfile, threading
 name, at = sys.argv[1], int(sys.argv[2])
 del sys.argv[1:3]
 atexit.register(lambda: print(f"planted calls: {calls}", file=sys.stderr))
@@ -60,13 +60,16 @@ else:
     owner = os if name == "replace" else tempfile
 real = getattr(owner, name)
 calls = 0
+counting = threading.Lock()  # the cache's writer thread calls these too: each call its own number
 def planted(*args, **kwargs):
     global calls
-    calls += 1
-    if calls == at and name == "replace":
+    with counting:
+        calls += 1
+        mine = calls
+    if mine == at and name == "replace":
         os.kill(os.getpid(), signal.SIGKILL)
     result = real(*args, **kwargs)
-    if calls == at:
+    if mine == at:
         os.kill(os.getpid(), signal.SIGKILL)
     return result
 setattr(owner, name, planted)

@@ -59,6 +59,7 @@ class Prepared:
     _output_order: IntArray
     _end_areas: tuple[float, float]  # signed areas of the ends, in output order
     _intrinsic: baselines.Intrinsic | None = None
+    features_matched: int = 0  # feature pairs stage 1 added to the given (or start) pairs
 
     #: The values (see `values`) that follow from the input and the others.
     DERIVED = ("source_end", "target_end", "order")
@@ -90,7 +91,8 @@ class Prepared:
         return {"A": it.A, "B": it.B, "omega": it.omega,
                 "centroids": np.array([it.centroid0, it.centroid1]), "global_rotation": np.float64(it.global_rotation),
                 "source_index": self.source_index, "target_index": self.target_index,
-                "levels": np.array([self.depth_source, self.depth_target, self.steps_source, self.steps_target]),
+                "levels": np.array([self.depth_source, self.depth_target, self.steps_source, self.steps_target,
+                                    self.features_matched]),
                 "start": np.array([] if self.start is None else dataclasses.astuple(self.start), dtype=np.float64),
                 "source_end": self.ends[0], "target_end": self.ends[1], "order": self._output_order}
 
@@ -108,7 +110,7 @@ class Prepared:
         if not (a.dtype == b.dtype == centroids.dtype == np.complex128 and a.ndim == 2 and m >= 3
                 and all(x.dtype == np.float64 for x in floats)
                 and a.shape == b.shape == omega.shape and a.shape[1] >= 1 and centroids.shape == (2,)
-                and rotation.shape == () and levels.shape == (4,) and levels.dtype.kind == "i"
+                and rotation.shape == () and levels.shape == (5,) and levels.dtype.kind == "i"
                 and start.shape in ((0,), (6,)) and source_pos.shape == target_pos.shape == (m,)):
             raise ValueError("pair values of the wrong shapes")
         for x in (*floats, a, b, centroids):
@@ -129,7 +131,8 @@ class Prepared:
                                              float(rotation)),
                    ends=ends, _output_order=order,
                    _end_areas=(geometry.signed_area(ends[0]), geometry.signed_area(ends[1])),
-                   _intrinsic=baselines.Intrinsic(*ends) if params.method == "intrinsic" else None)
+                   _intrinsic=baselines.Intrinsic(*ends) if params.method == "intrinsic" else None,
+                   features_matched=int(levels[4]))
 
     def frame(self, t: float) -> FloatArray:
         """(M, 2) intermediate polygon at time t in [0, 1]."""
@@ -311,6 +314,7 @@ def prepare(
     except CorrespondenceError as exc:
         raise CorrespondenceError(f"{exc} (after orienting both polygons counter-clockwise)") from None
     full = correspondence.complete(p.points, q.points, ring_pairs, params.completion_used)
+    matched = 0
     # A similar pair is aligned by arc length already: matching could only move it off that.
     if params.align_used == "features" and not (start is not None and start.similar):
         anchors = correspondence.align(p.points, q.points, ring_pairs, None if start is None else start.rotation,
@@ -321,7 +325,7 @@ def prepare(
             upright = by_arc if start is None else start.rotation
             turn = _global_turn(rep_p, rep_q, aligned)
             if abs(geometry.wrap_angle(turn - upright)) <= abs(geometry.wrap_angle(by_arc - upright)) + EXTRA_TURN:
-                full = aligned
+                full, matched = aligned, len(anchors) - len(ring_pairs)
     r0, r1 = representation.correlate(rep_p.take(full.source, full.source_fraction),
                                       rep_q.take(full.target, full.target_fraction))
     interp = make_interpolator(r0, r1, use_in_out=params.use_in_out)
@@ -347,6 +351,7 @@ def prepare(
         _output_order=order,
         _end_areas=(geometry.signed_area(source_pts), geometry.signed_area(target_pts)),
         _intrinsic=baselines.Intrinsic(source_pts, target_pts) if params.method == "intrinsic" else None,
+        features_matched=matched,
     )
 
 
