@@ -181,6 +181,29 @@ def _check_memory(frame_count: int, vertices: int, fmt: str, pixels: tuple[int, 
         )
 
 
+#: Jobs with polygons of this many vertices or more keep the memory they free (see
+#: `_reuse_freed_memory`).
+REUSE_MEMORY_FROM = 5_000
+
+
+def _reuse_freed_memory() -> None:
+    """Have glibc's allocator keep freed memory for reuse, in one arena: a big job makes
+    arrays of megabytes again and again, and each fresh one costs page faults. A 200k-vertex
+    pair: 464k faults -> 255k, 15.7 -> 14.0 s, the same peak memory; 20k: 2.05 -> 1.85 s,
+    peak 314 -> 236 MB; 5k: 5% faster; 1k: no change. Elsewhere, or if the call fails,
+    nothing changes."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return
+    for option, value in ((-8, 1), (-4, 0), (-1, 2**31 - 1)):  # M_ARENA_MAX, M_MMAP_MAX, M_TRIM_THRESHOLD
+        mallopt(option, value)
+
+
 def _ease(times: np.ndarray, ease: str) -> np.ndarray:
     return times * times * (3.0 - 2.0 * times) if ease == "in-out" else times
 
@@ -304,6 +327,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         two_passes = fmt == "svg" and frame_count * vertices > SVG_HELD_POINTS
         held = 1 if streaming or two_passes else frame_count * (2 if pingpong and fmt in ANIMATED else 1)
         _check_memory(held, vertices, fmt, pixels, ", ".join(map(str, inputs)))
+        if vertices >= REUSE_MEMORY_FROM:
+            _reuse_freed_memory()
         if user_pairs is not None:
             jsonio.check_index_size(user_pairs, "--pairs")
         use_pairs = user_pairs if user_pairs is not None else loaded.pairs

@@ -367,3 +367,26 @@ def test_verbose_says_how_many_features_were_matched(tmp_path):
                                       "would turn the morph)"]
     res = run("morph", CASE, "--no-cache", "-v", "--align", "arc", "-o", str(tmp_path / "arc.json"))
     assert "features matched" not in res.output
+
+
+def test_big_jobs_keep_freed_memory_with_the_same_output(tmp_path):
+    """A job of REUSE_MEMORY_FROM vertices tunes the allocator (glibc): the output is the
+    same bytes as a fresh process that does not."""
+    from polymorph_cli.cli import REUSE_MEMORY_FROM
+
+    a = np.linspace(0, 2 * np.pi, REUSE_MEMORY_FROM, endpoint=False)
+    r = 1 + 0.3 * np.cos(7 * a)
+    source = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+    target = np.stack([1.5 * np.cos(a), np.sin(a) + 0.2 * np.sin(3 * a)], axis=1)
+    case = tmp_path / "big.json"
+    case.write_text(json.dumps({"source": source.round(6).tolist(), "target": target.round(6).tolist()}))
+    outputs = []
+    for limit in (REUSE_MEMORY_FROM, 10**9):
+        out = tmp_path / f"out-{limit}.json"
+        code = ("import sys, polymorph_cli.cli as c; c.REUSE_MEMORY_FROM = int(sys.argv[1]); "
+                "c.main(sys.argv[2:])")
+        proc = subprocess.run([sys.executable, "-c", code, str(limit), "morph", str(case), "--frames", "5",
+                               "--no-cache", "-o", str(out)], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        outputs.append(out.read_bytes())
+    assert outputs[0] == outputs[1]
