@@ -509,8 +509,8 @@ def prepare_shape(
                  f"{names[1]} {target.describe_ring(m.target)}" if len(target.rings) > 1 else names[1])
         pair = prepare_fn(source.rings[m.source], target.rings[m.target], local, params,
                           names=where, represent_fn=represent_fn, rotation=rotation)
-        if rotation is None:
-            rotation = pair.start.rotation if pair.start is not None else pair.global_rotation
+        if rotation is None:  # as it turns: its matched features may have moved it off its start
+            rotation = pair.global_rotation
         built[k] = pair
     around = _containers(matches, source, target)
 

@@ -294,3 +294,18 @@ def test_the_small_assignment_is_as_cheap_as_scipys():
         mine = matching._assign_small(cost)
         assert len(mine) == min(n, m) and len({j for _, j in mine}) == len({i for i, _ in mine}) == len(mine)
         assert sum(cost[i, j] for i, j in mine) == pytest.approx(cost[rows, cols].sum(), abs=1e-12)
+
+
+def test_the_rings_of_a_shape_turn_together():
+    """The largest ring's actual turn (its matched features included) is what the others
+    are started for: A-to-R's hole turned 24 degrees against its outline, when it was
+    started for the outline's start pair's turn instead."""
+    from polymorph_cli.core.pipeline import Prepared
+    from polymorph_cli.io import inputs
+    from tests.conftest import SAMPLES
+
+    loaded = inputs.load((SAMPLES / "A-to-R.json",))
+    pr = prepare_shape(loaded.source, loaded.target, loaded.pairs, MorphParams(), names=loaded.names)
+    turns = [ring.global_rotation for ring in pr.rings if isinstance(ring, Prepared)]
+    assert len(turns) == 2
+    assert abs(np.degrees(np.angle(np.exp(1j * (turns[0] - turns[1]))))) < 10.0
