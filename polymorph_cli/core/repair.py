@@ -584,10 +584,11 @@ class FoldRepair:
         layout = self._layout(frame)
         repaired = smooth(frame, self.amount(t, len(frame)), layout)
         if 0.0 < t < 1.0 and not geometry.is_simple(repaired, layout):
+            # (A frame no rung makes simple, one that winds twice say, is recorded by
+            # `check_made` as it is finished: the shape's last resort may yet close the rings
+            # that cross.)
             self.fallbacks += 1
-            repaired, _, resolved = _ladder(repaired, layout)
-            if not resolved:  # e.g. a frame that winds twice: no smoothing makes it simple
-                self.left_crossing.add(t)
+            repaired = _ladder(repaired, layout)[0]
         return repaired
 
     def check_made(self, frame: FloatArray, t: float, orientation: FloatArray, decimals: int | None = None,
