@@ -41,7 +41,8 @@ from .repair import FoldRepair
 from .ring import make_ring
 from .shape import Shape
 
-#: A ring at most this part of its frame's extent is closed to a point (see `_contained`).
+#: A ring thinner than this part of its frame's extent (its hull's area over its extent)
+#: is closed to a point (see `_contained`).
 TINY_RING = 1e-6
 LIFE_PROBES = 32  # a ring without a partner is checked against the others at t = k / LIFE_PROBES
 LIFE_ROUNDS = 8  # shortening its life can make it meet another (itself shortened) elsewhere
@@ -258,12 +259,15 @@ class PreparedShape:
                     out[start:start + layout.sizes[r]] = point
             self._counts["closed_rings"] = self._counts.get("closed_rings", 0) + 1
 
-        # A ring the repair's last resort smoothed down to a speck (a millionth of the frame)
-        # is closed: round-off tangles it, and no one sees it.
-        speck = TINY_RING * geometry.diameter_bound(out)
+        # A ring the repair smoothed down to a speck or a needle (thinner than a millionth of
+        # the frame) is closed: round-off tangles it, and no one sees it.
+        thin = TINY_RING * geometry.diameter_bound(out)
         for k in range(count):
-            if real(k) and float(np.ptp(layout.ring(out, k), axis=0).max()) <= speck:
-                close(k, layout.ring(out, k).mean(axis=0))
+            ring = layout.ring(out, k)
+            extent = float(np.ptp(ring, axis=0).max())
+            if real(k) and abs(geometry.signed_area(ring)) <= thin * extent and \
+                    float(shapely.convex_hull(shapely.multipoints(ring)).area) <= thin * extent:
+                close(k, ring.mean(axis=0))
         for k in range(count):  # containers come before what they hold
             parent = layout.parents[k]
             if parent == k or not real(k):

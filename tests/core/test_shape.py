@@ -311,10 +311,10 @@ def test_the_rings_of_a_shape_turn_together():
     assert abs(np.degrees(np.angle(np.exp(1j * (turns[0] - turns[1]))))) < 10.0
 
 
-def test_a_ring_smoothed_to_a_speck_is_closed_to_a_point():
-    """The last resort can smooth a ring down to a millionth of the frame, where round-off
-    tangles it (pause-btn into truck-flatbed, t = 0.5): such a ring is closed, counted, and
-    the frame is valid."""
+def test_a_ring_smoothed_to_a_speck_or_a_needle_is_closed_to_a_point():
+    """The repair can smooth a ring down to a millionth of the frame, where round-off
+    tangles it (pause-btn into truck-flatbed: a speck at t = 0.5, a needle 3e-7 wide at
+    0.65 that crossed once written): such a ring is closed, counted, and the frame valid."""
     two = shape.from_parts([[square(0, 0, 10)], [square(20, 0, 5)]])
     pr = prepare_shape(two, two)
     frame = pr.ends[0].copy()
@@ -326,6 +326,10 @@ def test_a_ring_smoothed_to_a_speck_is_closed_to_a_point():
     assert np.ptp(pr.layout.ring(out, 1), axis=0).max() == 0
     assert pr.closed_rings == 1 and frame_is_valid(out, pr.layout)
     np.testing.assert_array_equal(pr.layout.ring(out, 0), pr.layout.ring(frame, 0))
-    # a small ring that is not a speck stays as it is
-    frame[start:start + 4] = [22, 2] + 1e-3 * square(0, 0, 1)
-    assert pr._contained(frame) is frame
+    frame[start:start + 4] = [22, 2] + square(0, 0, 1) * [1e-8, 1]  # a needle, simple
+    needle = pr._contained(frame)
+    assert np.ptp(pr.layout.ring(needle, 1), axis=0).max() == 0 and pr.closed_rings == 2
+    # small rings that are neither stay as they are: a square, a thin rectangle
+    for ring in (1e-3 * square(0, 0, 1), square(0, 0, 1) * [1e-3, 1]):
+        frame[start:start + 4] = [22, 2] + ring
+        assert pr._contained(frame) is frame
