@@ -264,8 +264,8 @@ class PreparedShape:
         thin = TINY_RING * geometry.diameter_bound(out)
         for k in range(count):
             ring = layout.ring(out, k)
-            extent = float(np.ptp(ring, axis=0).max())
-            if real(k) and abs(geometry.signed_area(ring)) <= thin * extent and \
+            extent = float(np.ptp(ring, axis=0).max())  # (0: closed already, or a point)
+            if extent > 0 and abs(geometry.signed_area(ring)) <= thin * extent and \
                     float(shapely.convex_hull(shapely.multipoints(ring)).area) <= thin * extent:
                 close(k, ring.mean(axis=0))
         for k in range(count):  # containers come before what they hold
