@@ -18,6 +18,10 @@ A pair has dropped rings when the icon's filled area (every filled element, fill
 honoured, stroke-only elements ignored, as shapely sees it) has more rings than the first
 or last frame, or when polymorph warns that it morphs the outer ring only.
 
+The turn figure is, for pairs with two matched rings or more, how far a matched ring's
+global rotation (from the file's metadata) lies from the largest matched ring's: the
+rings of a shape should turn together.
+
 Writes OUT/icons.md (a section per icon set) and contact sheets of a few pairs per set in
 OUT/icons/ (PNG next to SVG): pairs with invalid frames or rings dropped without a warning first.
 """
@@ -175,6 +179,18 @@ def read_frames(path: Path) -> tuple[list[dict], list[list[np.ndarray]]]:
     raise ValueError(f"{path}: frames version {data['version']} is not known here")
 
 
+def turn_spread(rings: list[dict], first: list[np.ndarray]) -> float | None:
+    """How far the matched rings' global rotations lie from the largest matched ring's
+    (degrees, the largest difference; None below two matched rings): the rings of a shape
+    should turn together."""
+    matched = [(abs(float(shapely.Polygon(first[i]).area)), ring["global_rotation_degrees"])
+               for i, ring in enumerate(rings) if "global_rotation_degrees" in ring and len(first[i]) >= 3]
+    if len(matched) < 2:
+        return None
+    largest = max(matched)[1]
+    return max(abs((turn - largest + 180.0) % 360.0 - 180.0) for _, turn in matched)
+
+
 def frame_shape(rings: list[dict], frame: list[np.ndarray]) -> tuple[shapely.Geometry, int]:
     """(the frame as a MultiPolygon, how many rings exist in it), degenerate rings dropped."""
     extent = float(np.ptp(np.vstack(frame), axis=0).max()) or 1.0
@@ -207,6 +223,7 @@ class Result:
     invalid: int = 0
     invalid_ends: int = 0  # of `invalid`, at t = 0 or 1: usually the input's own ring
     reasons: dict[str, int] = field(default_factory=dict)
+    turn_spread: float | None = None  # degrees, see `turn_spread`
 
     @property
     def name(self) -> str:
@@ -298,6 +315,7 @@ def run_pair(exe: str, icon_set: str, k: int, a: Path, b: Path, work: Path) -> R
             reason = explain_validity(shape).split("[")[0].strip()
             res.reasons[reason] = res.reasons.get(reason, 0) + 1
     res.rings_out = (counts[0], counts[-1])
+    res.turn_spread = turn_spread(rings, frames[0])
     out.unlink()
     return res
 
@@ -327,6 +345,9 @@ def report(results: list[Result], icon_set: str, args: argparse.Namespace, sheet
     frames = sum(r.frames for r in ok)
     extra = [r for r in ok if r.rings_out and any(o > i for i, o in zip(r.rings_in, r.rings_out, strict=True))]
     multi = sum(1 for r in results if max(r.rings_in) > 1)
+    spreads = np.array([r.turn_spread for r in ok if r.turn_spread is not None])
+    spread = (f"{np.median(spreads):.1f} / {np.percentile(spreads, 90):.1f} / {spreads.max():.1f} deg, "
+              f"{len(spreads)} pairs" if len(spreads) else "-")
     package = SETS[icon_set][0]
     lines = [
         f"## {package}",
@@ -347,6 +368,7 @@ def report(results: list[Result], icon_set: str, args: argparse.Namespace, sheet
         f"| ... fewer rings in the first or last frame than in the icon | {sum(1 for r in ok if r.silent_drop)} |",
         f"| ... of those, without a warning | {sum(1 for r in ok if r.silent_drop and not r.outer_only)} |",
         f"| pairs with more rings out than in | {len(extra)} |",
+        f"| turn of the matched rings against the largest's, median / p90 / max | {spread} |",
         f"| wall time, median / p90, all pairs | {np.median(t_all):.2f} s / {np.percentile(t_all, 90):.2f} s |",
         f"| wall time, median / p90, succeeded | {np.median(t_ok):.2f} s / {np.percentile(t_ok, 90):.2f} s |",
         "",
