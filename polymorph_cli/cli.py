@@ -15,7 +15,7 @@ import numpy as np
 from . import __version__
 from .errors import PolymorphError
 from .io import atomic, jsonio
-from .types import ALIGNMENTS, AREAS, COMPLETIONS, METHODS, SCHEMES, MorphParams
+from .types import ALIGNMENTS, AREAS, COMPLETIONS, METHODS, PARTS, SCHEMES, MorphParams
 
 if TYPE_CHECKING:  # the core, the cache and the renderers are imported by the commands using them
     from .core.pipeline import Prepared
@@ -252,6 +252,10 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 @click.option("--align", type=click.Choice(ALIGNMENTS), default=DEFAULTS.align, show_default=True,
               help="features: match the corners of both outlines (between any given pairs), the "
                    "rest by arc length; arc: by arc length alone, as the paper (gg-plain always).")
+@click.option("--parts", type=click.Choice(PARTS), default=DEFAULTS.parts, show_default=True,
+              help="Shapes of several parts: apart keeps every frame a valid MultiPolygon (parts moving "
+                   "across each other are repaired apart, and can shrink to blobs); overlap lets parts "
+                   "overlap on their way, each valid with its holes, drawn as their union.")
 @click.option("--scheme", type=click.Choice(SCHEMES), default=DEFAULTS.scheme, show_default=True,
               help="Evolution scheme: implicit (log-time semi-implicit) or explicit (the paper's).")
 @click.option("--max-levels", type=click.IntRange(1, 100000), default=DEFAULTS.max_levels,
@@ -271,7 +275,7 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, frame_count: int, fmt: str,
           output: Path | None, precision: int | str, ease: str, duration: float, fps: float,
           loop: bool, pingpong: bool, size: str, fill: str, stroke: str, background: str,
-          method: str, area: str, untangle: bool, completion: str, align: str,
+          method: str, area: str, untangle: bool, completion: str, align: str, parts: str,
           scheme: str, max_levels: int, in_out: bool, source_id: str | None,
           target_id: str | None, tolerance: float, cache_dir: Path | None, no_cache: bool,
           verbose: bool, quiet: bool) -> None:
@@ -298,7 +302,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
     if len(inputs) not in (1, 2):
         raise click.UsageError("give one case file or a source and a target shape file")
     params = MorphParams(method=method, area=area, untangle=untangle, completion=completion, align=align,  # type: ignore[arg-type]
-                         scheme=scheme,
+                         parts=parts, scheme=scheme,  # type: ignore[arg-type]
                          max_levels=max_levels, use_in_out=in_out)
     warn = (lambda m: None) if quiet else (lambda m: click.echo(f"warning: {m}", err=True))
     from . import cache
@@ -345,6 +349,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
                                  prepare_fn=pair_store.prepare if pair_store is not None else prepare)
         one_ring = len(loaded.source.rings) == 1 and len(loaded.target.rings) == 1
         sizes = None if one_ring else prepared.layout.sizes
+        # drawn a path (or mask) per part where parts may overlap: their union shows
+        parts_drawn = tuple(prepared.layout.part_of.tolist()) if sizes is not None and prepared.layout.overlap else None
         prepared_at = time.perf_counter()
         times = _ease(np.linspace(0.0, 1.0, frame_count), ease)
         # what vector output is rounded to: repaired frames are also checked as written
@@ -411,12 +417,12 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
                 box = frame_box(prepared.iter_frames(times))
             svgs = frame_svgs(frames if frames is not None else _iter_with_progress(prepared, times, quiet, decimals),
                               precision=precision, fill=fill, stroke=stroke, y_down=loaded.y_down,
-                              sizes=sizes, box=box)
+                              sizes=sizes, box=box, parts=parts_drawn)
             atomic.write_files(output, ((f"frame-{k:0{digits}d}.svg", svg) for k, svg in enumerate(svgs)))
         elif fmt == "smil":
             output = output or Path(f"{stem}-morph.svg")
             _not_an_input(output, inputs)
-            atomic.write_text(output, render.smil_svg(frames, duration, loop, precision, style, sizes))
+            atomic.write_text(output, render.smil_svg(frames, duration, loop, precision, style, sizes, parts_drawn))
         elif fmt == "sheet":
             output = output or Path(f"{stem}-sheet.svg")
             png_path = output.with_suffix(".png")
@@ -427,13 +433,13 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             src, tgt = prepared.ends
             picks = frames[np.linspace(1, len(frames) - 2, min(5, len(frames) - 2)).round().astype(int)] \
                 if len(frames) > 2 else frames
-            png = render.sheet_png(src, tgt, picks, style, sizes=sizes)
-            svg_text = render.sheet_svg(src, tgt, picks, precision, style, sizes)
+            png = render.sheet_png(src, tgt, picks, style, sizes=sizes, parts=parts_drawn)
+            svg_text = render.sheet_svg(src, tgt, picks, precision, style, sizes, parts_drawn)
             atomic.write_all([(png_path, png), (output, svg_text.encode("utf-8"))])
         else:
             output = output or Path(f"{stem}.{'png' if fmt == 'apng' else fmt}")
             _not_an_input(output, inputs)
-            images = _raster_with_progress(frames, pixels, style, quiet, sizes)
+            images = _raster_with_progress(frames, pixels, style, quiet, sizes, parts_drawn)
             atomic.write_bytes(output, render.encode_animation(images, fmt, fps, loop))
         _warn_left_crossing(prepared, frame_count, warn, decimals, fmt == "json")
         _say(quiet, f"wrote {output}")
@@ -492,13 +498,15 @@ def _to_stdout(text: str) -> None:
 
 
 def _raster_with_progress(frames: np.ndarray, pixels: tuple[int, int | None],
-                          style: render.Style, quiet: bool, sizes: tuple[int, ...] | None) -> list:
+                          style: render.Style, quiet: bool, sizes: tuple[int, ...] | None,
+                          parts: tuple[int, ...] | None = None) -> list:
     from .io import render
 
     if quiet or not sys.stderr.isatty():
-        return render.raster_frames(frames, pixels, style, sizes=sizes)
+        return render.raster_frames(frames, pixels, style, sizes=sizes, parts=parts)
     with click.progressbar(length=len(frames), label="drawing", file=sys.stderr) as bar:
-        return render.raster_frames(frames, pixels, style, progress=lambda: bar.update(1), sizes=sizes)
+        return render.raster_frames(frames, pixels, style, progress=lambda: bar.update(1), sizes=sizes,
+                                    parts=parts)
 
 
 @main.command("prepare")
@@ -621,7 +629,9 @@ def _frames_layout(doc: dict, path: Path):
                         outer[int(r["part"])] if r["hole"] else k for k, r in enumerate(rings))
         if not all(0 <= x < len(sizes) for x in parents) or min(sizes, default=0) < 3:
             raise ValueError
-        layout = Layout(tuple(sizes), parents)
+        params = doc.get("params")
+        layout = Layout(tuple(sizes), parents,
+                        overlap=isinstance(params, dict) and params.get("parts") == "overlap")
         if layout.holes != tuple(bool(r["hole"]) for r in rings):  # also refuses nesting in a cycle
             raise ValueError
     except (ValueError, KeyError, TypeError):

@@ -25,6 +25,8 @@ COMPLETIONS = ("insert", "closest")
 Completion = Literal["insert", "closest"]
 ALIGNMENTS = ("features", "arc")
 Alignment = Literal["features", "arc"]
+PARTS = ("apart", "overlap")
+Parts = Literal["apart", "overlap"]
 
 #: Bumped whenever a change alters representations, so caches keyed on it go stale.
 ALGORITHM_VERSION = 2
@@ -74,6 +76,11 @@ class MorphParams:
     untangle:
         Repair folds locally, by an amount continuous in t and zero at both ends (see
         core.repair).
+    parts:
+        Shapes of several parts: ``"apart"`` (default): every frame is a valid
+        MultiPolygon, so parts that the morph moves across each other are repaired apart
+        (they can shrink to blobs); ``"overlap"``: parts may overlap on their way, each part
+        with its holes staying valid, and a frame is drawn as their union.
     """
 
     method: Method = "gg"
@@ -88,6 +95,7 @@ class MorphParams:
     use_in_out: bool = True
     area: Area = "linear"
     untangle: bool = True
+    parts: Parts = "apart"
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -98,6 +106,8 @@ class MorphParams:
             raise InputError(f"unknown completion {self.completion!r}; choose one of {', '.join(COMPLETIONS)}")
         if self.align not in ALIGNMENTS:
             raise InputError(f"unknown alignment {self.align!r}; choose one of {', '.join(ALIGNMENTS)}")
+        if self.parts not in PARTS:
+            raise InputError(f"unknown parts rule {self.parts!r}; choose one of {', '.join(PARTS)}")
         if self.scheme not in SCHEMES:
             raise InputError(f"unknown scheme {self.scheme!r}; choose one of {', '.join(SCHEMES)}")
         if not (isinstance(self.max_levels, int) and self.max_levels >= 1):

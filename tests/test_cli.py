@@ -390,3 +390,38 @@ def test_big_jobs_keep_freed_memory_with_the_same_output(tmp_path):
         assert proc.returncode == 0, proc.stderr
         outputs.append(out.read_bytes())
     assert outputs[0] == outputs[1]
+
+
+def test_parts_may_overlap_and_are_drawn_as_their_union(tmp_path):
+    """--parts overlap: parts moved across each other overlap on their way; `score` reads
+    the rule from the file and finds every frame valid (each part with its holes), and the
+    drawings fill the union (a path per part), not the overlap's even-odd hole."""
+    a = np.linspace(0, 2 * np.pi, 32, endpoint=False)
+    circle = lambda cx: np.stack([cx + 2 * np.cos(a), 2 + 2 * np.sin(a)], axis=1).round(6).tolist()  # noqa: E731
+    square = lambda x0: [[x0, 0], [x0 + 4, 0], [x0 + 4, 4], [x0, 4]]  # noqa: E731
+    case = tmp_path / "swap.json"
+    case.write_text(json.dumps({"source": [[square(0)], [circle(9)]], "target": [[circle(1)], [square(6)]]}))
+    out = tmp_path / "f.json"
+    res = run("morph", str(case), "--match", "0:1,1:0", "--parts", "overlap", "--frames", "11", "-o", str(out))
+    assert res.exit_code == 0, res.output
+    doc = json.loads(out.read_text())
+    assert doc["params"]["parts"] == "overlap"
+    assert json.loads(run("score", str(out), "--json").stdout)["invalid_frames"] == 0
+    sheet = tmp_path / "s.svg"
+    assert run("morph", str(case), "--match", "0:1,1:0", "--parts", "overlap", "--format", "sheet",
+               "-o", str(sheet)).exit_code == 0
+    assert sheet.read_text().count("<path") == 2 * 7  # source, target and 5 frames, a path per part
+    apart = tmp_path / "apart.svg"
+    assert run("morph", str(case), "--match", "0:1,1:0", "--format", "sheet", "-o", str(apart)).exit_code == 0
+    assert apart.read_text().count("<path") == 7
+
+
+def test_raster_frames_fill_the_union_of_parts_that_overlap():
+    from polymorph_cli.io import render
+
+    two = np.array([[0, 0], [4, 0], [4, 4], [0, 4], [2, 2], [6, 2], [6, 6], [2, 6]], float)
+    style = render.Style(fill="#000000", stroke="#000000", background="#ffffff")
+    centre = (50, 50)  # of the 100 px picture of the box (0, 0)-(6, 6): inside both squares
+    xor = render.raster_frames([two], (100, 100), style, sizes=(4, 4))[0]
+    union = render.raster_frames([two], (100, 100), style, sizes=(4, 4), parts=(0, 1))[0]
+    assert xor.getpixel(centre) == (255, 255, 255) and union.getpixel(centre) == (0, 0, 0)

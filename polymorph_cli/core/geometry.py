@@ -17,10 +17,13 @@ class Layout:
     sizes : vertices of each ring, in storage order.
     parents : for each ring, the ring directly around it (a hole's outer ring, an island's
         hole), or its own index for a ring inside no other.
+    overlap : whether different parts (each outer ring with its holes) may overlap; if
+        not, no two rings may meet.
     """
 
     sizes: tuple[int, ...]
     parents: tuple[int, ...]
+    overlap: bool = False
 
     @classmethod
     def single(cls, n: int) -> Layout:
@@ -57,6 +60,12 @@ class Layout:
     def ring(self, p: FloatArray, r: int) -> FloatArray:
         start = int(self.starts[r])
         return p[start:start + self.sizes[r]]
+
+    @functools.cached_property
+    def part_of(self) -> IntArray:
+        """(R,) each ring's part: its outer ring (a hole's parent; an island is a part)."""
+        return np.array([p if h else r for r, (p, h) in enumerate(zip(self.parents, self.holes, strict=True))],
+                        dtype=np.int64)
 
     @functools.cached_property
     def parent_array(self) -> IntArray:
@@ -319,6 +328,9 @@ def crossing_edges(p: FloatArray, limit: int | None = None, layout: Layout | Non
     segments = shapely.linestrings(np.stack([p, nxt], axis=1))
     i, j = shapely.STRtree(segments).query(segments)
     apart = (i < j) & ~neighbours(i, j, layout)
+    if layout.overlap:  # only rings of one part may not meet
+        part = layout.part_of[layout.ring_of]
+        apart &= part[i] == part[j]
     i, j = i[apart], j[apart]
     hit = segments_meet(p[i], nxt[i], p[j], nxt[j])
     found.append(np.stack([i[hit], j[hit]], axis=1).astype(np.int64))
@@ -339,10 +351,16 @@ def is_simple(p: FloatArray, layout: Layout | None = None) -> bool:
         return bool(shapely.is_simple(shapely.linestrings(np.concatenate([p, p[:1]]))))
     if min(layout.sizes) < 3:
         return False
-    closed = [np.concatenate([ring, ring[:1]]) for ring in (layout.ring(p, r) for r in range(len(layout.sizes)))]
+    closed = [shapely.linestrings(np.concatenate([ring, ring[:1]]))
+              for ring in (layout.ring(p, r) for r in range(len(layout.sizes)))]
     # A MultiLineString is simple when its closed members (which have no boundary) neither
-    # cross themselves nor meet each other at all.
-    return bool(shapely.is_simple(shapely.multilinestrings([shapely.linestrings(c) for c in closed])))
+    # cross themselves nor meet each other at all: one of all rings, or one per part.
+    if not layout.overlap:
+        return bool(shapely.is_simple(shapely.multilinestrings(closed)))
+    part = layout.part_of.tolist()
+    groups = [shapely.multilinestrings([c for c, q in zip(closed, part, strict=True) if q == o])
+              for o in sorted(set(part))]
+    return bool(np.all(shapely.is_simple(groups)))
 
 
 def drop_repeats(p: FloatArray, tol: float = 0.0) -> FloatArray:

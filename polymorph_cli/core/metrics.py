@@ -47,18 +47,22 @@ def frame_crossings(frame: FloatArray, layout: Layout | None = None) -> IntArray
     layout = layout or Layout.single(len(frame))
     scale = 1e-12 * geometry.diameter_bound(frame)
     gap = np.hypot(*(frame - frame[layout.pred]).T)
-    keep_parts, sizes = [], []
+    keep_parts, sizes, kept = [], [], []
     for r in range(len(layout.sizes)):
         start = int(layout.starts[r])
         ring_keep = start + np.flatnonzero(gap[start:start + layout.sizes[r]] > scale)
         if len(ring_keep) >= 3:
             keep_parts.append(ring_keep)
             sizes.append(len(ring_keep))
+            kept.append(r)
         elif len(layout.sizes) == 1 or np.ptp(layout.ring(frame, r), axis=0).max() > scale:
             return np.array([[start, start]])  # a ring of fewer than three distinct vertices
     keep = np.concatenate(keep_parts)
-    parents = tuple(range(len(sizes)))  # which ring is whose hole does not change crossings
-    hits = geometry.crossing_edges(frame[keep], layout=Layout(tuple(sizes), parents))
+    # Which ring is whose hole does not change crossings; which part a ring is in does,
+    # where parts may overlap.
+    part = layout.part_of.tolist()
+    parents = tuple(kept.index(part[r]) if layout.overlap and part[r] in kept else k for k, r in enumerate(kept))
+    hits = geometry.crossing_edges(frame[keep], layout=Layout(tuple(sizes), parents, overlap=layout.overlap))
     # Edge j of the reduced ring runs from keep[j] to the vertex before the next kept one:
     # name it by its first frame vertex.
     return keep[hits] if len(hits) else hits

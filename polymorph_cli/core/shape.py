@@ -371,7 +371,8 @@ def from_geometry(area: Any, name: str = "shape") -> Shape:
 
 def frame_geometry(frame: FloatArray, layout: Layout):
     """The frame as a shapely (Multi)Polygon: each outer ring with its holes; rings shrunk
-    to a point (where a ring appears or vanishes) are left out."""
+    to a point (where a ring appears or vanishes) are left out. Parts that may overlap
+    (`layout.overlap`) are united where all are valid."""
     import shapely
 
     tiny = 1e-12 * max(geometry.diameter_bound(frame), 1e-300)
@@ -382,12 +383,15 @@ def frame_geometry(frame: FloatArray, layout: Layout):
         if not layout.holes[r] and real[r]:
             holes = [rings[h] for h in layout.children[r] if layout.holes[h] and real[h]]
             polygons.append(shapely.Polygon(ring, holes))
+    if layout.overlap and len(polygons) > 1 and bool(np.all(shapely.is_valid(polygons))):
+        return shapely.union_all(polygons)
     return shapely.MultiPolygon(polygons) if len(polygons) != 1 else polygons[0]
 
 
 def frame_is_valid(frame: FloatArray, layout: Layout) -> bool:
     """Whether the frame is a valid shape: no ring crosses itself or another, holes lie in
-    their part, parts do not overlap (GEOS `is_valid`)."""
+    their part, parts do not overlap (GEOS `is_valid`); with `layout.overlap`, each part
+    (with its holes) is valid and parts may overlap."""
     import shapely
 
     return bool(shapely.is_valid(frame_geometry(frame, layout)))

@@ -276,10 +276,12 @@ class PreparedShape:
             if not around.contains(shapely.Polygon(layout.ring(out, k))):
                 close(k, shapely.get_coordinates(shapely.point_on_surface(around))[0] if real(parent)
                       else layout.ring(out, parent)[0])
-        # Parts that overlap, and holes of one part that overlap: the smaller closes.
+        # Parts that overlap (unless they may), and holes of one part that overlap: the
+        # smaller closes.
         parts = [o for o in range(count) if not layout.holes[o] and real(o)]
-        groups = [[(o, shapely.Polygon(layout.ring(out, o), [layout.ring(out, h) for h in layout.children[o]
-                                                             if layout.holes[h] and real(h)])) for o in parts]]
+        groups = [] if layout.overlap else [
+            [(o, shapely.Polygon(layout.ring(out, o), [layout.ring(out, h) for h in layout.children[o]
+                                                       if layout.holes[h] and real(h)])) for o in parts]]
         groups += [[(h, shapely.Polygon(layout.ring(out, h))) for h in layout.children[o] if real(h)] for o in parts]
         for group in groups:
             if len(group) < 2:
@@ -338,8 +340,10 @@ class PreparedShape:
                     outside[k].append(t)
                 elif layout.holes[k] and _in_larger_sibling(frame, layout, k, at):
                     outside[k].append(t)
-            # A part whose point lies in a larger part's filled area (one tree query for all).
-            mine = [k for k in placed if not layout.holes[k] and (not outside[k] or outside[k][-1] != t)]
+            # A part whose point lies in a larger part's filled area (one tree query for all),
+            # unless parts may overlap.
+            mine = [] if layout.overlap else [
+                k for k in placed if not layout.holes[k] and (not outside[k] or outside[k][-1] != t)]
             if mine and len(order) > 1:
                 points = shapely.points(np.array([anchors[k] for k in mine]))
                 hit, poly = tree.query(points, predicate="within")
@@ -431,7 +435,8 @@ def _part_polygons(frame: FloatArray, layout: Layout) -> dict[int, Any]:
 def _clear(frame: FloatArray, layout: Layout, k: int, parts: dict[int, Any] | None = None) -> bool:
     """Whether ring k of the frame keeps clear of the others: inside the ring directly
     around it, and apart from the other rings in there (a part from the filled area of every
-    other part: it may lie in another part's hole). `parts`: `_part_polygons(frame)`."""
+    other part, unless parts may overlap: it may lie in another part's hole). `parts`:
+    `_part_polygons(frame)`."""
     import shapely
 
     ring = layout.ring(frame, k)
@@ -445,6 +450,8 @@ def _clear(frame: FloatArray, layout: Layout, k: int, parts: dict[int, Any] | No
     if layout.holes[k]:
         siblings = [h for h in range(count) if h != k and layout.parents[h] == parent and layout.holes[h]]
         return not any(mine.intersects(shapely.Polygon(layout.ring(frame, h))) for h in siblings)
+    if layout.overlap:  # a part may overlap the others
+        return True
     parts = _part_polygons(frame, layout) if parts is None else parts
     others = [polygon for o, polygon in parts.items() if o != k]
     return not bool(np.any(shapely.intersects(mine, others))) if others else True
@@ -553,7 +560,8 @@ def prepare_shape(
             built[k] = _Grown(points, anchor, vanishes, None, None, there)
     done = [r for r in built if r is not None]
     assert len(done) == len(built)
-    layout = Layout(tuple(len(_end(r, True)) for r in done), _parents(matches, source, target))
+    layout = Layout(tuple(len(_end(r, True)) for r in done), _parents(matches, source, target),
+                    overlap=params.parts == "overlap")
     ends = (np.concatenate([_end(r, True) for r in done]), np.concatenate([_end(r, False) for r in done]))
     return PreparedShape(params=params, source=source, target=target, matches=tuple(matches),
                          layout=layout, rings=tuple(done), ends=ends,

@@ -45,6 +45,7 @@ def frame_box(frames: FloatArray | Iterable[FloatArray]) -> tuple[float, float, 
 
 
 Sizes = tuple[int, ...] | None  # ring sizes of a frame of several rings; None: one ring
+Parts = tuple[int, ...] | None  # each ring's part, where parts may overlap; None: they do not
 
 
 def split_rings(frame: FloatArray, sizes: Sizes) -> list[FloatArray]:
@@ -52,6 +53,25 @@ def split_rings(frame: FloatArray, sizes: Sizes) -> list[FloatArray]:
     if sizes is None:
         return [frame]
     return np.split(frame, np.cumsum(sizes)[:-1])
+
+
+def drawn_paths(frame: FloatArray, precision: int, sizes: Sizes, parts: Parts = None) -> list[str]:
+    """Path data of each path a frame is drawn with: one (a sub-path per ring, filled
+    even-odd), or with `parts` (each ring's part, where parts may overlap) one per part, so
+    that overlapping parts show as their union."""
+    if parts is None or sizes is None:
+        return [path_d(frame, precision, sizes)]
+    rings = split_rings(frame, sizes)
+    return [path_d(np.concatenate([rings[r] for r in group]), precision, tuple(sizes[r] for r in group))
+            for group in _groups(parts)]
+
+
+def _groups(parts: tuple[int, ...]) -> list[list[int]]:
+    """Ring indices by part, parts in order of their first ring."""
+    out: dict[int, list[int]] = {}
+    for r, part in enumerate(parts):
+        out.setdefault(part, []).append(r)
+    return list(out.values())
 
 
 def fill_rule(sizes: Sizes) -> str:
@@ -94,26 +114,30 @@ def smil_svg(
     precision: int = 3,
     style: Style = Style(),
     sizes: Sizes = None,
+    parts: Parts = None,
 ) -> str:
-    """One SVG whose path's `d` is animated through all frames (same commands in each)."""
+    """One SVG whose path's `d` is animated through all frames (same commands in each);
+    a path per part with `parts` (see `drawn_paths`)."""
     head, transform = _svg_open(frames, precision, style)
     x0, y0, w, h = frame_box(frames)
     stroke_w = _fmt(0.004 * max(w, h), precision)
-    values = ";".join(path_d(f, precision, sizes) for f in frames)
+    drawn = [drawn_paths(f, precision, sizes, parts) for f in frames]
     repeat = "indefinite" if loop else "1"
-    return (
-        head
-        + f'<path d="{path_d(frames[0], precision, sizes)}" fill="{style.fill}"{fill_rule(sizes)} stroke="{style.stroke}" '
+    paths = [
+        f'<path d="{drawn[0][k]}" fill="{style.fill}"{fill_rule(sizes)} stroke="{style.stroke}" '
         f'stroke-width="{stroke_w}" stroke-linejoin="round"{transform}>\n'
         f'<animate attributeName="d" dur="{_fmt(duration, 3)}s" repeatCount="{repeat}" '
-        f'calcMode="linear" fill="freeze" values="{values}"/>\n'
-        "</path>\n</svg>\n"
-    )
+        f'calcMode="linear" fill="freeze" values="{";".join(d[k] for d in drawn)}"/>\n'
+        "</path>\n"
+        for k in range(len(drawn[0]))
+    ]
+    return head + "".join(paths) + "</svg>\n"
 
 
 def sheet_svg(source: FloatArray, target: FloatArray, frames: FloatArray, precision: int = 3,
-              style: Style = Style(), sizes: Sizes = None) -> str:
-    """Source, target and a row of frames side by side, each in its own cell."""
+              style: Style = Style(), sizes: Sizes = None, parts: Parts = None) -> str:
+    """Source, target and a row of frames side by side, each in its own cell (a path per
+    part with `parts`, see `drawn_paths`)."""
     cells = [source, target, *frames]
     x0, y0, w, h = frame_box(np.concatenate([c.reshape(-1, 2) for c in cells])[None])
     gap = 0.1 * w
@@ -128,7 +152,7 @@ def sheet_svg(source: FloatArray, target: FloatArray, frames: FloatArray, precis
             pts = " ".join(f"{_fmt(x, precision)},{_fmt(y, precision)}" for x, y in moved)
             body.append(f'<polygon points="{pts}" {common}/>')
         else:
-            body.append(f'<path d="{path_d(moved, precision, sizes)}"{fill_rule(sizes)} {common}/>')
+            body += [f'<path d="{d}"{fill_rule(sizes)} {common}/>' for d in drawn_paths(moved, precision, sizes, parts)]
     if style.y_down:
         vb, tr = (0.0, y0, total_w, h), ""
     else:
@@ -151,9 +175,10 @@ def _pil():
 
 
 def raster_frames(frames, size: tuple[int, int | None], style: Style, progress=None,
-                  sizes: Sizes = None) -> list:
+                  sizes: Sizes = None, parts: Parts = None) -> list:
     """Antialiased (supersampled) Pillow images, one per frame ((F, M, 2) or a list of
-    rings), all in one box; with several rings (`sizes`) filled even-odd, so holes show."""
+    rings), all in one box; with several rings (`sizes`) filled even-odd, so holes show,
+    and with `parts` each part so, their union filled."""
     image_mod, draw_mod = _pil()
     x0, y0, w, h = frame_box(np.concatenate([np.asarray(f).reshape(-1, 2) for f in frames])[None])
     width = int(size[0])
@@ -176,7 +201,7 @@ def raster_frames(frames, size: tuple[int, int | None], style: Style, progress=N
                 draw_mod.Draw(img).polygon(list(map(tuple, xy.tolist())), fill=style.fill,
                                            outline=style.stroke, width=line)
             else:
-                _draw_rings(img, split_rings(xy, sizes), style, line)
+                _draw_rings(img, split_rings(xy, sizes), style, line, parts)
             images.append(img.resize((width, height), image_mod.Resampling.LANCZOS))
             if progress:
                 progress()
@@ -185,16 +210,20 @@ def raster_frames(frames, size: tuple[int, int | None], style: Style, progress=N
     return images
 
 
-def _draw_rings(img, rings: list[FloatArray], style: Style, line: int) -> None:
-    """Rings filled even-odd (each ring's fill toggles the pixels it covers), then outlined."""
+def _draw_rings(img, rings: list[FloatArray], style: Style, line: int, parts: Parts = None) -> None:
+    """Rings filled even-odd (each ring's fill toggles the pixels it covers), each part so
+    with `parts` and their union filled, then outlined."""
     image_mod, draw_mod = _pil()
     inside = np.zeros((img.size[1], img.size[0]), dtype=bool)
-    for ring in rings:
-        if len(ring) < 3 or np.ptp(ring, axis=0).max() < 0.5:  # a ring shrunk to a point
-            continue
-        mask = image_mod.new("1", img.size, 0)
-        draw_mod.Draw(mask).polygon(list(map(tuple, ring.tolist())), fill=1)
-        inside ^= np.asarray(mask, dtype=bool)
+    for group in _groups(parts) if parts is not None else [list(range(len(rings)))]:
+        part = np.zeros_like(inside)
+        for ring in (rings[r] for r in group):
+            if len(ring) < 3 or np.ptp(ring, axis=0).max() < 0.5:  # a ring shrunk to a point
+                continue
+            mask = image_mod.new("1", img.size, 0)
+            draw_mod.Draw(mask).polygon(list(map(tuple, ring.tolist())), fill=1)
+            part ^= np.asarray(mask, dtype=bool)
+        inside |= part
     img.paste(style.fill, mask=image_mod.fromarray(inside.astype(np.uint8) * 255, mode="L"))
     draw = draw_mod.Draw(img)
     for ring in rings:
@@ -230,13 +259,13 @@ def png_bytes(image) -> bytes:
 
 
 def sheet_png(source: FloatArray, target: FloatArray, frames: FloatArray, style: Style,
-              cell: int = 160, sizes: Sizes = None) -> bytes:
+              cell: int = 160, sizes: Sizes = None, parts: Parts = None) -> bytes:
     """The contact sheet as a PNG: source and target (grey), then the frames."""
     image_mod, _ = _pil()
     grey = Style(fill="#999999", stroke=style.stroke, background=style.background, y_down=style.y_down)
     cells = [source, target, *frames]
-    ends = raster_frames(cells, (cell, cell), grey, sizes=sizes)[:2]
-    middle = raster_frames(cells, (cell, cell), style, sizes=sizes)[2:]
+    ends = raster_frames(cells, (cell, cell), grey, sizes=sizes, parts=parts)[:2]
+    middle = raster_frames(cells, (cell, cell), style, sizes=sizes, parts=parts)[2:]
     sheet = image_mod.new("RGB", (cell * len(cells), cell), style.background)
     for k, img in enumerate(ends + middle):
         sheet.paste(img, (k * cell, 0))

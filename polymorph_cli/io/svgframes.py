@@ -8,7 +8,7 @@ import numpy as np
 import svgwrite
 
 from ..types import FloatArray
-from .render import Sizes, frame_box, path_d
+from .render import Parts, Sizes, drawn_paths, frame_box
 from .render import fmt_number as _fmt
 
 
@@ -20,6 +20,7 @@ def frame_svgs(
     y_down: bool = False,
     sizes: Sizes = None,
     box: tuple[float, float, float, float] | None = None,
+    parts: Parts = None,
 ) -> Iterator[str]:
     """SVG documents for (F, M, 2) frames, one by one; with `box` (the union's, see
     render.frame_box) the frames may come one by one too.
@@ -57,7 +58,8 @@ def frame_svgs(
             fixed = np.round(frame, precision) + 0.0
             points = [(f"{x:.{precision}f}", f"{y:.{precision}f}") for x, y in fixed.tolist()]
             dwg.add(dwg.polygon(points=points, **attrs))
-        else:  # holes render as holes: one path, a sub-path per ring, even-odd
-            dwg.add(dwg.path(d=path_d(frame, precision, sizes), fill_rule="evenodd", **attrs))
+        else:  # holes render as holes: a sub-path per ring, even-odd; a path per part with `parts`
+            for d in drawn_paths(frame, precision, sizes, parts):
+                dwg.add(dwg.path(d=d, fill_rule="evenodd", **attrs))
         yield dwg.tostring() + "\n"
 

@@ -333,3 +333,50 @@ def test_a_ring_smoothed_to_a_speck_or_a_needle_is_closed_to_a_point():
     for ring in (1e-3 * square(0, 0, 1), square(0, 0, 1) * [1e-3, 1]):
         frame[start:start + 4] = [22, 2] + ring
         assert pr._contained(frame) is frame
+
+
+# --- parts that may overlap ------------------------------------------------------------
+
+def test_parts_that_swap_places_overlap_on_their_way_without_shrinking():
+    """Two parts moved across each other: kept apart, they are repaired into each other's
+    way (shrunk, or closed); with parts="overlap" each stays whole and valid, and the
+    frame is valid as their union."""
+    left_right = shape.from_parts([[square(0, 0, 4)], [circle(9, 2, 2, 32)]])
+    right_left = shape.from_parts([[circle(1, 2, 2, 32)], [square(6, 0, 4)]])
+    swap = [(0, 1), (1, 0)]  # the square goes right, the circle left: they must cross
+    apart, frames_apart = frames_of(left_right, right_left, ring_pairs=swap)
+    assert_valid(apart, frames_apart)
+    assert min(shapely.Polygon(apart.layout.ring(f, 0)).area for f in frames_apart) < 0.1 * 16  # shrunk away
+    overlap, frames = frames_of(left_right, right_left, ring_pairs=swap, params=MorphParams(parts="overlap"))
+    assert overlap.layout.overlap and not apart.layout.overlap
+    assert_valid(overlap, frames)
+    assert overlap.closed_rings == 0 and overlap.repair.fallbacks == 0
+    parts = [[shapely.Polygon(overlap.layout.ring(f, r)) for r in range(2)] for f in frames]
+    assert all(p.is_valid for row in parts for p in row)
+    assert any(a.intersects(b) for a, b in parts[1:-1])  # they do overlap on the way
+    square_area = [row[0].area for row in parts]
+    assert min(square_area) > 0.9 * 16  # and keep their size
+    np.testing.assert_array_equal(frames[0], overlap.ends[0])
+    np.testing.assert_array_equal(frames[-1], overlap.ends[1])
+
+
+def test_overlapping_parts_are_simple_but_a_hole_across_its_part_is_not():
+    from polymorph_cli.core import geometry
+    from polymorph_cli.core.geometry import Layout
+
+    two = np.concatenate([square(0, 0, 4), square(2, 2, 4)])
+    apart, overlap = Layout((4, 4), (0, 1)), Layout((4, 4), (0, 1), overlap=True)
+    assert not geometry.is_simple(two, apart) and geometry.is_simple(two, overlap)
+    assert len(geometry.crossing_edges(two, layout=apart)) > 0
+    assert len(geometry.crossing_edges(two, layout=overlap)) == 0
+    holed = np.concatenate([square(0, 0, 4), square(3, 1, 2, clockwise=True)])  # a hole sticking out
+    assert not geometry.is_simple(holed, Layout((4, 4), (0, 0), overlap=True))
+    assert len(geometry.crossing_edges(holed, layout=Layout((4, 4), (0, 0), overlap=True))) > 0
+    assert frame_is_valid(two, overlap) and not frame_is_valid(two, apart)
+
+
+def test_unknown_parts_rule_is_refused():
+    from polymorph_cli.errors import InputError
+
+    with pytest.raises(InputError, match="parts"):
+        MorphParams(parts="mixed")
