@@ -1,7 +1,7 @@
 """Icon bench: morph pairs of real icons through the CLI and check every frame.
 
     python bench/icons.py [--set bootstrap|mdi|both] [--pairs 300] [--seed 1] [--jobs 2]
-                          [--sheets 12] [--out bench/results]
+                          [--sheets 12] [--out bench/results] [--parts apart|overlap]
 
 Icons come from npm (Bootstrap Icons or Material Design Icons), installed into bench/.node
 (git-ignored) on first use. Pairs are drawn from the sorted file list with a seeded
@@ -12,7 +12,8 @@ generator, so a run is repeatable. Each pair runs as
 (without -q, which would hide the warnings counted here; without the cache, so every run
 does the whole work). For each pair the bench records the exit code, the first error line
 and the wall time, then reads the frames file (version 1: one ring; version 2: "rings" and
-a list of rings per frame) and checks that every frame is a valid shapely (Multi)Polygon.
+a list of rings per frame) and checks that every frame is a valid shapely (Multi)Polygon;
+with `--parts overlap` (passed on to polymorph) that each part is, with its holes.
 
 A pair has dropped rings when the icon's filled area (every filled element, fill-rule
 honoured, stroke-only elements ignored, as shapely sees it) has more rings than the first
@@ -62,6 +63,7 @@ SHAPES = {"path": path2pathd, "polygon": polygon2pathd, "rect": rect2pathd,
 SKIP = {"defs", "clipPath", "mask", "symbol", "marker", "pattern", "metadata", "title", "desc", "style"}
 DEGENERATE = 1e-9  # a ring whose extent is below this fraction of its frame's does not exist
 TIMEOUT = 300.0
+OPTIONS: list[str] = []  # more options for every `polymorph morph` (--parts)
 
 
 # --- the icon's filled area --------------------------------------------------------------
@@ -166,8 +168,14 @@ def ring_count(geometry: shapely.Geometry) -> int:
 
 # --- frames files ------------------------------------------------------------------------
 
-def read_frames(path: Path) -> tuple[list[dict], list[list[np.ndarray]]]:
-    """(ring descriptions, frames as lists of (k, 2) rings) of a version 1 or 2 file."""
+def read_document(path: Path) -> tuple[list[dict], list[list[np.ndarray]], dict]:
+    """(ring descriptions, frames as lists of (k, 2) rings, parameters) of a version 1 or
+    2 file."""
+    rings, frames = _read(path)
+    return rings, frames, json.loads(path.read_text()).get("params", {})
+
+
+def _read(path: Path) -> tuple[list[dict], list[list[np.ndarray]]]:
     data = json.loads(path.read_text())
     if data.get("format") != "polymorph-frames":
         raise ValueError(f"{path}: not a frames file")
@@ -191,8 +199,8 @@ def turn_spread(rings: list[dict], first: list[np.ndarray]) -> float | None:
     return max(abs((turn - largest + 180.0) % 360.0 - 180.0) for _, turn in matched)
 
 
-def frame_shape(rings: list[dict], frame: list[np.ndarray]) -> tuple[shapely.Geometry, int]:
-    """(the frame as a MultiPolygon, how many rings exist in it), degenerate rings dropped."""
+def frame_parts(rings: list[dict], frame: list[np.ndarray]) -> tuple[list[Polygon], int]:
+    """(the frame's parts, each a Polygon with its holes, how many rings exist in it)."""
     extent = float(np.ptp(np.vstack(frame), axis=0).max()) or 1.0
     alive = [float(np.ptp(r, axis=0).max()) >= DEGENERATE * extent and len(np.unique(r, axis=0)) >= 3
              for r in frame]
@@ -202,7 +210,7 @@ def frame_shape(rings: list[dict], frame: list[np.ndarray]) -> tuple[shapely.Geo
             continue
         holes = [frame[j] for j, h in enumerate(rings) if h["hole"] and h["part"] == ring["part"] and alive[j]]
         polygons.append(Polygon(frame[i], holes))
-    return MultiPolygon(polygons), sum(alive)
+    return polygons, sum(alive)
 
 
 # --- running pairs -----------------------------------------------------------------------
@@ -293,7 +301,7 @@ def run_pair(exe: str, icon_set: str, k: int, a: Path, b: Path, work: Path) -> R
     out = work / f"{res.name}.json"
     t0 = time.perf_counter()
     try:
-        r = subprocess.run([exe, "morph", str(a), str(b), "--format", "json", "-o", str(out), "--no-cache"],
+        r = subprocess.run([exe, "morph", str(a), str(b), "--format", "json", "-o", str(out), "--no-cache", *OPTIONS],
                            capture_output=True, text=True, timeout=TIMEOUT)
         res.code, stderr = r.returncode, r.stderr
     except subprocess.TimeoutExpired:
@@ -303,16 +311,19 @@ def run_pair(exe: str, icon_set: str, k: int, a: Path, b: Path, work: Path) -> R
     if res.code != 0:
         res.error = (error_line(stderr) or f"exit {res.code}, no message").replace(f"{a.parent}/", "")
         return res
-    rings, frames = read_frames(out)
+    rings, frames, params = read_document(out)
     res.frames = len(frames)
     counts = []
     for k, frame in enumerate(frames):
-        shape, alive = frame_shape(rings, frame)
+        parts, alive = frame_parts(rings, frame)
         counts.append(alive)
-        if not shape.is_valid:
+        # parts that may overlap are each valid with their holes; else the whole frame is
+        shapes = parts if params.get("parts") == "overlap" else [MultiPolygon(parts)]
+        bad = [shape for shape in shapes if not shape.is_valid]
+        if bad:
             res.invalid += 1
             res.invalid_ends += k in (0, len(frames) - 1)
-            reason = explain_validity(shape).split("[")[0].strip()
+            reason = explain_validity(bad[0]).split("[")[0].strip()
             res.reasons[reason] = res.reasons.get(reason, 0) + 1
     res.rings_out = (counts[0], counts[-1])
     res.turn_spread = turn_spread(rings, frames[0])
@@ -324,7 +335,7 @@ def sheet(exe: str, res: Result, where: Path) -> Path | None:
     where.mkdir(parents=True, exist_ok=True)
     svg = where / f"{res.name}-sheet.svg"
     r = subprocess.run([exe, "morph", str(res.a), str(res.b), "--format", "sheet", "-o", str(svg), "-q",
-                        "--no-cache"], capture_output=True, text=True, timeout=TIMEOUT)
+                        "--no-cache", *OPTIONS], capture_output=True, text=True, timeout=TIMEOUT)
     return svg.with_suffix(".png") if r.returncode == 0 else None
 
 
@@ -352,7 +363,8 @@ def report(results: list[Result], icon_set: str, args: argparse.Namespace, sheet
     lines = [
         f"## {package}",
         "",
-        f"{len(results)} pairs (seed {args.seed}), `polymorph morph A.svg B.svg --format json --no-cache`, "
+        f"{len(results)} pairs (seed {args.seed}), `polymorph morph A.svg B.svg --format json --no-cache "
+        f"--parts {args.parts}`, "
         f"{args.jobs} at a time.",
         "",
         "| figure | value |",
@@ -419,7 +431,10 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--sheets", type=int, default=12, help="contact sheets of this many pairs per set")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
+    ap.add_argument("--parts", choices=["apart", "overlap"], default="apart",
+                    help="passed to polymorph morph; with overlap a frame is valid when each part is")
     args = ap.parse_args()
+    OPTIONS[:] = ["--parts", args.parts]
     exe = polymorph()
     args.out.mkdir(parents=True, exist_ok=True)
     sections = []
