@@ -406,7 +406,12 @@ def test_parts_may_overlap_and_are_drawn_as_their_union(tmp_path):
     assert res.exit_code == 0, res.output
     doc = json.loads(out.read_text())
     assert doc["params"]["parts"] == "overlap"
-    assert json.loads(run("score", str(out), "--json").stdout)["invalid_frames"] == 0
+    figures = json.loads(run("score", str(out), "--json").stdout)
+    assert figures["invalid_frames"] == 0 and figures["self_intersecting_frames"] == 0
+    doc["params"]["parts"] = "apart"  # the same frames read under the other rule
+    (tmp_path / "as-apart.json").write_text(json.dumps(doc))
+    figures = json.loads(run("score", str(tmp_path / "as-apart.json"), "--json").stdout)
+    assert figures["invalid_frames"] > 0 and figures["self_intersecting_frames"] > 0
     sheet = tmp_path / "s.svg"
     assert run("morph", str(case), "--match", "0:1,1:0", "--parts", "overlap", "--format", "sheet",
                "-o", str(sheet)).exit_code == 0
