@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..types import FloatArray, IntArray
+from ..types import BoolArray, FloatArray, IntArray
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,9 +63,17 @@ class Layout:
 
     @functools.cached_property
     def part_of(self) -> IntArray:
-        """(R,) each ring's part: its outer ring (a hole's parent; an island is a part)."""
-        return np.array([p if h else r for r, (p, h) in enumerate(zip(self.parents, self.holes, strict=True))],
-                        dtype=np.int64)
+        """(R,) each ring's part, where parts may overlap: the outermost ring around it (a
+        hole, and an island in it, go with the part they lie in, whose rings keep clear of
+        each other)."""
+        def root(r: int) -> int:
+            for _ in self.parents:  # (a cycle, which layouts refuse, cannot loop for ever)
+                if self.parents[r] == r:
+                    break
+                r = self.parents[r]
+            return r
+
+        return np.array([root(r) for r in range(len(self.parents))], dtype=np.int64)
 
     @functools.cached_property
     def parent_array(self) -> IntArray:
@@ -309,6 +317,16 @@ def neighbours(i: IntArray, j: IntArray, layout: Layout) -> np.ndarray:
     return (i == j) | (layout.succ[i] == j) | (layout.succ[j] == i)
 
 
+def kept_apart(i: IntArray, j: IntArray, layout: Layout) -> BoolArray:
+    """Which candidate edge pairs (i, j) may not meet, each taken once (i < j): edges that
+    are not neighbours, of one part where parts may overlap."""
+    apart = (i < j) & ~neighbours(i, j, layout)
+    if layout.overlap:
+        part = layout.part_of[layout.ring_of]
+        apart &= part[i] == part[j]
+    return apart
+
+
 def crossing_edges(p: FloatArray, limit: int | None = None, layout: Layout | None = None) -> IntArray:
     """Pairs (i, j), i < j, of edges that meet although they are not neighbours, plus
     neighbouring edges that fold back onto each other. Edge i joins vertex i to the next
@@ -327,10 +345,7 @@ def crossing_edges(p: FloatArray, limit: int | None = None, layout: Layout | Non
     found = [fold_backs(p, layout)]
     segments = shapely.linestrings(np.stack([p, nxt], axis=1))
     i, j = shapely.STRtree(segments).query(segments)
-    apart = (i < j) & ~neighbours(i, j, layout)
-    if layout.overlap:  # only rings of one part may not meet
-        part = layout.part_of[layout.ring_of]
-        apart &= part[i] == part[j]
+    apart = kept_apart(i, j, layout)
     i, j = i[apart], j[apart]
     hit = segments_meet(p[i], nxt[i], p[j], nxt[j])
     found.append(np.stack([i[hit], j[hit]], axis=1).astype(np.int64))

@@ -158,7 +158,7 @@ class _Crossings:
         k2, l2 = shapely.STRtree(mine).query(mine)
         i, j = np.concatenate([i, moved[k2]]), np.concatenate([j, moved[l2]])
         i, j = np.minimum(i, j), np.maximum(i, j)
-        apart = (i < j) & ~geometry.neighbours(i, j, layout)
+        apart = geometry.kept_apart(i, j, layout)
         i, j = i[apart], j[apart]
         hit = geometry.segments_meet(repaired[i], nxt[i], repaired[j], nxt[j])
         near = np.unique(np.concatenate([moved, layout.succ[moved]]))

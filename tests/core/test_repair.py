@@ -244,3 +244,14 @@ def test_small_folding_frames_are_scanned_more_finely():
     counts = [repair.probe_count(n) for n in sizes]
     assert counts == sorted(counts, reverse=True)
     assert all(c * n <= repair.SCAN_BUDGET or c == repair.PROBES for c, n in zip(counts, sizes, strict=True))
+
+
+def test_crossing_sites_leave_parts_that_may_overlap_alone():
+    from polymorph_cli.core.geometry import Layout
+    from polymorph_cli.core.repair import _Crossings
+
+    square = np.array([[0, 0], [4, 0], [4, 4], [0, 4]], float)
+    two = np.concatenate([square, square + 2])
+    moved = np.ones(8, dtype=bool)
+    assert len(_Crossings(two, Layout((4, 4), (0, 1))).sites(two, moved)) > 0
+    assert len(_Crossings(two, Layout((4, 4), (0, 1), overlap=True)).sites(two, moved)) == 0

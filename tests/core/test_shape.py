@@ -373,6 +373,16 @@ def test_overlapping_parts_are_simple_but_a_hole_across_its_part_is_not():
     assert not geometry.is_simple(holed, Layout((4, 4), (0, 0), overlap=True))
     assert len(geometry.crossing_edges(holed, layout=Layout((4, 4), (0, 0), overlap=True))) > 0
     assert frame_is_valid(two, overlap) and not frame_is_valid(two, apart)
+    # an island goes with the part around its hole: it may not cross the hole, but another
+    # part may cross them all
+    nested = Layout((4, 4, 4, 4), (0, 0, 1, 3), overlap=True)
+    assert nested.part_of.tolist() == [0, 0, 0, 3]
+    island_out = np.concatenate([square(0, 0, 10), square(2, 2, 6, clockwise=True), square(6, 3, 3),
+                                 square(8, 8, 5)])
+    assert not geometry.is_simple(island_out, nested)
+    island_in = island_out.copy()
+    island_in[8:12] = square(4, 4, 2)
+    assert geometry.is_simple(island_in, nested) and frame_is_valid(island_in, nested)
 
 
 def test_unknown_parts_rule_is_refused():
