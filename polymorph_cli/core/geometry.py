@@ -17,8 +17,8 @@ class Layout:
     sizes : vertices of each ring, in storage order.
     parents : for each ring, the ring directly around it (a hole's outer ring, an island's
         hole), or its own index for a ring inside no other.
-    overlap : whether different parts (each outer ring with its holes) may overlap; if
-        not, no two rings may meet.
+    overlap : whether different parts (`part_of`: each outermost ring with the holes and
+        islands inside it) may overlap; if not, no two rings may meet.
     """
 
     sizes: tuple[int, ...]
