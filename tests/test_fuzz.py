@@ -8,10 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, given, reject, settings
 from hypothesis import strategies as st
 
 from polymorph_cli import prepare
+from polymorph_cli.errors import PolygonError
 from tests.strategies import check_morph, pairs_for, polygons, same_orientation
 
 # A numpy warning would be a stray line on a user's stderr.
@@ -72,17 +73,22 @@ def shapes(draw: st.DrawFn):
         parts.append(rings)
         if holes == 1 and draw(st.booleans()):
             parts.append([star(int(rng.integers(4, 10)), 0.12, centre, False)])  # an island
-    return shapes_mod.from_parts(parts)
+    try:
+        return shapes_mod.from_parts(parts)
+    except PolygonError:  # two holes' jagged stars can meet: not a shape to morph
+        reject()
 
 
+@pytest.mark.parametrize("parts", ["apart", "overlap"])
 @settings(max_examples=20, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(shapes(), shapes())
-def test_shapes_morph_through_valid_frames(a, b):
+def test_shapes_morph_through_valid_frames(parts, a, b):
+    from polymorph_cli import MorphParams
     from polymorph_cli.core.shape import frame_is_valid
     from polymorph_cli.core.shape_pipeline import prepare_shape
 
-    prepared = prepare_shape(a, b)
+    prepared = prepare_shape(a, b, params=MorphParams(parts=parts))
     frames = prepared.frames(np.linspace(0, 1, 9))
     assert np.isfinite(frames).all()
     assert [k for k, f in enumerate(frames) if not frame_is_valid(f, prepared.layout)] == []
