@@ -385,6 +385,7 @@ class FoldRepair:
         self.kept = False  # findings handed to the store
         self.left_crossing: set[float] = set()  # times of frames no rung made simple (or made inside out)
         self.left_rounded: set[float] = set()  # times of repaired frames that cross once rounded
+        self._unresolved_at: set[float] = set()  # times of frames the last resort's ladder left crossing
         kept = store if layout is not None else None
         total = layout.total if layout is not None else 0
         if kept is not None and total >= LOOK_UP_FIRST_FROM and self._restored_from(kept, total):
@@ -502,6 +503,7 @@ class FoldRepair:
         self.kept = False
         self.left_crossing = set()
         self.left_rounded = set()
+        self._unresolved_at = set()
         found: dict[float, Need | None] = dict.fromkeys(times.tolist())
         for k, row in zip(crossing.tolist(), amounts, strict=True):
             amount = np.zeros(total)
@@ -584,11 +586,13 @@ class FoldRepair:
         layout = self._layout(frame)
         repaired = smooth(frame, self.amount(t, len(frame)), layout)
         if 0.0 < t < 1.0 and not geometry.is_simple(repaired, layout):
-            # (A frame no rung makes simple, one that winds twice say, is recorded by
-            # `check_made` as it is finished: the shape's last resort may yet close the rings
-            # that cross.)
+            # A frame no rung makes simple (one that winds twice, say) is recorded by
+            # `check_made` as it is finished: the shape's last resort may yet close the
+            # rings that cross.
             self.fallbacks += 1
-            repaired = _ladder(repaired, layout)[0]
+            repaired, _, resolved = _ladder(repaired, layout)
+            if not resolved:
+                self._unresolved_at.add(t)
         return repaired
 
     def check_made(self, frame: FloatArray, t: float, orientation: FloatArray, decimals: int | None = None,
@@ -604,6 +608,7 @@ class FoldRepair:
         finer than the written decimals. (An unrepaired frame was found simple already.)"""
         if not 0.0 < t < 1.0:
             return
+        repaired = repaired or t in self._unresolved_at  # (tested again, however it came back)
         layout = self._layout(frame)
         turns = np.array([geometry.orientation(layout.ring(frame, r)) for r in range(len(layout.sizes))])
         if np.any(turns * orientation < 0) or (repaired and not geometry.is_simple(frame, layout)):
