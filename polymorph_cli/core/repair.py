@@ -15,17 +15,19 @@ only, never on the frames asked for:
 * a grid k / PROBES, bisected (REFINE times) where a fold begins or ends between two
   probes or its need changes more than JUMP-fold;
 * at each probe whose raw frame crosses, the least repair found: fold vertices climb a
-  geometric ladder of strengths while crossings remain within their reach, each run of
+  geometric ladder of strengths while crossings remain within their reach (and step down
+  half a rung at the end if the frame stays simple), each run of
   them spread over a smooth bump in index; runs nearer each other than MERGE reaches climb
   as one (apart, neighbouring probes' ladders stopped at unrelated rungs, 8 / 128 / 64,
   and the blend between them wobbled); at a simple probe (and at t = 0 and 1) nothing;
-* each probe's per-vertex amounts fade in and out around it, smoothly and geometrically (a
-  smoothstep in log-strength, from the need down to FLOOR, then to nothing), over LOG_FADE
-  of t per halving: a strong need comes and goes over many frames, a weak one over a few
-  (at least FADE_MIN). Later needs fade in no earlier than the first crossing probe, and
-  earlier ones out no later than the last probe's own need (nothing past t = 0 or 1); the
-  first and last probes' own needs reach beyond them by at most their own fade, so frames
-  well before and after the folds are untouched; the largest amount wins;
+* each probe's per-vertex amounts fade in and out around it, smoothly and geometrically (at a
+  steady rate in log-strength, eased over the first and last EASE of the way, from the need
+  down to FLOOR, then to nothing), over LOG_FADE of t per halving: a strong need comes and
+  goes over many frames, a weak one over a few (at least FADE_MIN). Only t = 0 and 1 cut a
+  fade short (nothing reaches past them); a fade cut off at the first or last fold instead
+  made the strong needs there come and go within two or three frames (spiral-to-comb popped
+  0.088 of its diagonal). So frames a little before and after the folds are smoothed a
+  little; the largest amount wins;
 * between two neighbouring probes that both fold, each vertex keeps at least the lesser of
   their needs (the fades of similar needs dip between them);
 * where this blend leaves the frame at the half, quarter or eighth points of an interval
@@ -73,6 +75,7 @@ MERGE = 2.0  # runs of fold vertices closer than this many reaches (of the stron
 LOG_FADE = 0.08  # a need fades in and out over this much of t per halving of its strength ...
 FLOOR = 0.5  # ... down to this strength (in squared mean edges), then to nothing ...
 FADE_MIN = 1 / 32  # ... and over at least this much
+EASE = 0.1  # a fade's first and last this much (of its time) ease its rate in and out
 #: Frames of this many vertices or more look their findings up in a store before probing:
 #: a digest of what the frames are made from and a small file cost less than the probes.
 LOOK_UP_FIRST_FROM = 300
@@ -104,6 +107,15 @@ def _bump(x: FloatArray) -> FloatArray:
     """(1 - x^2)^2 on |x| < 1, else 0: smooth, with a flat top and a soft edge."""
     y = np.clip(1.0 - x * x, 0.0, None)
     return y * y
+
+
+def _eased(x: FloatArray) -> FloatArray:
+    """0 to 1 on [0, 1] at a steady rate, eased in and out over EASE at each end (its rate
+    rising and falling linearly): smooth, and at most 1 / (1 - EASE) times the mean rate
+    (a smoothstep's peak is 1.5 times it, and the frames there popped)."""
+    rate = 1.0 / (1.0 - EASE)
+    return np.where(x < EASE, 0.5 * rate * x * x / EASE,
+                    np.where(x > 1.0 - EASE, 1.0 - 0.5 * rate * (1.0 - x) ** 2 / EASE, rate * (x - 0.5 * EASE)))
 
 
 def _radius(strength: float) -> float:
@@ -335,7 +347,7 @@ def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, 
         amount = _run_masks(layout, runs, strength)
         repaired = smooth(frame, amount, layout)
         if geometry.is_simple(repaired, layout):
-            return repaired, amount, True
+            return _half_rung_down(frame, layout, runs, strength, repaired, amount)
         # Edges nothing moved cross only where they crossed before, inside some reach.
         left = crossings.sites(repaired, np.any(repaired != frame, axis=1))
         if len(left) == 0:
@@ -351,6 +363,21 @@ def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, 
         elif not climb.any():
             break
     return repaired, amount, False
+
+
+def _half_rung_down(frame: FloatArray, layout: Layout, runs: _Runs, strength: FloatArray, repaired: FloatArray,
+                    amount: FloatArray) -> tuple[FloatArray, FloatArray, bool]:
+    """The ladder's success (`repaired` with `amount`), or the same runs half a rung weaker
+    if that is simple too: a need is then on average 1.19 times the least rather than 1.44,
+    for one more repair than whole rungs (half rungs all the way cost twice as many)."""
+    lower = np.maximum(strength / np.sqrt(GROWTH), FIRST_STRENGTH)
+    if np.array_equal(lower, strength):
+        return repaired, amount, True
+    weaker = _run_masks(layout, runs, lower)
+    smoothed = smooth(frame, weaker, layout)
+    if geometry.is_simple(smoothed, layout):
+        return smoothed, weaker, True
+    return repaired, amount, True
 
 
 class Store(Protocol):
@@ -528,13 +555,8 @@ class FoldRepair:
             top = np.maximum(self._lengths.max(axis=1, keepdims=True) ** 2, 1e-300)  # (P, 1) strengths
             self._top, self._floor = top, np.minimum(FLOOR, 0.5 * top)
             fade = np.maximum(LOG_FADE * np.log2(top / self._floor), FADE_MIN)
-            # Needs fade in from the first crossing probe (before it the frames are raw, and at
-            # it only its own need acts) and out until the last probe's own need has faded (an
-            # earlier strong need cut off at the last probe un-formed its blob in two frames).
-            first, last = self._at.min(), int(self._at.argmax())
-            stop = float(self._at[last, 0] + min(fade[last, 0], 1.0 - self._at[last, 0]))
-            self._fade_in = np.minimum(fade, np.where(self._at > first, self._at - first, self._at))
-            self._fade_out = np.minimum(fade, stop - self._at)
+            self._fade_in = np.minimum(fade, self._at)
+            self._fade_out = np.minimum(fade, 1.0 - self._at)
             # Between two neighbouring probes that both fold, each vertex keeps at least the
             # lesser of their needs: the fades of similar needs dip between them, and the fold
             # in between (which needs about as much) crossed in the dip.
@@ -572,7 +594,7 @@ class FoldRepair:
         if self._lengths is None:
             return out
         x = np.clip(np.abs(t - self._at) / np.where(t < self._at, self._fade_in, self._fade_out), 0.0, 1.0)
-        x = x * x * (3.0 - 2.0 * x)
+        x = _eased(x)
         top, floor = self._top, self._floor
         # (P, 1): 1 at the probe, down geometrically to floor / top, then 0 where x = 1
         scale = (top ** (1.0 - x) * floor ** x - floor) / (top - floor)

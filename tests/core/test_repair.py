@@ -44,6 +44,12 @@ def test_repair_is_zero_at_the_ends_and_continuous_in_t(name):
         assert near <= 0.2 * far + 1e-12 * top
         if name != "spiral-to-comb":  # its amounts ramp steeply between probes 1/128 apart
             assert far <= 1e-4 * top
+    # Before the first fold the smoothing only grows (each fade rises towards its probe).
+    first = min(need.t for need in fix.crossing_probes)
+    before = [fix.amount(t, m).max() for t in ts[ts <= first]]
+    assert np.all(np.diff(before) >= 0)
+    if name == "spiral-to-comb":
+        return  # it folds from t = 0.19 to 0.91, and its strongest needs fade over half of t
     # Local: away from the folds nothing moves, bit for bit (at the crossing probe where
     # most stays still: a strong need fading in or out covers a small ring for a while).
     def still_at(t):
@@ -198,8 +204,8 @@ def test_the_extent_cap_sets_in_continuously():
     # anything: spiral-to-comb's first barely repaired frame shrank by 6 units of 167 within
     # 0.0005 of t (its area schedule, which inflates the raw frames there, was cut off).
     pr = _prepared("spiral-to-comb")
-    times = np.linspace(0.09, 0.13, 81)  # the repair fades in from about t = 0.107
-    assert pr.repair.amount(0.09, len(pr.source_index)).max() == 0 < pr.repair.amount(0.13, len(pr.source_index)).max()
+    times = np.linspace(0.0, 0.04, 81)  # the repair fades in from t = 0
+    assert pr.repair.amount(0.0, len(pr.source_index)).max() == 0 < pr.repair.amount(0.04, len(pr.source_index)).max()
     steps = np.abs(np.diff([geometry.diameter_bound(pr.frame(float(t))) for t in times]))
     assert steps.max() <= 3 * np.median(steps)
     areas = [geometry.signed_area(pr.frame(float(t))) for t in (0.0, 0.12, 1.0)]
@@ -207,12 +213,12 @@ def test_the_extent_cap_sets_in_continuously():
 
 
 @pytest.mark.parametrize(("name", "most"), [("hand-to-turned-comb", 0.05), ("coast-to-2", 0.05),
-                                            ("spiral-to-comb", 0.1)])
+                                            ("spiral-to-comb", 0.06)])
 def test_repaired_frames_do_not_pop(name, most):
     # The largest second difference of a vertex path over 21 frames, in diagonals: the
-    # target is 0.05, met except on spiral-to-comb, whose whole spiral tangles (0.088; 0.125
-    # when earlier needs were cut off at the last crossing probe and its blob un-formed in
-    # two frames; 0.18 with its ends matched to the comb's corners, which swung it round).
+    # target is 0.05, met except on spiral-to-comb, whose whole spiral tangles (0.052; 0.088
+    # when fades were cut off at its first and last folds, 0.14 with that and this code's
+    # other changes; 0.18 with its ends matched to the comb's corners, which swung it round).
     from polymorph_cli.core.metrics import score
 
     pr = _prepared(name)
