@@ -57,6 +57,8 @@ def frame_crossings(frame: FloatArray, layout: Layout | None = None) -> IntArray
             kept.append(r)
         elif len(layout.sizes) == 1 or np.ptp(layout.ring(frame, r), axis=0).max() > scale:
             return np.array([[start, start]])  # a ring of fewer than three distinct vertices
+    if not keep_parts:  # every ring closed to a point
+        return np.zeros((0, 2), dtype=np.int64)
     keep = np.concatenate(keep_parts)
     # Which ring is whose hole does not change crossings; which part a ring is in does,
     # where parts may overlap.

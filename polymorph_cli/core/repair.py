@@ -604,9 +604,13 @@ class FoldRepair:
             out[self._support] = np.maximum(out[self._support], self._bridge[b])
         return out
 
+    def blend(self, frame: FloatArray, t: float) -> FloatArray:
+        """The frame smoothed by the probes' blend at t (no last resort)."""
+        return smooth(frame, self.amount(t, len(frame)), self._layout(frame))
+
     def __call__(self, frame: FloatArray, t: float) -> FloatArray:
         layout = self._layout(frame)
-        repaired = smooth(frame, self.amount(t, len(frame)), layout)
+        repaired = self.blend(frame, t)
         if 0.0 < t < 1.0 and not geometry.is_simple(repaired, layout):
             # A frame no rung makes simple (one that winds twice, say) is recorded by
             # `check_made` as it is finished: the shape's last resort may yet close the

@@ -184,7 +184,8 @@ class PreparedShape:
     def repair(self) -> FoldRepair:
         """The fold repair; a folding pair's findings (most of its cost) are kept in
         `repairs`, by `identity`."""
-        return FoldRepair(self.raw_frames, self.layout, None if self.repairs is None else _Kept(self))
+        return FoldRepair(lambda times: self._raw(times, self.lifetimes, self._raw_closures), self.layout,
+                          None if self.repairs is None else _Kept(self))
 
     @functools.cached_property
     def identity(self) -> str:
@@ -237,13 +238,22 @@ class PreparedShape:
         hard can withdraw from a hole, or swallow a part, without crossing it): a ring
         outside the ring around it, or a part inside another part's filled area (the
         smaller of the two), is closed to a point with everything inside it, in that frame
-        only; counted in `closed_rings`."""
+        only; counted in `closed_rings`. (`closures` closes such rings over a span of t
+        where the repair's probes see it coming.)"""
+        out, closed = self._closed_in(frame)
+        if closed:
+            self._counts["closed_rings"] = self._counts.get("closed_rings", 0) + len(closed)
+        return out
+
+    def _closed_in(self, frame: FloatArray) -> tuple[FloatArray, list[int]]:
+        """`_contained`'s rule: (the frame with those rings closed, the rings it closed)."""
         import shapely
 
         layout = self.layout
         count = len(layout.sizes)
+        closed: list[int] = []
         if count == 1:
-            return frame
+            return frame, closed
         out = frame.copy()
 
         def real(k: int) -> bool:
@@ -257,7 +267,7 @@ class PreparedShape:
                 if x == k:
                     start = int(layout.starts[r])
                     out[start:start + layout.sizes[r]] = point
-            self._counts["closed_rings"] = self._counts.get("closed_rings", 0) + 1
+            closed.append(k)
 
         # A ring the repair smoothed down to a speck or a needle (thinner than a millionth of
         # the frame) is closed: round-off tangles it, and no one sees it.
@@ -293,7 +303,7 @@ class PreparedShape:
                 if i < j and real(a) and real(b) and _overlap(pa, pb):
                     small, poly = (a, pa) if pa.area <= pb.area else (b, pb)
                     close(small, shapely.get_coordinates(shapely.point_on_surface(poly))[0])
-        return frame if np.array_equal(out, frame) else out
+        return (frame if np.array_equal(out, frame) else out), closed
 
     @functools.cached_property
     def _counts(self) -> dict[str, int]:
@@ -311,11 +321,33 @@ class PreparedShape:
 
     @functools.cached_property
     def closures(self) -> dict[int, list[tuple[float, float]]]:
-        """For each matched ring, the spans of probe times (k / LIFE_PROBES) at which its
-        point leaves the ring around it (a hole's part, an island's hole), or, for a part,
-        lies in the filled area of a larger part: the ring is closed to that point there,
-        opening again over one probe interval either side. (When two rings are too unlike,
-        the morph of one can leave another outside it or swallow it.)"""
+        """For each matched ring, the spans of probe times (k / LIFE_PROBES) at which it is
+        closed to its point, opening again over one probe interval either side: those of
+        `_raw_closures`, and those at which the fold repair of those frames would leave it
+        to the last resort (`_contained`), which closed it in single frames (at-to-a's
+        hole, once the @ around it was smoothed hard, popped 0.32 of the diagonal)."""
+        closures = self._raw_closures
+        if not self.params.corrections[1] or not self.repair.crossing_probes:
+            return closures
+        placed = {k for k, c in enumerate(self.carries) if c is not None}
+        probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
+        closed: dict[int, list[float]] = {}
+        for t, frame in zip(probes.tolist(), self._raw(probes, self.lifetimes, closures), strict=True):
+            for k in self._closed_in(self.repair.blend(frame, t))[1]:
+                if k in placed:
+                    closed.setdefault(k, []).append(t)
+        if not closed:
+            return closures
+        spans = {k: [t for lo, hi in closures.get(k, []) for t in _span_times(lo, hi)] for k in placed}
+        return {k: _spans(sorted(set(spans[k]) | set(closed.get(k, [])))) for k in sorted(placed)
+                if spans[k] or k in closed}
+
+    @functools.cached_property
+    def _raw_closures(self) -> dict[int, list[tuple[float, float]]]:
+        """For each matched ring, the spans of probe times (k / LIFE_PROBES) at which, in the
+        raw frames, its point leaves the ring around it (a hole's part, an island's hole),
+        or, for a part, lies in the filled area of a larger part. (When two rings are too
+        unlike, the morph of one can leave another outside it or swallow it.)"""
         import shapely
 
         placed = [k for k, c in enumerate(self.carries) if c is not None]
@@ -389,6 +421,11 @@ def _spans(times: list[float]) -> list[tuple[float, float]]:
         else:
             spans.append((t, t))
     return spans
+
+
+def _span_times(lo: float, hi: float) -> list[float]:
+    """The probe times of a span."""
+    return [k / LIFE_PROBES for k in range(round(lo * LIFE_PROBES), round(hi * LIFE_PROBES) + 1)]
 
 
 def _openness(t: float, spans: list[tuple[float, float]] | None) -> float:

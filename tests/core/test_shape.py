@@ -311,6 +311,26 @@ def test_the_rings_of_a_shape_turn_together():
     assert abs(np.degrees(np.angle(np.exp(1j * (turns[0] - turns[1]))))) < 10.0
 
 
+def test_a_ring_the_repair_would_leave_outside_closes_over_a_span_of_t():
+    """at-to-a's @ is smoothed hard where it folds, and its hole fell outside it: the last
+    resort closed the hole in single frames (popping 0.32 of the diagonal). Now the repair's
+    blend is probed for that, and the hole closes over a span of t around it instead."""
+    from polymorph_cli.core.metrics import frame_crossings
+    from polymorph_cli.io import inputs
+    from tests.conftest import SAMPLES
+
+    loaded = inputs.load((SAMPLES / "at-to-a.json",))
+    pr = prepare_shape(loaded.source, loaded.target, loaded.pairs, MorphParams(), names=loaded.names)
+    assert pr.closures != pr._raw_closures  # (the raw frames alone miss it)
+    frames = pr.frames(np.linspace(0, 1, 21))
+    assert pr.closed_rings == 0 and pr.repair.fallbacks == 0
+    assert all(frame_is_valid(f, pr.layout) and not len(frame_crossings(f, pr.layout)) for f in frames)
+    hole = slice(int(pr.layout.starts[1]), int(pr.layout.starts[1]) + pr.layout.sizes[1])
+    second = frames[:-2, hole] - 2 * frames[1:-1, hole] + frames[2:, hole]
+    diag = float(np.hypot(*np.ptp(np.concatenate(pr.ends), axis=0)))
+    assert np.hypot(second[..., 0], second[..., 1]).max() <= 0.05 * diag
+
+
 def test_a_ring_smoothed_to_a_speck_or_a_needle_is_closed_to_a_point():
     """The repair can smooth a ring down to a millionth of the frame, where round-off
     tangles it (pause-btn into truck-flatbed: a speck at t = 0.5, a needle 3e-7 wide at
