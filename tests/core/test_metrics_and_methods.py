@@ -83,3 +83,13 @@ def test_score_command(tmp_path):
     assert "self intersecting frames     0" in res.output and "pair error" in res.output
     res = runner.invoke(main, ["score", str(out), "--json"])
     assert '"self_intersecting_frames": 0' in res.output
+
+
+def test_a_frame_whose_rings_are_all_points_has_no_crossings():
+    # Every ring closed (a shape shrunk to nothing at a frame): nothing to cross, no error.
+    from polymorph_cli.core.metrics import frame_crossings
+
+    layout = geometry.Layout((3, 4), (0, 0))
+    frame = np.array([[1.0, 2.0]] * 3 + [[5.0, 5.0]] * 4)
+    assert frame_crossings(frame, layout).shape == (0, 2)
+    assert score(np.array([0.0, 1.0]), np.stack([frame, frame]), layout=layout).self_intersecting_frames == 0
