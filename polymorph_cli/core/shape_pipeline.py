@@ -46,6 +46,18 @@ from .shape import Shape
 TINY_RING = 1e-6
 LIFE_PROBES = 32  # a ring without a partner is checked against the others at t = k / LIFE_PROBES
 LIFE_ROUNDS = 8  # shortening its life can make it meet another (itself shortened) elsewhere
+VANISH_EASE = 0.5  # a ring without a partner eases out over this last part of its life
+
+
+def _shrunk(x: float) -> float:
+    """Scale of a ring without a partner at x of its life: steadily down from 1, easing to
+    0 at x = 1 with no speed left (a ring that stopped dead there popped by its size)."""
+    rate = 1.0 / (1.0 - 0.5 * VANISH_EASE)
+    if x >= 1.0:
+        return 0.0
+    if x <= 1.0 - VANISH_EASE:
+        return 1.0 - rate * x
+    return 0.5 * rate * (1.0 - x) ** 2 / VANISH_EASE
 
 
 @dataclass(frozen=True)
@@ -65,7 +77,7 @@ class _Grown:
         """The ring at time t, if it lives for `life` of the morph (next to the end where it
         exists): it is a point beyond that; `opened` scales it too (its carrier's closing)."""
         age = t if self.vanishes else 1.0 - t
-        scale = max(0.0, 1.0 - age / life) * opened
+        scale = _shrunk(age / life) * opened
         if carried is not None and self.weights is not None:
             centre = self.weights @ carried
         else:
@@ -139,26 +151,77 @@ class PreparedShape:
     def pairs(self) -> list[Prepared]:
         return [r for r in self.rings if isinstance(r, Prepared)]
 
-    @functools.cached_property
+    @property
     def lifetimes(self) -> tuple[float, ...]:
         """For each frame ring without a partner, the part of the morph over which it
-        shrinks to (or grows from) its point: all of it, unless on its way it would meet
-        another ring; then it is gone by the first probe time k / LIFE_PROBES at which it
-        would. Decided on the pair alone, so frames do not depend on the times asked for."""
+        shrinks to (or grows from) its point: `_raw_lifetimes`, cut short where the fold
+        repair's blend of those frames would leave it to the last resort (`_settled`)."""
+        return self._settled[0]
+
+    @property
+    def closures(self) -> dict[int, list[tuple[float, float]]]:
+        """For each matched ring, the spans of probe times (k / LIFE_PROBES) at which it is
+        closed to its point, opening again over one probe interval either side:
+        `_raw_closures`, and where the fold repair's blend of those frames would leave it
+        to the last resort (`_settled`)."""
+        return self._settled[1]
+
+    @functools.cached_property
+    def _settled(self) -> tuple[tuple[float, ...], dict[int, list[tuple[float, float]]]]:
+        """(lifetimes, closures) once the repair is known. Decided on the raw frames alone,
+        a ring that the repair's smoothing leaves outside its container, or that a
+        smoothed ring swallows, was closed by the last resort in single frames (at-to-a's
+        hole, once the @ around it was smoothed hard, popped 0.32 of the diagonal; most
+        such rings of icons were rings without a partner). Now the blend of the probes'
+        frames is tested at k / LIFE_PROBES too: a ring without a partner is gone by the
+        first such probe, a matched ring is closed there. (Both only shrink rings, so the
+        repair found on the raw frames still holds.)"""
+        lifetimes, closures = self._raw_lifetimes, self._raw_closures
+        if not self.params.corrections[1] or len(self.layout.sizes) < 2 or not self.repair.crossing_probes:
+            return lifetimes, closures
+        placed = {k for k, c in enumerate(self.carries) if c is not None}
+        grown = [k for k, r in enumerate(self.rings) if isinstance(r, _Grown)]
+        life = dict(zip(grown, lifetimes, strict=True))
+        probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
+        closed: dict[int, list[float]] = {}
+        for t, frame in zip(probes.tolist(), self._raw(probes, lifetimes, closures), strict=True):
+            for k in self._closed_in(self.repair.blend(frame, t))[1]:
+                if k in placed:
+                    closed.setdefault(k, []).append(t)
+                elif k in life:
+                    age = t if self.rings[k].vanishes else 1.0 - t  # type: ignore[union-attr]
+                    for j in grown:  # a ring goes with the rings inside it
+                        if self._grown_root(j) == self._grown_root(k):
+                            life[j] = min(life[j], age)
+        if closed:
+            spans = {k: [t for lo, hi in closures.get(k, []) for t in _span_times(lo, hi)] for k in placed}
+            closures = {k: _spans(sorted(set(spans[k]) | set(closed.get(k, [])))) for k in sorted(placed)
+                        if spans[k] or k in closed}
+        return tuple(life[k] for k in grown), closures
+
+    def _grown_root(self, k: int) -> int:
+        """The outermost ring without a partner that ring k goes with (k itself if none)."""
+        ring = self.rings[k]
+        while isinstance(ring, _Grown) and ring.follows is not None:
+            k = ring.follows
+            ring = self.rings[k]
+        return k
+
+    @functools.cached_property
+    def _raw_lifetimes(self) -> tuple[float, ...]:
+        """For each frame ring without a partner, its life in the raw frames: all of the
+        morph, unless on its way it would meet another ring; then half of it, and so on,
+        while it still would, and at last gone by the first probe time k / LIFE_PROBES at
+        which it would. Decided on the pair alone, so frames do not depend on the times
+        asked for."""
         grown = [k for k, r in enumerate(self.rings) if isinstance(r, _Grown)]
         life = dict.fromkeys(grown, 1.0)
         if not grown:
             return ()
-
-        def root(k: int) -> int:
-            ring = self.rings[k]
-            while isinstance(ring, _Grown) and ring.follows is not None:
-                k = ring.follows
-                ring = self.rings[k]
-            return k
+        root = self._grown_root
 
         probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
-        for _ in range(LIFE_ROUNDS):
+        for rounds in range(LIFE_ROUNDS):
             frames = list(self._raw(probes, tuple(life[k] for k in grown), {}))
             parts = [_part_polygons(f, self.layout) for f in frames]
             changed = False
@@ -171,9 +234,14 @@ class PreparedShape:
                     if age >= life[k]:
                         break
                     if not _clear(frames[i], self.layout, k, parts[i]):
+                        # Half its life, if that is longer than its age here (a shorter
+                        # life shrinks it sooner, and most rings then clear what they met:
+                        # gone by the first probe, it vanished within one frame); in the
+                        # last round, gone by here.
+                        shorter = float(age) if rounds == LIFE_ROUNDS - 1 else max(float(age), 0.5 * life[k])
                         for j in grown:  # a ring goes with the rings inside it
                             if root(j) == root(k):
-                                life[j] = min(life[j], float(age))
+                                life[j] = min(life[j], shorter)
                         changed = True
                         break
             if not changed:
@@ -184,7 +252,7 @@ class PreparedShape:
     def repair(self) -> FoldRepair:
         """The fold repair; a folding pair's findings (most of its cost) are kept in
         `repairs`, by `identity`."""
-        return FoldRepair(lambda times: self._raw(times, self.lifetimes, self._raw_closures), self.layout,
+        return FoldRepair(lambda times: self._raw(times, self._raw_lifetimes, self._raw_closures), self.layout,
                           None if self.repairs is None else _Kept(self))
 
     @functools.cached_property
@@ -320,29 +388,6 @@ class PreparedShape:
         return self._raw(times, self.lifetimes, self.closures, direct)
 
     @functools.cached_property
-    def closures(self) -> dict[int, list[tuple[float, float]]]:
-        """For each matched ring, the spans of probe times (k / LIFE_PROBES) at which it is
-        closed to its point, opening again over one probe interval either side: those of
-        `_raw_closures`, and those at which the fold repair of those frames would leave it
-        to the last resort (`_contained`), which closed it in single frames (at-to-a's
-        hole, once the @ around it was smoothed hard, popped 0.32 of the diagonal)."""
-        closures = self._raw_closures
-        if not self.params.corrections[1] or not self.repair.crossing_probes:
-            return closures
-        placed = {k for k, c in enumerate(self.carries) if c is not None}
-        probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
-        closed: dict[int, list[float]] = {}
-        for t, frame in zip(probes.tolist(), self._raw(probes, self.lifetimes, closures), strict=True):
-            for k in self._closed_in(self.repair.blend(frame, t))[1]:
-                if k in placed:
-                    closed.setdefault(k, []).append(t)
-        if not closed:
-            return closures
-        spans = {k: [t for lo, hi in closures.get(k, []) for t in _span_times(lo, hi)] for k in placed}
-        return {k: _spans(sorted(set(spans[k]) | set(closed.get(k, [])))) for k in sorted(placed)
-                if spans[k] or k in closed}
-
-    @functools.cached_property
     def _raw_closures(self) -> dict[int, list[tuple[float, float]]]:
         """For each matched ring, the spans of probe times (k / LIFE_PROBES) at which, in the
         raw frames, its point leaves the ring around it (a hole's part, an island's hole),
@@ -356,7 +401,7 @@ class PreparedShape:
         layout = self.layout
         probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
         outside: dict[int, list[float]] = {k: [] for k in placed}
-        for t, frame in zip(probes.tolist(), self._raw(probes, self.lifetimes, {}), strict=True):
+        for t, frame in zip(probes.tolist(), self._raw(probes, self._raw_lifetimes, {}), strict=True):
             parts = _part_polygons(frame, layout)
             order = list(parts)
             tree = shapely.STRtree([parts[o] for o in order])

@@ -331,6 +331,62 @@ def test_a_ring_the_repair_would_leave_outside_closes_over_a_span_of_t():
     assert np.hypot(second[..., 0], second[..., 1]).max() <= 0.05 * diag
 
 
+def test_a_ring_without_a_partner_eases_out_of_its_life():
+    """It shrank at a steady rate and stopped dead as a point, a kink its size times the
+    frame step over its life: i-to-l's dot popped 0.015 of the diagonal."""
+    from polymorph_cli.core.shape_pipeline import VANISH_EASE, _shrunk
+    from polymorph_cli.core.metrics import score
+    from polymorph_cli.io import inputs
+    from tests.conftest import SAMPLES
+
+    x = np.linspace(0.0, 1.0, 100001)
+    s = np.array([_shrunk(float(v)) for v in x])
+    assert s[0] == 1.0 and s[-1] == 0.0 and np.all(np.diff(s) < 0) and _shrunk(1.5) == 0.0
+    slope = np.diff(s) / np.diff(x)
+    assert abs(slope[-1]) < 1e-3 and np.abs(np.diff(slope)).max() < 1e-3  # no kink anywhere
+    assert _shrunk(1.0 - VANISH_EASE) == pytest.approx(VANISH_EASE / (2.0 - VANISH_EASE))
+
+    loaded = inputs.load((SAMPLES / "i-to-l.json",))
+    pr = prepare_shape(loaded.source, loaded.target, loaded.pairs, MorphParams(), names=loaded.names)
+    times = np.linspace(0, 1, 21)
+    frames = pr.frames(times)
+    assert len(pr.lifetimes) == 1 and pr.closed_rings == 0
+    assert score(times, frames, layout=pr.layout).popping <= 0.005
+
+
+def test_a_ring_without_a_partner_that_the_repair_would_swallow_is_gone_before():
+    """Lifetimes were decided on the raw frames alone; a ring the repair's smoothing then
+    swallowed was closed by the last resort in single frames (13 of 27 such closures on
+    100 Bootstrap pairs remain, between probes). A stand-in repair moves the big square
+    over the small one from t = 1/4 on: the small one is gone by then."""
+    from polymorph_cli.core.shape_pipeline import _Grown
+
+    two = shape.from_parts([[square(0, 0, 4)], [square(6, 0, 1)]])
+    one = shape.from_parts([[square(0, 0, 4)]])
+    pr = prepare_shape(two, one, ring_pairs=[(0, 0)])
+    grown = [k for k, r in enumerate(pr.rings) if isinstance(r, _Grown)]
+    assert len(grown) == 1 and pr._raw_lifetimes == (1.0,)
+    big = slice(int(pr.layout.starts[1 - grown[0]]), int(pr.layout.starts[1 - grown[0]]) + 4)
+
+    class Shove:
+        crossing_probes = [object()]
+
+        def blend(self, frame, t):
+            out = frame.copy()
+            out[big] += [5.0 * (t >= 0.25), 0.0]
+            return out
+
+        __call__ = blend
+
+        def check_made(self, *args, **kwargs):
+            pass
+
+    pr.__dict__["repair"] = Shove()
+    assert pr.lifetimes[0] <= 0.25
+    pr.frames(np.linspace(0, 1, 21))
+    assert pr.closed_rings == 0
+
+
 def test_a_ring_smoothed_to_a_speck_or_a_needle_is_closed_to_a_point():
     """The repair can smooth a ring down to a millionth of the frame, where round-off
     tangles it (pause-btn into truck-flatbed: a speck at t = 0.5, a needle 3e-7 wide at
