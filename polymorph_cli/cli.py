@@ -812,6 +812,7 @@ def _report(prepared: Prepared, prep_s: float, frames_s: float, whole: PreparedS
         fix = whole.repair
         lines.append(f"fold repair: probe frames folding {len(fix.crossing_probes)} of {len(fix.times) - 2}; "
                      f"frames repaired on their own (last resort) {fix.fallbacks}; "
+                     f"frames repaired again once rounded {len(fix.refit_rounded)}; "
                      f"probes left unresolved {fix.unresolved}")
         if len(whole.layout.sizes) > 1:
             lines.append(f"rings closed in a frame (last resort): {whole.closed_rings}")

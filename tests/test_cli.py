@@ -303,10 +303,11 @@ def test_repaired_frames_that_cross_once_rounded_are_reported(tmp_path, monkeypa
     repaired = set()
 
     def rounded_crossing(self, frame, t, orientation, decimals=None, repaired_frame=True):
-        check(self, frame, t, orientation, decimals, repaired_frame)
+        made = check(self, frame, t, orientation, decimals, repaired_frame)
         if repaired_frame and decimals == 6:
             self.left_rounded.add(t)
             repaired.add(t)
+        return made
 
     monkeypatch.setattr(FoldRepair, "check_made", rounded_crossing)
     res = run("morph", str(SAMPLES / "coast-to-2.json"), "--no-cache", "--precision", "6", "-o", str(tmp_path / "a.json"))

@@ -164,7 +164,7 @@ class Prepared:
             limit = schedule.extent_limit(raw, sign * geometry.signed_area(raw), wanted, self.ends) if smoothed else np.inf
             frame = schedule.scale_to_area(frame, wanted, sign, limit)
         if untangle:
-            self.repair.check_made(frame, t, self._orientation, decimals, smoothed)
+            frame = self.repair.check_made(frame, t, self._orientation, decimals, smoothed)
         return frame
 
     @functools.cached_property

@@ -412,6 +412,7 @@ class FoldRepair:
         self.kept = False  # findings handed to the store
         self.left_crossing: set[float] = set()  # times of frames no rung made simple (or made inside out)
         self.left_rounded: set[float] = set()  # times of repaired frames that cross once rounded
+        self.refit_rounded: set[float] = set()  # ... and of those repaired again, rounded, instead
         self._unresolved_at: set[float] = set()  # times of frames the last resort's ladder left crossing
         kept = store if layout is not None else None
         total = layout.total if layout is not None else 0
@@ -530,6 +531,7 @@ class FoldRepair:
         self.kept = False
         self.left_crossing = set()
         self.left_rounded = set()
+        self.refit_rounded = set()
         self._unresolved_at = set()
         found: dict[float, Need | None] = dict.fromkeys(times.tolist())
         for k, row in zip(crossing.tolist(), amounts, strict=True):
@@ -622,22 +624,32 @@ class FoldRepair:
         return repaired
 
     def check_made(self, frame: FloatArray, t: float, orientation: FloatArray, decimals: int | None = None,
-                   repaired: bool = True) -> None:
+                   repaired: bool = True) -> FloatArray:
         """`frame`, finished at `t` (repaired by this repair if `repaired`, then scaled by
         the area schedule), is recorded in `left_crossing` if a ring runs the wrong way round
-        (against `orientation`, each ring's turn at the ends) or, if repaired, it crosses;
-        and in `left_rounded` if, repaired, it crosses once rounded to `decimals` (as it is
-        written). A frame smoothed nearly to nothing is a sliver whose round-off a large
-        scaling magnifies into crossings; a fold whose reversed loop is the larger smooths
-        into a simple ring turned inside out, which no further smoothing turns back (or
-        such a frame is simple unrepaired); and the flow can draw a tight arc or a thin ring
-        finer than the written decimals. (An unrepaired frame was found simple already.)"""
+        (against `orientation`, each ring's turn at the ends) or, if repaired, it crosses.
+        If, repaired, it crosses once rounded to `decimals` (as it is written), the ladder
+        repairs the rounded copy, and that is returned if it stays simple rounded (counted
+        in `refit_rounded`; else the frame is recorded in `left_rounded`). A frame smoothed
+        nearly to nothing is a sliver whose round-off a large scaling magnifies into
+        crossings; a fold whose reversed loop is the larger smooths into a simple ring
+        turned inside out, which no further smoothing turns back (or such a frame is simple
+        unrepaired); and the flow can draw a tight arc or a thin ring finer than the written
+        decimals (its 1/length weights draw short edges together: a spike's tip into four
+        vertices within 1e-7). (An unrepaired frame was found simple already.)"""
         if not 0.0 < t < 1.0:
-            return
+            return frame
         repaired = repaired or t in self._unresolved_at  # (tested again, however it came back)
         layout = self._layout(frame)
         turns = np.array([geometry.orientation(layout.ring(frame, r)) for r in range(len(layout.sizes))])
         if np.any(turns * orientation < 0) or (repaired and not geometry.is_simple(frame, layout)):
             self.left_crossing.add(t)
-        elif repaired and decimals is not None and not geometry.is_simple(np.round(frame, decimals) + 0.0, layout):
-            self.left_rounded.add(t)
+        elif repaired and decimals is not None:
+            rounded = np.round(frame, decimals) + 0.0
+            if not geometry.is_simple(rounded, layout):
+                refit, _, resolved = _ladder(rounded, layout)
+                if resolved and geometry.is_simple(np.round(refit, decimals) + 0.0, layout):
+                    self.refit_rounded.add(t)
+                    return refit
+                self.left_rounded.add(t)
+        return frame

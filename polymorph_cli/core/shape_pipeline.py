@@ -287,7 +287,7 @@ class PreparedShape:
                 raw, schedule.filled_area(raw, self.layout, self.weights), wanted, self.ends) if changed else np.inf
             frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, wanted, limit)
         if untangle:
-            self.repair.check_made(frame, t, self._orientations, decimals, changed)
+            frame = self.repair.check_made(frame, t, self._orientations, decimals, changed)
         return frame
 
     @functools.cached_property

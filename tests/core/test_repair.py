@@ -125,7 +125,7 @@ def test_smoothing_in_steps_needs_no_blob_on_the_spiral():
     assert needs and max(needs) <= 128
 
 
-def test_a_smoothed_frame_that_crosses_or_runs_inside_out_is_reported():
+def test_a_smoothed_frame_that_crosses_or_runs_inside_out_is_reported(monkeypatch):
     # A frame smoothed nearly to nothing is a sliver whose round-off a large scaling
     # magnifies into crossings (a fuzz case: a 7-vertex needle, scaled 5 million times);
     # a fold whose reversed loop is the larger smooths into a simple ring that runs the
@@ -142,13 +142,18 @@ def test_a_smoothed_frame_that_crosses_or_runs_inside_out_is_reported():
     fix.check_made(square[::-1], 0.9, np.array([-1.0]))
     assert fix.left_crossing == {0.5, 0.7}
     # A notch whose tip a repair drew to 4e-7 of the opposite edge: simple, but not once
-    # written with 6 decimals (9 keep it apart).
+    # written with 6 decimals (9 keep it apart). The ladder repairs the rounded copy, which
+    # stays simple rounded; where it cannot, the frame is recorded.
     notch = np.array([[0, 0], [2, 0], [2, 1], [1.1, 1], [1.0, 4e-7], [0.9, 1], [0, 1]])
-    assert geometry.is_simple(notch)
-    for decimals, t in ((9, 0.2), (6, 0.4)):
-        fix.check_made(notch, t, np.array([1.0]), decimals)
-    fix.check_made(notch, 0.6, np.array([1.0]), 6, repaired=False)  # (an unrepaired frame is not re-checked)
-    assert fix.left_rounded == {0.4} and fix.left_crossing == {0.5, 0.7}
+    assert geometry.is_simple(notch) and not geometry.is_simple(np.round(notch, 6))
+    assert fix.check_made(notch, 0.2, np.array([1.0]), 9) is notch
+    refit = fix.check_made(notch, 0.4, np.array([1.0]), 6)
+    assert geometry.is_simple(np.round(refit, 6)) and np.abs(refit - notch).max() < 0.2  # (one rung, all 7)
+    assert fix.check_made(notch, 0.6, np.array([1.0]), 6, repaired=False) is notch  # (not re-checked)
+    assert fix.refit_rounded == {0.4} and not fix.left_rounded and fix.left_crossing == {0.5, 0.7}
+    monkeypatch.setattr(repair, "_ladder", lambda frame, layout: (frame, np.zeros(len(frame)), False))
+    assert fix.check_made(notch, 0.8, np.array([1.0]), 6) is notch  # the ladder gives up
+    assert fix.left_rounded == {0.8} and fix.refit_rounded == {0.4}
 
 
 @pytest.mark.parametrize("name", ["spiral-to-comb", "coast-to-2"])

@@ -334,8 +334,8 @@ def test_a_ring_the_repair_would_leave_outside_closes_over_a_span_of_t():
 def test_a_ring_without_a_partner_eases_out_of_its_life():
     """It shrank at a steady rate and stopped dead as a point, a kink its size times the
     frame step over its life: i-to-l's dot popped 0.015 of the diagonal."""
-    from polymorph_cli.core.shape_pipeline import VANISH_EASE, _shrunk
     from polymorph_cli.core.metrics import score
+    from polymorph_cli.core.shape_pipeline import VANISH_EASE, _shrunk
     from polymorph_cli.io import inputs
     from tests.conftest import SAMPLES
 
