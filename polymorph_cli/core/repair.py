@@ -76,6 +76,10 @@ LOG_FADE = 0.08  # a need fades in and out over this much of t per halving of it
 FLOOR = 0.5  # ... down to this strength (in squared mean edges), then to nothing ...
 FADE_MIN = 1 / 32  # ... and over at least this much
 EASE = 0.1  # a fade's first and last this much (of its time) ease its rate in and out
+#: A frame that crosses once rounded to its written decimals is repaired again, rounded, by
+#: at most this strength (in squared mean edges, under an edge's diffusion length), else
+#: reported: a spike's tip drawn into four vertices within 1e-7 needs the first rung.
+REFIT_MOST = 0.5
 #: Frames of this many vertices or more look their findings up in a store before probing:
 #: a digest of what the frames are made from and a small file cost less than the probes.
 LOOK_UP_FIRST_FROM = 300
@@ -629,8 +633,10 @@ class FoldRepair:
         the area schedule), is recorded in `left_crossing` if a ring runs the wrong way round
         (against `orientation`, each ring's turn at the ends) or, if repaired, it crosses.
         If, repaired, it crosses once rounded to `decimals` (as it is written), the ladder
-        repairs the rounded copy, and that is returned if it stays simple rounded (counted
-        in `refit_rounded`; else the frame is recorded in `left_rounded`). A frame smoothed
+        repairs the rounded copy, and that is returned if it stays simple rounded and took
+        at most REFIT_MOST (counted in `refit_rounded`; else the frame is recorded in
+        `left_rounded`). It is not scaled to the area schedule again (it moved less than an
+        edge's diffusion length, in one frame). A frame smoothed
         nearly to nothing is a sliver whose round-off a large scaling magnifies into
         crossings; a fold whose reversed loop is the larger smooths into a simple ring
         turned inside out, which no further smoothing turns back (or such a frame is simple
@@ -647,8 +653,9 @@ class FoldRepair:
         elif repaired and decimals is not None:
             rounded = np.round(frame, decimals) + 0.0
             if not geometry.is_simple(rounded, layout):
-                refit, _, resolved = _ladder(rounded, layout)
-                if resolved and geometry.is_simple(np.round(refit, decimals) + 0.0, layout):
+                refit, amount, resolved = _ladder(rounded, layout)
+                if resolved and amount.max() <= REFIT_MOST and geometry.is_simple(np.round(refit, decimals) + 0.0,
+                                                                                 layout):
                     self.refit_rounded.add(t)
                     return refit
                 self.left_rounded.add(t)

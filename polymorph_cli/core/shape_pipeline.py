@@ -10,8 +10,8 @@ point inside it is carried by mean value coordinates of the ring around it, and 
 frame is moved to keep that point there (zero shift at t = 0 and 1; a similar pair stays
 similar, as the coordinates are).
 
-A ring without a partner shrinks (or grows) by the factor 1 - t (or t) about a point that
-moves with the morph: inside a matched ring, a point of its own carried like the above; a
+A ring without a partner shrinks (or grows) over its life (`_shrunk`: at a steady rate,
+easing out as it vanishes) about a point that moves with the morph: inside a matched ring, a point of its own carried like the above; a
 part inside no hole, its centroid carried from one shape's frame into the other's
 (core.matching.vanishing_point); inside a ring that goes too, with that ring.
 
@@ -42,7 +42,7 @@ from .ring import make_ring
 from .shape import Shape
 
 #: A ring thinner than this part of its frame's extent (its hull's area over its extent)
-#: is closed to a point (see `_contained`).
+#: is closed to a point (see `_closed_in`).
 TINY_RING = 1e-6
 LIFE_PROBES = 32  # a ring without a partner is checked against the others at t = k / LIFE_PROBES
 LIFE_ROUNDS = 8  # shortening its life can make it meet another (itself shortened) elsewhere
@@ -174,8 +174,9 @@ class PreparedShape:
         hole, once the @ around it was smoothed hard, popped 0.32 of the diagonal; most
         such rings of icons were rings without a partner). Now the blend of the probes'
         frames is tested at k / LIFE_PROBES too: a ring without a partner is gone by the
-        first such probe, a matched ring is closed there. (Both only shrink rings, so the
-        repair found on the raw frames still holds.)"""
+        first such probe, a matched ring is closed there. (Both only shrink rings, which
+        seldom makes a crossing the repair's needs did not see; a frame that still crosses
+        gets the last resort.)"""
         lifetimes, closures = self._raw_lifetimes, self._raw_closures
         if not self.params.corrections[1] or len(self.layout.sizes) < 2 or not self.repair.crossing_probes:
             return lifetimes, closures

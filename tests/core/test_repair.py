@@ -49,7 +49,10 @@ def test_repair_is_zero_at_the_ends_and_continuous_in_t(name):
     before = [fix.amount(t, m).max() for t in ts[ts <= first]]
     assert np.all(np.diff(before) >= 0)
     if name == "spiral-to-comb":
-        return  # it folds from t = 0.19 to 0.91, and its strongest needs fade over half of t
+        # It folds from t = 0.19 to 0.91, and its strongest needs fade over half of t: from
+        # t = 0, not from its first fold (which made them come within a few frames).
+        assert 0 < fix.amount(0.5 * first, m).max() < fix.amount(first, m).max()
+        return
     # Local: away from the folds nothing moves, bit for bit (at the crossing probe where
     # most stays still: a strong need fading in or out covers a small ring for a while).
     def still_at(t):
@@ -210,7 +213,7 @@ def test_the_extent_cap_sets_in_continuously():
     # 0.0005 of t (its area schedule, which inflates the raw frames there, was cut off).
     pr = _prepared("spiral-to-comb")
     times = np.linspace(0.0, 0.04, 81)  # the repair fades in from t = 0
-    assert pr.repair.amount(0.0, len(pr.source_index)).max() == 0 < pr.repair.amount(0.04, len(pr.source_index)).max()
+    assert pr.repair.amount(0.04, len(pr.source_index)).max() > 0
     steps = np.abs(np.diff([geometry.diameter_bound(pr.frame(float(t))) for t in times]))
     assert steps.max() <= 3 * np.median(steps)
     areas = [geometry.signed_area(pr.frame(float(t))) for t in (0.0, 0.12, 1.0)]

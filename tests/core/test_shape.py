@@ -378,13 +378,14 @@ def test_a_ring_without_a_partner_that_the_repair_would_swallow_is_gone_before()
 
         __call__ = blend
 
-        def check_made(self, *args, **kwargs):
-            pass
+        def check_made(self, frame, *args, **kwargs):
+            return frame
 
     pr.__dict__["repair"] = Shove()
     assert pr.lifetimes[0] <= 0.25
-    pr.frames(np.linspace(0, 1, 21))
-    assert pr.closed_rings == 0
+    frames = pr.frames(np.linspace(0, 1, 21))
+    assert pr.closed_rings == 0 and np.isfinite(frames).all()
+    assert all(frame_is_valid(f, pr.layout) for f in frames)
 
 
 def test_a_ring_smoothed_to_a_speck_or_a_needle_is_closed_to_a_point():
