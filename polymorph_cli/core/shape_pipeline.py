@@ -174,7 +174,8 @@ class PreparedShape:
         hole, once the @ around it was smoothed hard, popped 0.32 of the diagonal; most
         such rings of icons were rings without a partner). Now the blend of the probes'
         frames is tested at k / LIFE_PROBES too: a ring without a partner is gone by the
-        first such probe, a matched ring is closed there. (Both only shrink rings, which
+        first such probe, and so is one a matched ring would be closed against; else the
+        matched ring is closed there. (Both only shrink rings, which
         seldom makes a crossing the repair's needs did not see; a frame that still crosses
         gets the last resort.)"""
         lifetimes, closures = self._raw_lifetimes, self._raw_closures
@@ -184,20 +185,42 @@ class PreparedShape:
         grown = [k for k, r in enumerate(self.rings) if isinstance(r, _Grown)]
         life = dict(zip(grown, lifetimes, strict=True))
         probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
-        closed: dict[int, list[float]] = {}
-        for t, frame in zip(probes.tolist(), self._raw(probes, lifetimes, closures), strict=True):
-            for k in self._closed_in(self.repair.blend(frame, t))[1]:
-                if k in placed:
-                    closed.setdefault(k, []).append(t)
-                elif k in life:
-                    age = t if self.rings[k].vanishes else 1.0 - t  # type: ignore[union-attr]
-                    for j in grown:  # a ring goes with the rings inside it
-                        if self._grown_root(j) == self._grown_root(k):
-                            life[j] = min(life[j], age)
-        if closed:
+
+        def cut(k: int, t: float) -> bool:
+            """Ring k without a partner (and those that go with it) gone by t."""
+            age = t if self.rings[k].vanishes else 1.0 - t  # type: ignore[union-attr]
+            changed = False
+            for j in grown:
+                if self._grown_root(j) == self._grown_root(k) and life[j] > age:
+                    life[j], changed = age, True
+            return changed
+
+        # A ring without a partner goes where it would be closed, or where a matched ring
+        # would be closed against it (the smaller of two closes: longer lives made icons'
+        # matched parts vanish for most of the morph under a ring that was going anyway);
+        # again with the frames that makes, until none goes; then matched rings close.
+        for _ in range(LIFE_ROUNDS):
+            frames = self._raw(probes, tuple(life[k] for k in grown), closures)
+            found = [(t, self._closed_in(self.repair.blend(frame, t))[1])
+                     for t, frame in zip(probes.tolist(), frames, strict=True)]
+            went = False
+            for t, closed in found:
+                for k, against in closed:
+                    if k in life:
+                        went |= cut(k, t)
+                    elif against in life:
+                        went |= cut(against, t)
+            if not went:
+                break
+        shut: dict[int, list[float]] = {}
+        for t, closed in found:
+            for k, against in closed:
+                if k in placed and against not in life:
+                    shut.setdefault(k, []).append(t)
+        if shut:
             spans = {k: [t for lo, hi in closures.get(k, []) for t in _span_times(lo, hi)] for k in placed}
-            closures = {k: _spans(sorted(set(spans[k]) | set(closed.get(k, [])))) for k in sorted(placed)
-                        if spans[k] or k in closed}
+            closures = {k: _spans(sorted(set(spans[k]) | set(shut.get(k, [])))) for k in sorted(placed)
+                        if spans[k] or k in shut}
         return tuple(life[k] for k in grown), closures
 
     def _grown_root(self, k: int) -> int:
@@ -314,13 +337,15 @@ class PreparedShape:
             self._counts["closed_rings"] = self._counts.get("closed_rings", 0) + len(closed)
         return out
 
-    def _closed_in(self, frame: FloatArray) -> tuple[FloatArray, list[int]]:
-        """`_contained`'s rule: (the frame with those rings closed, the rings it closed)."""
+    def _closed_in(self, frame: FloatArray) -> tuple[FloatArray, list[tuple[int, int | None]]]:
+        """`_contained`'s rule: (the frame with those rings closed, each ring it closed with
+        the ring it was up against: the ring around it, or the larger it overlaps; None for
+        a speck)."""
         import shapely
 
         layout = self.layout
         count = len(layout.sizes)
-        closed: list[int] = []
+        closed: list[tuple[int, int | None]] = []
         if count == 1:
             return frame, closed
         out = frame.copy()
@@ -328,7 +353,7 @@ class PreparedShape:
         def real(k: int) -> bool:
             return float(np.ptp(layout.ring(out, k), axis=0).max()) > 0.0
 
-        def close(k: int, point: FloatArray) -> None:
+        def close(k: int, point: FloatArray, against: int | None) -> None:
             for r in range(count):
                 x = r
                 while x != k and layout.parents[x] != x:
@@ -336,7 +361,7 @@ class PreparedShape:
                 if x == k:
                     start = int(layout.starts[r])
                     out[start:start + layout.sizes[r]] = point
-            closed.append(k)
+            closed.append((k, against))
 
         # A ring the repair smoothed down to a speck or a needle (thinner than a millionth of
         # the frame) is closed: round-off tangles it, and no one sees it.
@@ -346,7 +371,7 @@ class PreparedShape:
             extent = float(np.ptp(ring, axis=0).max())  # (0: closed already, or a point)
             if extent > 0 and abs(geometry.signed_area(ring)) <= thin * extent and \
                     float(shapely.convex_hull(shapely.multipoints(ring)).area) <= thin * extent:
-                close(k, ring.mean(axis=0))
+                close(k, ring.mean(axis=0), None)
         for k in range(count):  # containers come before what they hold
             parent = layout.parents[k]
             if parent == k or not real(k):
@@ -354,7 +379,7 @@ class PreparedShape:
             around = shapely.Polygon(layout.ring(out, parent))
             if not around.contains(shapely.Polygon(layout.ring(out, k))):
                 close(k, shapely.get_coordinates(shapely.point_on_surface(around))[0] if real(parent)
-                      else layout.ring(out, parent)[0])
+                      else layout.ring(out, parent)[0], parent)
         # Parts that overlap (unless they may), and holes of one part that overlap: the
         # smaller closes.
         parts = [o for o in range(count) if not layout.holes[o] and real(o)]
@@ -370,8 +395,8 @@ class PreparedShape:
             for i, j in zip(left.tolist(), right.tolist(), strict=True):
                 (a, pa), (b, pb) = group[i], group[j]
                 if i < j and real(a) and real(b) and _overlap(pa, pb):
-                    small, poly = (a, pa) if pa.area <= pb.area else (b, pb)
-                    close(small, shapely.get_coordinates(shapely.point_on_surface(poly))[0])
+                    (small, poly), large = ((a, pa), b) if pa.area <= pb.area else ((b, pb), a)
+                    close(small, shapely.get_coordinates(shapely.point_on_surface(poly))[0], large)
         return (frame if np.array_equal(out, frame) else out), closed
 
     @functools.cached_property

@@ -386,6 +386,17 @@ def test_a_ring_without_a_partner_that_the_repair_would_swallow_is_gone_before()
     frames = pr.frames(np.linspace(0, 1, 21))
     assert pr.closed_rings == 0 and np.isfinite(frames).all()
     assert all(frame_is_valid(f, pr.layout) for f in frames)
+    # A matched ring the smoothing would push into a larger ring without a partner: the
+    # smaller of two closes, but it stays, and the one that goes anyway goes sooner.
+    small = shape.from_parts([[square(6, 0, 1)]])
+    pr = prepare_shape(two, small, ring_pairs=[(1, 0)])
+    grown = [k for k, r in enumerate(pr.rings) if isinstance(r, _Grown)]
+    assert len(grown) == 1 and pr.layout.sizes[grown[0]] == 4
+    big = slice(int(pr.layout.starts[grown[0]]), int(pr.layout.starts[grown[0]]) + 4)
+    pr.__dict__["repair"] = Shove()
+    assert pr.lifetimes[0] <= 0.25 and pr.closures == {}
+    frames = pr.frames(np.linspace(0, 1, 21))
+    assert pr.closed_rings == 0 and all(frame_is_valid(f, pr.layout) for f in frames)
 
 
 def test_a_ring_smoothed_to_a_speck_or_a_needle_is_closed_to_a_point():
