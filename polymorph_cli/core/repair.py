@@ -636,13 +636,13 @@ class FoldRepair:
         repairs the rounded copy, and that is returned if it stays simple rounded and took
         at most REFIT_MOST (counted in `refit_rounded`; else the frame is recorded in
         `left_rounded`). It is not scaled to the area schedule again (it moved less than an
-        edge's diffusion length, in one frame). A frame smoothed
-        nearly to nothing is a sliver whose round-off a large scaling magnifies into
-        crossings; a fold whose reversed loop is the larger smooths into a simple ring
-        turned inside out, which no further smoothing turns back (or such a frame is simple
-        unrepaired); and the flow can draw a tight arc or a thin ring finer than the written
-        decimals (its 1/length weights draw short edges together: a spike's tip into four
-        vertices within 1e-7). (An unrepaired frame was found simple already.)"""
+        edge's diffusion length, in one frame). A frame smoothed nearly to nothing is a
+        sliver whose round-off a large scaling magnifies into crossings; a fold whose
+        reversed loop is the larger smooths into a simple ring turned inside out, which no
+        further smoothing turns back (or such a frame is simple unrepaired); and the flow
+        can draw a tight arc or a thin ring finer than the written decimals (its 1/length
+        weights draw short edges together: a spike's tip into four vertices within 1e-7).
+        (An unrepaired frame was found simple already.)"""
         if not 0.0 < t < 1.0:
             return frame
         repaired = repaired or t in self._unresolved_at  # (tested again, however it came back)

@@ -11,9 +11,10 @@ frame is moved to keep that point there (zero shift at t = 0 and 1; a similar pa
 similar, as the coordinates are).
 
 A ring without a partner shrinks (or grows) over its life (`_shrunk`: at a steady rate,
-easing out as it vanishes) about a point that moves with the morph: inside a matched ring, a point of its own carried like the above; a
-part inside no hole, its centroid carried from one shape's frame into the other's
-(core.matching.vanishing_point); inside a ring that goes too, with that ring.
+easing out as it vanishes) about a point that moves with the morph: inside a matched
+ring, a point of its own carried like the above; a part inside no hole, its centroid
+carried from one shape's frame into the other's (core.matching.vanishing_point); inside a
+ring that goes too, with that ring.
 
 What a repair of crossings cannot see (a ring outside the ring around it, a part inside
 another, without any edges crossing) is decided at probe times k / LIFE_PROBES, which
@@ -175,9 +176,8 @@ class PreparedShape:
         such rings of icons were rings without a partner). Now the blend of the probes'
         frames is tested at k / LIFE_PROBES too: a ring without a partner is gone by the
         first such probe, and so is one a matched ring would be closed against; else the
-        matched ring is closed there. (Both only shrink rings, which
-        seldom makes a crossing the repair's needs did not see; a frame that still crosses
-        gets the last resort.)"""
+        matched ring is closed there. (Both only shrink rings, which seldom makes a crossing
+        the repair's needs did not see; a frame that still crosses gets the last resort.)"""
         lifetimes, closures = self._raw_lifetimes, self._raw_closures
         if not self.params.corrections[1] or len(self.layout.sizes) < 2 or not self.repair.crossing_probes:
             return lifetimes, closures
