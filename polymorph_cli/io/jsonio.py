@@ -160,44 +160,39 @@ def _points_text(fixed: FloatArray, precision: int) -> str:
     if not len(scaled) or not np.abs(scaled).max() < _EXACT_SCALED:
         num = f"%.{precision}f"
         return ("[" + ",".join([f"[{num},{num}]"] * len(fixed)) + "]") % tuple(fixed.reshape(-1).tolist())
-    whole = np.abs(scaled).astype(np.int64)  # x0, y0, x1, ...
-    top = int(whole.max())
+    top = int(np.abs(scaled).max())
     places = max(len(str(top)), precision + 1)  # the units digit and the decimals always
-    written = np.full(len(whole), precision + 1, dtype=np.int64)  # of each
-    for k in range(precision + 1, places):
-        written += whole >= _POWERS_OF_TEN[k]
     point = 1 if precision else 0
     width = 1 + places + point  # sign, digits, decimal point
-    # columns of characters, right-aligned, one row per number once transposed
-    chars = np.zeros((width, len(whole)), dtype=np.uint8)
-    # two digits a division, in 32 bits where they fit (four times faster than by ten in 64)
-    rest = whole.astype(np.uint32) if top < 2**32 else whole.astype(np.uint64)
-    hundred = rest.dtype.type(100)
-    for j in range(0, places, 2):
-        rest, pair = np.divmod(rest, hundred)
-        for digit, table in ((j, _UNITS), (j + 1, _TENS)):
-            if digit < places:
-                chars[width - 1 - digit - (point if digit >= precision else 0)] = table[pair]
+    # Columns of characters, one per number (x0, y0, x1, ...), right-aligned; what a
+    # number does not use (leading zeros, a positive sign) is NUL, dropped at the end in
+    # one pass (a third of the time of a mask).
+    chars = np.empty((width, len(scaled)), dtype=np.uint8)
+    kind = np.uint32 if top < 2**32 else np.uint64  # (a division in 32 bits is twice as fast)
+    rest = np.abs(scaled).astype(kind)
+    ten = kind(10)
+    digit = np.empty_like(rest)
+    for k in range(places):  # by ten: numpy divides by a scalar with a multiplication
+        above = rest // ten
+        np.multiply(above, ten, out=digit)
+        np.subtract(rest, digit, out=digit)
+        digit += kind(ord("0"))
+        if k > precision:
+            digit *= rest != 0  # a leading zero
+        chars[width - 1 - k - (point if k >= precision else 0)] = digit
+        rest = above
     if precision:
         chars[width - 1 - precision] = ord(".")
-    first = width - point - written  # column of each number's first digit
-    negative = np.flatnonzero((scaled < 0))
-    chars[first[negative] - 1, negative] = ord("-")
-    first[negative] -= 1
-    text = chars.T.reshape(-1, 2, width)
-    keep = np.arange(width) >= first.reshape(-1, 2, 1)
-    # per point: "[" x "," y "]" ","
-    line = np.empty((len(text), 2 * width + 4), dtype=np.uint8)
-    shown = np.ones(line.shape, dtype=bool)
+    np.multiply(scaled < 0, np.uint8(ord("-")), out=chars[0])
+    # "[", then per point "[" x "," y "]" "," with the last "," a "]"
+    buffer = np.empty(1 + len(fixed) * (2 * width + 4), dtype=np.uint8)
+    buffer[0] = ord("[")
+    line = buffer[1:].reshape(len(fixed), 2 * width + 4)
     line[:, 0], line[:, width + 1], line[:, -2], line[:, -1] = ord("["), ord(","), ord("]"), ord(",")
-    line[:, 1:width + 1], shown[:, 1:width + 1] = text[:, 0], keep[:, 0]
-    line[:, width + 2:-2], shown[:, width + 2:-2] = text[:, 1], keep[:, 1]
-    return "[" + line[shown][:-1].tobytes().decode("ascii") + "]"
-
-
-_POWERS_OF_TEN = 10 ** np.arange(19, dtype=np.int64)
-_TENS = (np.arange(100) // 10 + ord("0")).astype(np.uint8)  # characters of 00..99
-_UNITS = (np.arange(100) % 10 + ord("0")).astype(np.uint8)
+    line[:, 1:width + 1] = chars[:, 0::2].T
+    line[:, width + 2:-2] = chars[:, 1::2].T
+    line[-1, -1] = ord("]")
+    return buffer.tobytes().translate(None, b"\0").decode("ascii")
 
 
 def format_frames(frames: FloatArray, precision: int | str, sizes: tuple[int, ...] | None = None) -> str:
