@@ -150,6 +150,8 @@ def _frame_text(frame: FloatArray, precision: int | str, sizes: tuple[int, ...] 
 #: Scaled values below this are whole numbers a double holds exactly, with room to spare:
 #: their digits are exactly what %-formatting prints.
 _EXACT_SCALED = 2.0**50
+#: Frames of fewer points are %-formatted: below about this many the array's set-up costs more.
+_FORMATTED_BELOW = 128
 
 
 def _points_text(fixed: FloatArray, precision: int) -> str:
@@ -157,7 +159,7 @@ def _points_text(fixed: FloatArray, precision: int) -> str:
     text as "%.{precision}f" of each, built as one character array: %-formatting takes a
     quarter of a microsecond per number, a seventh of a 200k-vertex morph's time."""
     scaled = np.rint(fixed.reshape(-1) * 10.0**precision)
-    if not len(scaled) or not np.abs(scaled).max() < _EXACT_SCALED:
+    if len(fixed) < _FORMATTED_BELOW or not np.abs(scaled).max() < _EXACT_SCALED:
         num = f"%.{precision}f"
         return ("[" + ",".join([f"[{num},{num}]"] * len(fixed)) + "]") % tuple(fixed.reshape(-1).tolist())
     top = int(np.abs(scaled).max())
