@@ -460,11 +460,12 @@ def _scipy_version() -> str:
 
 
 class RepairCache:
-    """A pair's fold-repair findings (FoldRepair.state) on disk in `directory`, keyed by the
-    pair's identity (a digest of what its raw frames are made from) and the core's code: a
-    rerun of a folding pair skips the probing, most of its cost. Entries carry their
-    identity and a checksum and are written atomically, as representations are; `warn`
-    receives one-line warnings."""
+    """A pair's fold-repair findings (FoldRepair.state, and what a shape settles with
+    them) on disk in `directory`, keyed by the pair's identity (a digest of what its raw
+    frames are made from) and the core's code: a rerun of a folding pair skips the
+    probing, most of its cost. An entry holds the arrays it was given (FoldRepair.state's
+    at least), its identity and a checksum, and is written atomically, as representations
+    are; `warn` receives one-line warnings."""
 
     def __init__(self, directory: Path, warn: Callable[[str], None] = lambda m: None) -> None:
         self.directory = Path(directory)
@@ -487,9 +488,11 @@ class RepairCache:
         if data is None:
             return None
         try:
-            arrays = _members(data, (*_REPAIR_FIELDS, "identity", "checksum"))
+            arrays = _members(data)
+            if not {*_REPAIR_FIELDS, "identity", "checksum"} <= arrays.keys():
+                raise CorruptEntry("members missing")
             checksum = arrays.pop("checksum").tobytes().decode(errors="replace")
-            if checksum != "".join(_digest_one(k, arrays[k]) for k in (*_REPAIR_FIELDS, "identity")):
+            if checksum != "".join(_digest_one(k, arrays[k]) for k in sorted(arrays)):
                 raise CorruptEntry("checksum mismatch")
         except CorruptEntry as exc:
             self.warn(f"cache entry {path} is corrupt ({exc}); recomputing")
@@ -503,9 +506,9 @@ class RepairCache:
         path = self.path_for(identity)
         if path is None:
             return
-        arrays = {k: np.asarray(state[k]) for k in _REPAIR_FIELDS}
+        arrays = {k: np.asarray(v) for k, v in state.items() if k not in ("identity", "checksum")}
         arrays["identity"] = np.frombuffer(identity.encode(), dtype=np.uint8)
-        checksum = "".join(_digest_one(k, arrays[k]) for k in (*_REPAIR_FIELDS, "identity"))
+        checksum = "".join(_digest_one(k, arrays[k]) for k in sorted(arrays))
         arrays["checksum"] = np.frombuffer(checksum.encode(), dtype=np.uint8)
         _write_entry(path, functools.partial(_npz, arrays), self.warn)
 

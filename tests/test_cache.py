@@ -178,6 +178,34 @@ class _Store:
         self.entries[identity] = state
 
 
+def test_a_shape_keeps_what_it_settled_with_its_fold_repair(monkeypatch):
+    # at-to-a's hole is closed over spans that probing the repair's blend decides: a rerun
+    # takes them from the store, and a stored entry that does not fit is probed again.
+    from polymorph_cli.core import shape_pipeline
+    from polymorph_cli.io import inputs
+
+    loaded = inputs.load((SAMPLES / "at-to-a.json",))
+    times = np.linspace(0, 1, 9)
+    store = _Store()
+
+    def made():
+        prepared = shape_pipeline.prepare_shape(loaded.source, loaded.target, loaded.pairs, repairs=store)
+        return prepared, prepared.frames(times)
+
+    first, frames = made()
+    (state,) = store.entries.values()
+    assert first.closures and {"settled_lifetimes", "settled_closures", "times"} <= state.keys()
+    settle = shape_pipeline.PreparedShape._settle
+    calls = []
+    monkeypatch.setattr(shape_pipeline.PreparedShape, "_settle", lambda self, *a: calls.append(1) or settle(self, *a))
+    again, frames_again = made()
+    assert not calls and again.closures == first.closures and np.array_equal(frames_again, frames)
+    state["settled_closures"] = np.array([[99.0, 0.25, 0.5]])  # a ring with no closures
+    _, frames_probed = made()
+    assert calls == [1] and np.array_equal(frames_probed, frames)
+    assert store.entries[first.identity]["settled_closures"].shape == (len(sum(first.closures.values(), [])), 3)
+
+
 def test_a_pair_identity_covers_ring_sizes_and_the_representations_used():
     from polymorph_cli.core.shape import from_parts
     from polymorph_cli.core.shape_pipeline import prepare_shape

@@ -181,6 +181,20 @@ class PreparedShape:
         lifetimes, closures = self._raw_lifetimes, self._raw_closures
         if not self.params.corrections[1] or len(self.layout.sizes) < 2 or not self.repair.crossing_probes:
             return lifetimes, closures
+        # Kept with the repair's findings (the probing here costs a rerun as much as its frames).
+        store = self.repairs if self.repair.restored or self.repair.kept else None
+        if store is not None and (state := store.load(self.identity)) is not None:
+            kept = _settled_from(state, len(lifetimes), {k for k, c in enumerate(self.carries) if c is not None})
+            if kept is not None:
+                return kept
+        settled = self._settle(lifetimes, closures)
+        if store is not None:
+            store.save(self.identity, {**self.repair.state(), **_settled_state(*settled)})
+        return settled
+
+    def _settle(self, lifetimes: tuple[float, ...], closures: dict[int, list[tuple[float, float]]],
+                ) -> tuple[tuple[float, ...], dict[int, list[tuple[float, float]]]]:
+        """`_settled`'s probing, from the raw frames' lifetimes and closures."""
         placed = {k for k, c in enumerate(self.carries) if c is not None}
         grown = [k for k, r in enumerate(self.rings) if isinstance(r, _Grown)]
         life = dict(zip(grown, lifetimes, strict=True))
@@ -480,6 +494,32 @@ class PreparedShape:
                     made[k] = ring.at(t, made[carrier] if carrier is not None else None, life[k],
                                       opened[carrier] if carrier is not None else 1.0)
             yield np.concatenate(made)  # type: ignore[arg-type]
+
+
+def _settled_state(lifetimes: tuple[float, ...], closures: dict[int, list[tuple[float, float]]],
+                   ) -> dict[str, np.ndarray]:
+    """`PreparedShape._settled` as arrays: lifetimes, and a (ring, from, to) row per span."""
+    rows = [(k, lo, hi) for k, spans in closures.items() for lo, hi in spans]
+    return {"settled_lifetimes": np.array(lifetimes, dtype=np.float64),
+            "settled_closures": np.array(rows, dtype=np.float64).reshape(len(rows), 3)}
+
+
+def _settled_from(state: dict[str, np.ndarray], grown: int, placed: set[int],
+                  ) -> tuple[tuple[float, ...], dict[int, list[tuple[float, float]]]] | None:
+    """`_settled_state`'s arrays back as they were, or None where they are missing or do not
+    fit (`grown` rings without a partner, closures only of the rings in `placed`)."""
+    life, rows = state.get("settled_lifetimes"), state.get("settled_closures")
+    if life is None or rows is None or life.dtype != np.float64 or rows.dtype != np.float64:
+        return None
+    if life.shape != (grown,) or rows.ndim != 2 or rows.shape[1] != 3:
+        return None
+    if not (np.all((life >= 0) & (life <= 1)) and np.all((rows[:, 1:] >= 0) & (rows[:, 1:] <= 1))
+            and np.all(rows[:, 1] <= rows[:, 2]) and {float(k) for k in rows[:, 0]} <= set(map(float, placed))):
+        return None
+    closures: dict[int, list[tuple[float, float]]] = {}
+    for k, lo, hi in rows.tolist():
+        closures.setdefault(int(k), []).append((lo, hi))
+    return tuple(life.tolist()), closures
 
 
 def _spans(times: list[float]) -> list[tuple[float, float]]:
