@@ -72,22 +72,28 @@ class Evolution:
 
 
 #: Systems up to this size are solved in plain Python (under 2 ms each); larger ones by
-#: LAPACK, whose import (scipy.linalg, ~0.2 s) only pays off on big rings.
+#: LAPACK, whose import (scipy.linalg, ~0.2 s) only pays off on big rings ...
 PYTHON_SOLVE_UP_TO = 2000
+#: ... or once a process has solved this many rows in Python (about a second's work: a fold
+#: repair's ladders on an icon's many small rings ran 86,000 solves, 4.5 s of them).
+PYTHON_ROWS_AT_MOST = 1_000_000
+_python_rows = 0
 
 
 def solve_tridiagonal_spd(d: FloatArray, e: FloatArray, rhs: FloatArray) -> FloatArray:
     """Solve the symmetric positive definite tridiagonal system with diagonal d (n,) and
     off-diagonal e (n - 1,) for rhs (n, k)."""
     # LAPACK for large systems, and for small ones once a large ring has imported it (the
-    # corner solves of a big ring); both give the same bits.
-    if len(d) > PYTHON_SOLVE_UP_TO or "scipy.linalg" in sys.modules:
+    # corner solves of a big ring) or many have been solved; both give the same bits.
+    global _python_rows
+    if len(d) > PYTHON_SOLVE_UP_TO or "scipy.linalg" in sys.modules or _python_rows > PYTHON_ROWS_AT_MOST:
         from scipy.linalg import lapack  # here, so small jobs never import scipy
 
         _, _, y, info = lapack.dptsv(d, e, np.asfortranarray(rhs))
         if info != 0:  # cannot happen for the diagonally dominant systems built here
             raise ConvergenceError(f"tridiagonal solve failed (LAPACK info {info})")
         return y
+    _python_rows += len(d) * (1 + rhs.shape[1])
     try:
         return _ldlt_solve(d, e, rhs)
     except ZeroDivisionError:  # a zero pivot: only for a degenerate ring
