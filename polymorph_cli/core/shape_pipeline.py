@@ -182,7 +182,7 @@ class PreparedShape:
         if not self.params.corrections[1] or len(self.layout.sizes) < 2 or not self.repair.crossing_probes:
             return lifetimes, closures
         # Kept with the repair's findings (the probing here costs a rerun as much as its frames).
-        store = self.repairs if self.repair.restored or self.repair.kept else None
+        store = self.repairs
         if store is not None and (state := store.load(self.identity)) is not None:
             kept = _settled_from(state, len(lifetimes), {k for k, c in enumerate(self.carries) if c is not None})
             if kept is not None:
