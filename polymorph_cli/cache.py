@@ -506,6 +506,8 @@ class RepairCache:
         path = self.path_for(identity)
         if path is None:
             return
+        if not set(_REPAIR_FIELDS) <= state.keys():
+            raise ValueError("a fold repair entry needs FoldRepair.state's arrays")
         arrays = {k: np.asarray(v) for k, v in state.items() if k not in ("identity", "checksum")}
         arrays["identity"] = np.frombuffer(identity.encode(), dtype=np.uint8)
         checksum = "".join(_digest_one(k, arrays[k]) for k in sorted(arrays))

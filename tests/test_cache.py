@@ -206,6 +206,40 @@ def test_a_shape_keeps_what_it_settled_with_its_fold_repair(monkeypatch):
     assert store.entries[first.identity]["settled_closures"].shape == (len(sum(first.closures.values(), [])), 3)
 
 
+def test_a_stored_settled_state_that_settling_could_not_make_is_refused():
+    from polymorph_cli.core.shape_pipeline import _settled_from, _settled_state
+
+    raw = (1.0, 0.5)
+    good = _settled_state((0.25, 0.5), {2: [(0.125, 0.25), (0.5, 0.5)]})
+    assert _settled_from(good, raw, {2}) == ((0.25, 0.5), {2: [(0.125, 0.25), (0.5, 0.5)]})
+    for lives, spans, placed in [
+        ((0.0, 0.5), {2: [(0.125, 0.25)]}, {2}),  # a life of nothing (it divides an age)
+        ((0.25, 0.75), {2: [(0.125, 0.25)]}, {2}),  # longer than the raw life
+        ((0.25,), {2: [(0.125, 0.25)]}, {2}),  # a ring short
+        ((0.25, 0.5), {2: [(0.125, 0.25), (0.25, 0.5)]}, {2}),  # spans that meet
+        ((0.25, 0.5), {2: [(0.1, 0.25)]}, {2}),  # not a probe time
+        ((0.25, 0.5), {3: [(0.125, 0.25)]}, {2}),  # a ring with no container
+    ]:
+        assert _settled_from(_settled_state(lives, spans), raw, placed) is None, (lives, spans)
+
+
+def test_a_shapes_settled_closures_are_kept_on_disk_and_give_the_same_bytes(tmp_path):
+    from polymorph_cli.cache import REPAIR_SUFFIX
+
+    case = str(SAMPLES / "at-to-a.json")
+    outputs = []
+    for name, extra in (("fresh", ["--no-cache"]), ("cold", []), ("warm", [])):
+        res = CliRunner().invoke(main, ["morph", case, "-q", "--cache-dir", str(tmp_path / "cache"), *extra,
+                                        "-o", str(tmp_path / f"{name}.json")])
+        assert res.exit_code == 0, res.output
+        outputs.append((tmp_path / f"{name}.json").read_bytes())
+    assert outputs[0] == outputs[1] == outputs[2]
+    (entry,) = (tmp_path / "cache").glob(f"*{REPAIR_SUFFIX}")
+    with np.load(entry) as kept:
+        assert {"settled_lifetimes", "settled_closures", "times", "amounts"} <= set(kept.files)
+        assert len(kept["settled_closures"])  # at-to-a's hole closes over spans
+
+
 def test_a_pair_identity_covers_ring_sizes_and_the_representations_used():
     from polymorph_cli.core.shape import from_parts
     from polymorph_cli.core.shape_pipeline import prepare_shape

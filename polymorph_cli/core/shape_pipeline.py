@@ -184,7 +184,7 @@ class PreparedShape:
         # Kept with the repair's findings (the probing here costs a rerun as much as its frames).
         store = self.repairs
         if store is not None and (state := store.load(self.identity)) is not None:
-            kept = _settled_from(state, len(lifetimes), {k for k, c in enumerate(self.carries) if c is not None})
+            kept = _settled_from(state, lifetimes, {k for k, c in enumerate(self.carries) if c is not None})
             if kept is not None:
                 return kept
         settled = self._settle(lifetimes, closures)
@@ -504,21 +504,28 @@ def _settled_state(lifetimes: tuple[float, ...], closures: dict[int, list[tuple[
             "settled_closures": np.array(rows, dtype=np.float64).reshape(len(rows), 3)}
 
 
-def _settled_from(state: dict[str, np.ndarray], grown: int, placed: set[int],
+def _settled_from(state: dict[str, np.ndarray], raw_lifetimes: tuple[float, ...], placed: set[int],
                   ) -> tuple[tuple[float, ...], dict[int, list[tuple[float, float]]]] | None:
-    """`_settled_state`'s arrays back as they were, or None where they are missing or do not
-    fit (`grown` rings without a partner, closures only of the rings in `placed`)."""
+    """`_settled_state`'s arrays back as they were, or None where they are missing or could
+    not be what `_settle` makes: lives in (0, 1] no longer than `raw_lifetimes`, closure
+    spans of the rings in `placed`, at probe times, in order and apart."""
     life, rows = state.get("settled_lifetimes"), state.get("settled_closures")
     if life is None or rows is None or life.dtype != np.float64 or rows.dtype != np.float64:
         return None
-    if life.shape != (grown,) or rows.ndim != 2 or rows.shape[1] != 3:
+    if life.shape != (len(raw_lifetimes),) or rows.ndim != 2 or rows.shape[1] != 3:
         return None
-    if not (np.all((life >= 0) & (life <= 1)) and np.all((rows[:, 1:] >= 0) & (rows[:, 1:] <= 1))
-            and np.all(rows[:, 1] <= rows[:, 2]) and {float(k) for k in rows[:, 0]} <= set(map(float, placed))):
+    if not np.all((life > 0) & (life <= np.array(raw_lifetimes, dtype=np.float64))):
+        return None
+    at = rows[:, 1:] * LIFE_PROBES
+    if not (np.all((at >= 0) & (at <= LIFE_PROBES) & (at == np.round(at))) and np.all(rows[:, 1] <= rows[:, 2])
+            and {float(k) for k in rows[:, 0]} <= set(map(float, placed))):
         return None
     closures: dict[int, list[tuple[float, float]]] = {}
     for k, lo, hi in rows.tolist():
-        closures.setdefault(int(k), []).append((lo, hi))
+        spans = closures.setdefault(int(k), [])
+        if spans and not spans[-1][1] < lo:
+            return None
+        spans.append((lo, hi))
     return tuple(life.tolist()), closures
 
 
