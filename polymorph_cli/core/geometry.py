@@ -353,6 +353,18 @@ def crossing_edges(p: FloatArray, limit: int | None = None, layout: Layout | Non
     return out[:limit] if limit is not None else out
 
 
+#: A ring spanning at most this part of its frame's diameter is a point (a ring that
+#: appears or vanishes there): no part of the frame's geometry.
+POINT_RING = 1e-12
+
+
+def point_rings(frame: FloatArray, layout: Layout) -> BoolArray:
+    """(R,) whether each ring of the frame is a point (see POINT_RING)."""
+    tiny = POINT_RING * max(diameter_bound(frame), 1e-300)
+    lo, hi = np.minimum.reduceat(frame, layout.starts), np.maximum.reduceat(frame, layout.starts)
+    return ((hi - lo).max(axis=1) <= tiny) | (np.asarray(layout.sizes) < 3)
+
+
 def is_simple(p: FloatArray, layout: Layout | None = None) -> bool:
     """Whether no two edges meet beyond the vertices they share (GEOS): the (n, 2) ring is
     simple, or, with a `layout` of several rings, every ring is and no two rings meet."""
@@ -364,15 +376,17 @@ def is_simple(p: FloatArray, layout: Layout | None = None) -> bool:
         # As a closed LineString: the same answer as a LinearRing (no boundary either), and
         # made four times faster (0.08 against 0.35 ms at 23,500 vertices).
         return bool(shapely.is_simple(shapely.linestrings(np.concatenate([p, p[:1]]))))
-    if min(layout.sizes) < 3:
+    # Rings that are points (appearing or vanishing) are left out, as from the frame's
+    # geometry (shape.frame_geometry); not all may be.
+    real = np.flatnonzero(~point_rings(p, layout)).tolist()
+    if not real:
         return False
-    closed = [shapely.linestrings(np.concatenate([ring, ring[:1]]))
-              for ring in (layout.ring(p, r) for r in range(len(layout.sizes)))]
+    closed = [shapely.linestrings(np.concatenate([ring, ring[:1]])) for ring in (layout.ring(p, r) for r in real)]
     # A MultiLineString is simple when its closed members (which have no boundary) neither
     # cross themselves nor meet each other at all: one of all rings, or one per part.
     if not layout.overlap:
         return bool(shapely.is_simple(shapely.multilinestrings(closed)))
-    part = layout.part_of.tolist()
+    part = [layout.part_of[r] for r in real]
     groups = [shapely.multilinestrings([c for c, q in zip(closed, part, strict=True) if q == o])
               for o in sorted(set(part))]
     return bool(np.all(shapely.is_simple(groups)))

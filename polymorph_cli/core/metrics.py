@@ -45,7 +45,7 @@ def frame_crossings(frame: FloatArray, layout: Layout | None = None) -> IntArray
     next round its ring), after dropping repeated vertices (duplicates coincide at the ends
     of a morph) and rings shrunk to a point (a ring that appears or vanishes, at its end)."""
     layout = layout or Layout.single(len(frame))
-    scale = 1e-12 * geometry.diameter_bound(frame)
+    scale = geometry.POINT_RING * geometry.diameter_bound(frame)
     gap = np.hypot(*(frame - frame[layout.pred]).T)
     keep_parts, sizes, kept = [], [], []
     for r in range(len(layout.sizes)):

@@ -15,8 +15,9 @@ only, never on the frames asked for:
 * a grid k / PROBES, bisected (REFINE times) where a fold begins or ends between two
   probes or its need changes more than JUMP-fold;
 * at each probe whose raw frame crosses, the least repair found: fold vertices climb a
-  geometric ladder of strengths while crossings remain within their reach (and step down
-  half a rung at the end if the frame stays simple), each run of
+  geometric ladder of strengths while crossings remain within their reach, unless their
+  ring is already a speck (COLLAPSED; rings that are points are no part of a frame's
+  crossings), and step down half a rung at the end if the frame stays simple; each run of
   them spread over a smooth bump in index; runs nearer each other than MERGE reaches climb
   as one (apart, neighbouring probes' ladders stopped at unrelated rungs, 8 / 128 / 64,
   and the blend between them wobbled); at a simple probe (and at t = 0 and 1) nothing;
@@ -144,7 +145,17 @@ def _ends(pairs: IntArray, layout: Layout) -> IntArray:
 
 def _fold_sites(frame: FloatArray, layout: Layout) -> IntArray:
     """Vertices at the ends of crossing edges."""
-    return _ends(geometry.crossing_edges(frame, layout=layout), layout)
+    return _ends(_of_real_rings(geometry.crossing_edges(frame, layout=layout), frame, layout), layout)
+
+
+def _of_real_rings(pairs: IntArray, frame: FloatArray, layout: Layout) -> IntArray:
+    """The edge pairs whose rings are both more than points (a ring that has shrunk to its
+    point is no part of the frame, as in shape.frame_geometry; its edges of no length
+    touch each other and whatever passes through the point, and no flow moves them)."""
+    if len(pairs) == 0 or len(layout.sizes) == 1:
+        return pairs
+    point = geometry.point_rings(frame, layout)[layout.ring_of]
+    return pairs[~(point[pairs[:, 0]] | point[pairs[:, 1]])]
 
 
 class _Crossings:
@@ -179,7 +190,7 @@ class _Crossings:
         hit = geometry.segments_meet(repaired[i], nxt[i], repaired[j], nxt[j])
         near = np.unique(np.concatenate([moved, layout.succ[moved]]))
         pairs = np.concatenate([np.stack([i[hit], j[hit]], axis=1), geometry.fold_backs(repaired, layout, near)])
-        return _ends(pairs, layout)
+        return _ends(_of_real_rings(pairs, repaired, layout), layout)
 
 
 def smooth(frame: FloatArray, amount: FloatArray, layout: Layout | None = None) -> FloatArray:
@@ -357,7 +368,7 @@ def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, 
         if len(left) == 0:
             left = np.arange(n)
         reach = _distance_to_runs(left, runs, layout) <= np.array([_radius(x) for x in strength])
-        climb = reach.any(axis=0) & (strength < top)
+        climb = reach.any(axis=0) & (strength < top) & ~_collapsed(repaired, layout, runs.ring)
         strength[climb] *= GROWTH
         fresh = left[~reach.any(axis=1)]
         if len(fresh):
@@ -367,6 +378,19 @@ def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, 
         elif not climb.any():
             break
     return repaired, amount, False
+
+
+#: A run whose ring the repair has shrunk below this part of the frame's diameter climbs
+#: no further: more flow only collapses the ring onto itself (vertices within 1e-7 of each
+#: other, which cross by round-off), and what still crosses is the last resort's.
+COLLAPSED = 1e-6
+
+
+def _collapsed(frame: FloatArray, layout: Layout, rings: IntArray) -> BoolArray:
+    """Per run, whether the ring it lies in is a speck in `frame` (see COLLAPSED)."""
+    size = COLLAPSED * geometry.diameter_bound(frame)
+    lo, hi = np.minimum.reduceat(frame, layout.starts), np.maximum.reduceat(frame, layout.starts)
+    return (hi - lo).max(axis=1)[rings] <= size
 
 
 def _half_rung_down(frame: FloatArray, layout: Layout, runs: _Runs, strength: FloatArray, repaired: FloatArray,

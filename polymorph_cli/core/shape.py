@@ -375,9 +375,8 @@ def frame_geometry(frame: FloatArray, layout: Layout):
     (`layout.overlap`) are united where all are valid."""
     import shapely
 
-    tiny = 1e-12 * max(geometry.diameter_bound(frame), 1e-300)
     rings = [layout.ring(frame, r) for r in range(len(layout.sizes))]
-    real = [len(r) >= 3 and float(np.ptp(r, axis=0).max()) > tiny for r in rings]
+    real = (~geometry.point_rings(frame, layout)).tolist()
     polygons = []
     for r, ring in enumerate(rings):
         if not layout.holes[r] and real[r]:

@@ -269,3 +269,36 @@ def test_crossing_sites_leave_parts_that_may_overlap_alone():
     moved = np.ones(8, dtype=bool)
     assert len(_Crossings(two, Layout((4, 4), (0, 1))).sites(two, moved)) > 0
     assert len(_Crossings(two, Layout((4, 4), (0, 1), overlap=True)).sites(two, moved)) == 0
+
+
+def _bow_tie(centre, size):
+    return np.asarray(centre) + size * np.array([[0, 0], [1, 1], [1, 0], [0, 1]], float)
+
+
+def test_a_ring_the_repair_has_collapsed_to_a_speck_climbs_no_further():
+    # A speck (1e-8 of the frame) that still crosses itself is the last resort's at once:
+    # more flow only collapses it further onto itself. A ring of its own shape but of a
+    # size climbs the ladder.
+    from polymorph_cli.core.geometry import Layout
+
+    square = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float)
+    layout = Layout((4, 4), (0, 1))
+    for size, climbs in ((1e-7, False), (2.0, True)):
+        frame = np.concatenate([square, _bow_tie([20.0, 5.0], size)])
+        assert not geometry.is_simple(frame, layout)
+        _, amount, resolved = repair._ladder(frame, layout)
+        assert resolved == climbs and (amount.max() > repair.FIRST_STRENGTH) == climbs, size
+
+
+def test_rings_that_are_points_are_no_part_of_a_frames_crossings():
+    # A ring without a partner at its point may lie on another ring's edge: the frame's
+    # geometry leaves it out, and so do the simplicity test and the repair's fold sites.
+    from polymorph_cli.core.geometry import Layout
+    from polymorph_cli.core.shape import frame_is_valid
+
+    square = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float)
+    point = np.repeat([[10.0, 5.0]], 5, axis=0)  # on the square's right edge
+    frame, layout = np.concatenate([square, point]), Layout((4, 5), (0, 1))
+    assert frame_is_valid(frame, layout) and geometry.is_simple(frame, layout)
+    assert len(repair._fold_sites(frame, layout)) == 0
+    assert not geometry.is_simple(np.concatenate([square, _bow_tie([5.0, 5.0], 1.0) + [4.5, 0]]), Layout((4, 4), (0, 1)))
