@@ -376,6 +376,8 @@ def is_simple(p: FloatArray, layout: Layout | None = None) -> bool:
         # As a closed LineString: the same answer as a LinearRing (no boundary either), and
         # made four times faster (0.08 against 0.35 ms at 23,500 vertices).
         return bool(shapely.is_simple(shapely.linestrings(np.concatenate([p, p[:1]]))))
+    if min(layout.sizes) < 3:
+        return False
     # Rings that are points (appearing or vanishing) are left out, as from the frame's
     # geometry (shape.frame_geometry); not all may be.
     real = np.flatnonzero(~point_rings(p, layout)).tolist()
