@@ -358,11 +358,16 @@ def crossing_edges(p: FloatArray, limit: int | None = None, layout: Layout | Non
 POINT_RING = 1e-12
 
 
+def ring_extents(frame: FloatArray, layout: Layout) -> FloatArray:
+    """(R,) the larger side of each ring's bounding box."""
+    lo, hi = np.minimum.reduceat(frame, layout.starts), np.maximum.reduceat(frame, layout.starts)
+    return (hi - lo).max(axis=1)
+
+
 def point_rings(frame: FloatArray, layout: Layout) -> BoolArray:
     """(R,) whether each ring of the frame is a point (see POINT_RING)."""
     tiny = POINT_RING * max(diameter_bound(frame), 1e-300)
-    lo, hi = np.minimum.reduceat(frame, layout.starts), np.maximum.reduceat(frame, layout.starts)
-    return ((hi - lo).max(axis=1) <= tiny) | (np.asarray(layout.sizes) < 3)
+    return (ring_extents(frame, layout) <= tiny) | (np.asarray(layout.sizes) < 3)
 
 
 def is_simple(p: FloatArray, layout: Layout | None = None) -> bool:

@@ -388,9 +388,7 @@ COLLAPSED = 1e-6
 
 def _collapsed(frame: FloatArray, layout: Layout, rings: IntArray) -> BoolArray:
     """Per run, whether the ring it lies in is a speck in `frame` (see COLLAPSED)."""
-    size = COLLAPSED * geometry.diameter_bound(frame)
-    lo, hi = np.minimum.reduceat(frame, layout.starts), np.maximum.reduceat(frame, layout.starts)
-    return (hi - lo).max(axis=1)[rings] <= size
+    return geometry.ring_extents(frame, layout)[rings] <= COLLAPSED * geometry.diameter_bound(frame)
 
 
 def _half_rung_down(frame: FloatArray, layout: Layout, runs: _Runs, strength: FloatArray, repaired: FloatArray,

@@ -181,9 +181,10 @@ class PreparedShape:
         lifetimes, closures = self._raw_lifetimes, self._raw_closures
         if not self.params.corrections[1] or len(self.layout.sizes) < 2 or not self.repair.crossing_probes:
             return lifetimes, closures
-        # Kept with the repair's findings (the probing here costs a rerun as much as its frames).
+        # Kept with the repair's findings (the probing here costs a rerun as much as its
+        # frames); only findings read from the store can have them.
         store = self.repairs
-        if store is not None and (state := store.load(self.identity)) is not None:
+        if store is not None and self.repair.restored and (state := store.load(self.identity)) is not None:
             kept = _settled_from(state, lifetimes, {k for k, c in enumerate(self.carries) if c is not None})
             if kept is not None:
                 return kept
