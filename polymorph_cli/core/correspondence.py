@@ -92,7 +92,7 @@ def _segment_params(s: FloatArray, perimeter: float, start: int, count: int) -> 
 COMPLETIONS = ("insert", "closest")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Completion:
     """A full correspondence: output point k is the point `source_fraction[k]` of the way
     along the source ring's edge from vertex `source[k]` to the next (0: the vertex itself),

@@ -53,7 +53,7 @@ REFINEMENTS = 4
 COLLAPSED_AREA = 1e-9
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Evolution:
     """Stored levels of one polygon's evolution.
 

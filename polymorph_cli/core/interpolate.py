@@ -130,7 +130,7 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return np.pi - rest
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Interpolator:
     """Precomputed per-vector coefficients: v_t = ((1-t) A + t B) * exp(i t w).
 

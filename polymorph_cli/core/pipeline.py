@@ -33,7 +33,7 @@ def represent(points: FloatArray, params: MorphParams) -> Representation:
     return representation.build(evolution.evolve(points, params))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Prepared:
     """A source/target pair ready for interpolation.
 

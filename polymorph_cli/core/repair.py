@@ -86,7 +86,7 @@ REFIT_MOST = 0.5
 LOOK_UP_FIRST_FROM = 300
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Need:
     """At probe time `t`, the per-vertex strengths `amount` (M,) found around its folds;
     `strength` is the largest."""
@@ -246,7 +246,7 @@ def _masked_step(ring: FloatArray, tau: FloatArray, lengths: FloatArray) -> tupl
     return v, solve_tridiagonal_spd(diag, off, ring[v] * mass[:, None])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Runs:
     """Runs of consecutive fold vertices: ring, first vertex (index within its ring) and
     length of each."""

@@ -26,7 +26,7 @@ NOISE_EDGE = 0.05
 NOISE_ULPS = 1e4
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Representation:
     """centroid : complex; vectors : (n, d+1) complex; along : (n, d+1) float, the signed
     inward component of each vector's evolution motion (positive: towards the inside of its

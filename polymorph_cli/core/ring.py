@@ -18,7 +18,7 @@ MAX_COORDINATE = 1e100
 MIN_EXTENT = 1e-70
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Ring:
     """A validated simple polygon, oriented counter-clockwise.
 

@@ -61,7 +61,7 @@ def _shrunk(x: float) -> float:
     return 0.5 * rate * (1.0 - x) ** 2 / VANISH_EASE
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Grown:
     """A ring without a partner: `points` (its own ring, input order) is drawn at
     centre(t) + scale(t) (points - anchor)."""
@@ -93,7 +93,7 @@ class _Grown:
         return np.repeat(self.gone[None, :], len(self.points), axis=0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Carry:
     """Where a matched ring sits: a point inside it (`own`: mean value weights over the
     ring's frame), which for a ring inside another (a hole in its part, an island in its
@@ -126,7 +126,7 @@ class RepairStore(Protocol):
     def save(self, identity: str, state: dict[str, np.ndarray]) -> None: ...
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PreparedShape:
     """A source and a target shape ready for interpolation.
 
@@ -724,7 +724,7 @@ def prepare_shape(
                          weights=_weights(done, layout), carries=_carries(done, layout), repairs=repairs)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Kept:
     """A pair's place in a RepairStore (FoldRepair's Store)."""
 
