@@ -604,16 +604,16 @@ def write_rep(path: Path, vertices: FloatArray, params: MorphParams, name: str |
 
 def read_rep(path: Path) -> tuple[FloatArray, Representation, FloatArray, str]:
     """(input vertices, representation, ring points, key) of a .rep file."""
+    from .errors import InputError
+
     try:
         data = Path(path).read_bytes()
     except FileNotFoundError:
-        from .errors import InputError
-
         raise InputError(f"{path}: no such file") from None
+    except OSError as exc:  # a directory, no permission
+        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
     try:
         rep, points, key, vertices = decode(data, ("input",))
     except CorruptEntry as exc:
-        from .errors import InputError
-
         raise InputError(f"{path}: not a valid representation file ({exc})") from None
     return vertices, rep, points, key

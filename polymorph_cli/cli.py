@@ -296,6 +296,9 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
     if precision == jsonio.EXACT and fmt != "json":
         raise click.BadParameter("'exact' is for --format json; give a number of decimals",
                                  param_hint="--precision")
+    if output is not None and str(output) == "-" and fmt != "json":
+        raise click.BadParameter(f"- (standard output) is for --format json; name a {'directory' if fmt == 'svg' else 'file'}",
+                                 param_hint="-o/--output")
     user_pairs = parse_pairs(pairs)
     ring_pairs = [(a, b) for a, b in parse_pairs(ring_match, "--match") or []]
     pixels = _size(size)
@@ -410,6 +413,9 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
 
             output = output or Path(f"{stem}-frames")
             digits = max(3, len(str(frame_count - 1)))
+            names = [f"frame-{k:0{digits}d}.svg" for k in range(frame_count)]
+            for name in names:
+                _not_an_input(output / name, inputs)
             box = None
             if frames is None:  # two passes: the union's box, then each frame as it is made
                 from .io.render import frame_box
@@ -418,7 +424,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             svgs = frame_svgs(frames if frames is not None else _iter_with_progress(prepared, times, quiet, decimals),
                               precision=precision, fill=fill, stroke=stroke, y_down=loaded.y_down,
                               sizes=sizes, box=box, parts=parts_drawn)
-            atomic.write_files(output, ((f"frame-{k:0{digits}d}.svg", svg) for k, svg in enumerate(svgs)))
+            atomic.write_files(output, zip(names, svgs, strict=True))
         elif fmt == "smil":
             output = output or Path(f"{stem}-morph.svg")
             _not_an_input(output, inputs)
@@ -529,6 +535,9 @@ def prepare_command(shape: Path, output: Path | None, element_id: str | None, to
 
     params = MorphParams(scheme=scheme, max_levels=max_levels)  # type: ignore[arg-type]
     output = output or shape.with_suffix(".rep")
+    if str(output) == "-":
+        raise click.BadParameter("- (standard output) cannot take a .rep file; name a file", param_hint="-o/--output")
+    _not_an_input(output, (shape,))
     from .io.inputs import load_shape
 
     try:
@@ -591,15 +600,7 @@ def score(frames_file: Path, case_file: Path | None, as_json: bool) -> None:
                 raise PolymorphError(f"{frames_file}: --case figures (ends, pairs, similarity) are for "
                                      "one-ring frames files")
         if case_file is not None:
-            source, target, _ = jsonio.read_case(case_file)
-            if not (jsonio.is_ring(source) and jsonio.is_ring(target)):
-                raise PolymorphError(f"{case_file}: --case figures are for one-ring morphs")
-            corr = np.asarray(doc.get("correspondence", []), dtype=np.float64).reshape(-1, 2)
-            if len(corr) != frames.shape[1]:
-                raise PolymorphError(f"{frames_file}: no correspondence matching the frames")
-            pairs = [(p["source"], p["target"], p["frame_vertex"]) for p in doc.get("pairs", [])]
-            kwargs = dict(source=np.asarray(source, float), target=np.asarray(target, float),
-                          source_index=corr[:, 0], target_index=corr[:, 1], pairs=pairs or None)
+            kwargs = _case_figures(doc, frames.shape[1], frames_file, case_file)
         result = score_frames(times, frames, **kwargs).as_dict()
     except (PolymorphError, IndexError) as exc:
         raise click.ClickException(str(exc)) from None
@@ -613,6 +614,38 @@ def score(frames_file: Path, case_file: Path | None, as_json: bool) -> None:
         else:
             text = "-" if value is None else (f"{value:.4g}" if isinstance(value, float) else str(value))
             click.echo(f"{key.replace('_', ' '):28s} {text}")
+
+
+def _case_figures(doc: dict, vertices: int, frames_file: Path, case_file: Path) -> dict:
+    """`score`'s arguments for a one-ring frames file of `vertices` per frame and the case
+    it was made from: the case's rings, and the frames file's correspondence and pairs,
+    each checked (PolymorphError naming the file)."""
+    from .core.ring import make_ring
+
+    source, target, _ = jsonio.read_case(case_file)
+    if not (jsonio.is_ring(source) and jsonio.is_ring(target)):
+        raise PolymorphError(f"{case_file}: --case figures are for one-ring morphs")
+    rings = [np.asarray(r, dtype=np.float64) for r in (source, target)]
+    for ring, name in zip(rings, ("source", "target"), strict=True):
+        make_ring(ring, f"{case_file}: {name}")  # finite, at least three vertices, simple
+    malformed = f"{frames_file}: malformed frames file"
+    try:
+        corr = np.asarray(doc.get("correspondence", []), dtype=np.float64).reshape(-1, 2)
+    except (TypeError, ValueError, OverflowError):
+        raise PolymorphError(f"{malformed} (its \"correspondence\" is not a list of index pairs)") from None
+    if len(corr) != vertices:
+        raise PolymorphError(f"{frames_file}: no correspondence matching the frames")
+    if not all(np.all(np.isfinite(c) & (c >= 0) & (c < len(r))) for c, r in zip(corr.T, rings, strict=True)):
+        raise PolymorphError(f"{malformed} (its \"correspondence\" leaves the case's rings)")
+    listed = doc.get("pairs") or []
+    keys, sizes = ("source", "target", "frame_vertex"), (len(rings[0]), len(rings[1]), vertices)
+    if not (isinstance(listed, list) and all(
+            isinstance(p, dict) and all(type(p.get(k)) is int and 0 <= p[k] < n for k, n in zip(keys, sizes, strict=True))
+            for p in listed)):
+        raise PolymorphError(f"{malformed} (its \"pairs\" are not source, target and frame vertex indices)")
+    pairs = [tuple(p[k] for k in keys) for p in listed]
+    return dict(source=rings[0], target=rings[1], source_index=corr[:, 0], target_index=corr[:, 1],
+                pairs=pairs or None)
 
 
 def _frames_layout(doc: dict, path: Path):

@@ -83,6 +83,9 @@ JSON_CASES = [
     ("fps-nan", GOOD, ["--format", "gif", "--fps", "nan"], 2, "finite"),
     ("duration-inf", GOOD, ["--format", "smil", "--duration", "inf"], 2, "finite"),
     ("bad-colour", GOOD, ["--format", "gif", "--fill", "#zz"], 1, "colour"),
+    ("empty-source", case("[]"), [], 1, "no vertices"),
+    ("empty-parts", case("[[[]]]"), [], 1, "number pairs"),
+    ("stdout-for-gif", GOOD, ["--format", "gif", "-o", "-"], 2, "standard output"),
 ]
 
 SVG_CASES = [
@@ -110,6 +113,8 @@ SVG_CASES = [
     ("path-no-numbers", svg('<path d="M L Z"/>'), [], 1, "bad.svg"),
     ("tolerance-zero", svg('<circle r="3"/>'), ["--tolerance", "0"], 1, "tolerance"),
     ("tolerance-nan", svg('<circle r="3"/>'), ["--tolerance", "nan"], 2, "finite"),
+    ("unknown-encoding", '<?xml version="1.0" encoding="bogus-enc"?>' + svg('<rect width="5" height="5"/>'), [], 1,
+     "unknown encoding"),
 ]
 
 
@@ -180,6 +185,43 @@ def test_bad_frames_files(tmp_path, command, content, message):
     _write(bad, content)
     args = ["check", str(bad), str(bad)] if command == "check" else ["score", str(bad)]
     assert_one_clean_line(invoke(args), 1, message, str(bad))
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"pairs": [[0, 0]]}, '"pairs"'), ({"pairs": "x"}, '"pairs"'), ({"pairs": [{"source": 0, "target": 0}]}, '"pairs"'),
+    ({"pairs": [{"source": 0, "target": 0, "frame_vertex": 10**30}]}, '"pairs"'),
+    ({"correspondence": "x"}, '"correspondence"'), ({"correspondence": [[0, 1], [2]]}, '"correspondence"'),
+    ({"correspondence": [[2, 1e400]]}, '"correspondence"'), ({"correspondence": [[2, float("nan")]]}, '"correspondence"'),
+], ids=["pairs-lists", "pairs-string", "pair-no-frame-vertex", "pair-huge", "corr-string", "corr-ragged",
+        "corr-inf", "corr-nan"])
+def test_score_with_a_case_checks_the_frames_file(tmp_path, change, message):
+    import json
+
+    good = tmp_path / "good.json"
+    assert invoke(["morph", str(SAMPLES / "star-to-cross.json"), "--frames", "3", "-o", str(good), "-q"]).exit_code == 0
+    doc = json.loads(good.read_text())
+    if isinstance(change.get("correspondence"), list):  # the changed pairs, then the file's own
+        change = {"correspondence": change["correspondence"] + doc["correspondence"][len(change["correspondence"]):]}
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({**doc, **change}).replace("Infinity", "1e400"))
+    result = invoke(["score", str(bad), "--case", str(SAMPLES / "star-to-cross.json")])
+    assert_one_clean_line(result, 1, message, str(bad))
+
+
+def test_out_of_range_geojson_is_refused_before_any_repair(tmp_path):
+    # The lenient reading of GeoJSON mends rings that break the rules; values no shape may
+    # have are refused first (GEOS warned of overflows on the way).
+    bad = tmp_path / "bad.geojson"
+    bad.write_text('{"type": "Polygon", "coordinates": [[[0, 0], [1e200, 0], [0, 1e200]]]}')
+    result = invoke(["morph", str(bad), BLOB, "-o", str(tmp_path / "out.json")])
+    assert_one_clean_line(result, 1, "beyond", str(bad))
+
+
+def test_a_rep_path_that_is_a_directory(tmp_path):
+    bad = tmp_path / "d.rep"
+    bad.mkdir()
+    result = invoke(["morph", str(bad), BLOB, "-o", str(tmp_path / "out.json")])
+    assert_one_clean_line(result, 1, "cannot read", str(bad))
 
 
 def test_bad_rep_file(tmp_path):

@@ -133,6 +133,23 @@ def test_bad_svg_input_is_one_line(tmp_path, svg_body, extra, message):
     assert not out.exists()
 
 
+def test_prepare_and_svg_frames_may_not_overwrite_an_input(tmp_path):
+    # prepare's default output of a file named x.rep is x.rep itself; a frame of an svg
+    # directory may carry an input's name.
+    shape = tmp_path / "s.rep"
+    shape.write_text('{"polygon": [[0, 0], [4, 0], [4, 4], [0, 4]]}')
+    for args in (["prepare", str(shape)], ["prepare", str(shape), "-o", str(shape)]):
+        result = CliRunner().invoke(main, args)
+        assert result.exit_code == 2 and "is an input file" in result.output
+    source = tmp_path / "frame-000.svg"
+    source.write_text((SAMPLES / "svg" / "blob.svg").read_text())
+    before = source.read_text()
+    result = CliRunner().invoke(main, ["morph", str(source), str(SAMPLES / "svg" / "hand.svg"), "--format", "svg",
+                                       "-o", str(tmp_path), "--frames", "3"])
+    assert result.exit_code == 2 and "is an input file" in result.output
+    assert source.read_text() == before
+
+
 def test_unwritable_output_file(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")

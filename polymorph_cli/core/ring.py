@@ -65,14 +65,11 @@ class Ring:
         start[inside] = pos
         return start
 
-def make_ring(vertices: object, name: str = "polygon") -> Ring:
-    """Validate an (n, 2) vertex list and orient it counter-clockwise.
 
-    A last vertex equal to the first is dropped; consecutive repeated vertices are merged.
-    Raises PolygonError naming `name` for non-finite values, coordinates beyond
-    MAX_COORDINATE, an extent below MIN_EXTENT, fewer than three distinct vertices, zero
-    area or self-intersection.
-    """
+def coordinates(vertices: object, name: str = "polygon") -> FloatArray:
+    """An (n, 2) vertex list as floats, or PolygonError naming `name` if it is not one, has
+    a non-finite coordinate or one beyond MAX_COORDINATE (make_ring's tests of the values
+    alone, before any of the geometry)."""
     try:
         p = np.array(vertices, dtype=np.float64)
     except (TypeError, ValueError):
@@ -91,6 +88,18 @@ def make_ring(vertices: object, name: str = "polygon") -> Ring:
         raise PolygonError(
             f"{name}: vertex {bad} has a coordinate beyond ±{MAX_COORDINATE:g}; scale the polygon down"
         )
+    return p
+
+
+def make_ring(vertices: object, name: str = "polygon") -> Ring:
+    """Validate an (n, 2) vertex list and orient it counter-clockwise.
+
+    A last vertex equal to the first is dropped; consecutive repeated vertices are merged.
+    Raises PolygonError naming `name` for non-finite values, coordinates beyond
+    MAX_COORDINATE, an extent below MIN_EXTENT, fewer than three distinct vertices, zero
+    area or self-intersection.
+    """
+    p = coordinates(vertices, name)
     n_input = len(p)
     if n_input >= 2 and np.array_equal(p[0], p[-1]):
         n_input -= 1

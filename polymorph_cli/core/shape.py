@@ -19,7 +19,7 @@ from ..errors import PolygonError
 from ..types import FloatArray, IntArray
 from . import geometry
 from .geometry import Layout
-from .ring import MAX_COORDINATE, make_ring
+from .ring import MAX_COORDINATE, coordinates, make_ring
 
 FILL_RULES = ("nonzero", "evenodd")
 #: Consecutive points of a drawn area closer than this (relative to the shape's bounding
@@ -120,6 +120,10 @@ def from_parts(parts: Sequence[Sequence[object]], name: str = "shape", lenient: 
         try:
             return from_parts(parts, name)
         except PolygonError as exc:
+            # Only the geometry is mended: values no shape may have are refused as they are.
+            for p, rings_of_part in enumerate(parts):
+                for h, ring in enumerate(rings_of_part):
+                    coordinates(ring, f"{name}: part {p}" + (f" hole {h - 1}" if h else ""))
             import shapely
 
             def area(ring: object) -> Any:
@@ -132,6 +136,8 @@ def from_parts(parts: Sequence[Sequence[object]], name: str = "shape", lenient: 
                          (f"{exc}; taking each part's area less its holes instead",))
     import shapely
 
+    if len(parts) == 0:
+        raise PolygonError(f"{name}: no rings")
     rings, part, hole = [], [], []
     polygons = []
     for p, rings_of_part in enumerate(parts):

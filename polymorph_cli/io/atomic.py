@@ -39,6 +39,15 @@ def _cannot(path: Path, exc: OSError, what: str = "cannot write") -> InputError:
     return InputError(f"{path}: {what}: {exc.strerror or exc}")
 
 
+def followed(path: Path) -> Path:
+    """The file a write to `path` replaces: a symbolic link's target, so the link stays
+    and what it points at gets the data (a dangling link's target is created). Links under
+    /dev and /proc (/dev/stdout and the descriptors there) are left as they are."""
+    if os.path.islink(path) and not os.path.abspath(path).startswith(SPECIAL_DIRS):
+        return Path(os.path.realpath(path))
+    return Path(path)
+
+
 def writes_through(path: Path) -> bool:
     """True if `path` must be written through rather than replaced by a rename: it exists
     and is not a regular file, or it is under /dev or /proc. InputError for a directory
@@ -122,7 +131,7 @@ def write_stream(path: Path, pieces: Iterable[bytes]) -> None:
     """Write `pieces` to `path` as they come (memory does not hold them all): into a
     temporary file renamed over a regular file at the end, so a failure or a kill on the way
     leaves the old file; a device or FIFO gets them all at the end, as `write_bytes` does."""
-    path = Path(path)
+    path = followed(path)
     if writes_through(path):
         _write_through(path, b"".join(pieces))
         return
@@ -139,7 +148,7 @@ def write_all(items: Iterable[tuple[Path, bytes]]) -> None:
     """Write several files as one job: every target is checked and every regular file's
     data staged before anything is replaced, so a bad target or a full disk found while
     staging leaves all of them untouched."""
-    plan = [(Path(p), data, writes_through(Path(p))) for p, data in items]
+    plan = [(path, data, writes_through(path)) for path, data in ((followed(p), data) for p, data in items)]
     staged: list[tuple[str, Path]] = []
     try:
         for path, data, through in plan:
@@ -198,15 +207,22 @@ def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]
                 return [directory / target.name for target in staged]
             except OSError:
                 pass
-        for target in staged:
-            final = directory / target.name
+        # Regular files are replaced, and symbolic links' targets (as by `write_all`); a
+        # FIFO or device there is written through, last.
+        through = []
+        for staged_file in staged:
+            final = followed(directory / staged_file.name)
+            if writes_through(final):
+                through.append((staged_file, final))
+                continue
             try:
-                if final.is_dir():
-                    raise InputError(f"{final}: is a directory; cannot write a frame there")
-                os.replace(target, final)
+                os.replace(staged_file, final)
             except OSError as exc:
                 raise _cannot(final, exc) from None
-            written.append(final)
+            written.append(directory / staged_file.name)
+        for staged_file, final in through:
+            _write_through(final, staged_file.read_bytes())
+            written.append(directory / staged_file.name)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return written

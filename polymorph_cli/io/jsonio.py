@@ -49,6 +49,8 @@ def _vertices(value: Any, where: str) -> list:
     )
     if not ok:
         raise InputError(f"{where}: expected a list of [x, y] number pairs")
+    if not value:
+        raise InputError(f"{where}: no vertices (a ring needs at least 3)")
     return value
 
 

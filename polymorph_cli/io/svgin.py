@@ -130,6 +130,8 @@ def _read_root(path: Path) -> Element:
         ) from None
     except ParseError as exc:
         raise InputError(f"{path}: not valid XML: {exc}") from None
+    except LookupError as exc:  # an encoding the declaration names that Python does not know
+        raise InputError(f"{path}: not readable XML: {exc}") from None
     if _local(root.tag) != "svg":
         raise InputError(f"{path}: not an SVG document (root element <{_local(root.tag)}>)")
     return root

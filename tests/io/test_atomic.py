@@ -92,6 +92,36 @@ def test_a_fifo_is_written_through(tmp_path):
     assert stat.S_ISFIFO(os.lstat(fifo).st_mode) and only(tmp_path, "pipe")
 
 
+def test_a_symbolic_link_keeps_pointing_at_the_file_it_names(tmp_path):
+    real, link = tmp_path / "real.json", tmp_path / "link.json"
+    real.write_text("old")
+    link.symlink_to(real.name)
+    dangling = tmp_path / "dangling.json"
+    dangling.symlink_to("made.json")
+    for path in (link, dangling):
+        result = CliRunner().invoke(main, ["morph", CASE, "--frames", "3", "-o", str(path)])
+        assert result.exit_code == 0, result.output
+        assert path.is_symlink() and path.read_text().startswith('{"format":"polymorph-frames"')
+    assert only(tmp_path, "real.json", "link.json", "dangling.json", "made.json")
+
+
+def test_frames_into_a_directory_write_through_links_and_fifos(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    os.mkfifo(out / "frame-000.svg")
+    (tmp_path / "outside.svg").write_text("old")
+    (out / "frame-001.svg").symlink_to("../outside.svg")
+    got = []
+    reader = threading.Thread(target=lambda: got.append((out / "frame-000.svg").read_bytes()), daemon=True)
+    reader.start()
+    result = CliRunner().invoke(main, ["morph", CASE, "--frames", "3", "--format", "svg", "-o", str(out)])
+    reader.join(timeout=30)
+    assert result.exit_code == 0, result.output
+    assert got and b"<svg" in got[0] and stat.S_ISFIFO(os.lstat(out / "frame-000.svg").st_mode)
+    assert (out / "frame-001.svg").is_symlink() and "<svg" in (tmp_path / "outside.svg").read_text()
+    assert only(out, "frame-000.svg", "frame-001.svg", "frame-002.svg")
+
+
 def test_descriptor_links_are_written_through():
     read_end, write_end = os.pipe()
     try:
