@@ -262,7 +262,7 @@ class PreparedShape:
         probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
         for rounds in range(LIFE_ROUNDS):
             frames = list(self._raw(probes, tuple(life[k] for k in grown), {}))
-            parts = [_part_polygons(f, self.layout) for f in frames]
+            areas = [_Areas(f, self.layout) for f in frames]
             changed = False
             for k in grown:
                 ring = self.rings[k]
@@ -272,7 +272,7 @@ class PreparedShape:
                     age = probes[i] if ring.vanishes else 1.0 - probes[i]
                     if age >= life[k]:
                         break
-                    if not _clear(frames[i], self.layout, k, parts[i]):
+                    if not _clear(frames[i], self.layout, k, areas[i]):
                         # Half its life, if that is longer than its age here (a shorter
                         # life shrinks it sooner, and most rings then clear what they met:
                         # gone by the first probe, it vanished within one frame); in the
@@ -443,9 +443,8 @@ class PreparedShape:
         probes = np.arange(1, LIFE_PROBES) / LIFE_PROBES
         outside: dict[int, list[float]] = {k: [] for k in placed}
         for t, frame in zip(probes.tolist(), self._raw(probes, self._raw_lifetimes, {}), strict=True):
-            parts = _part_polygons(frame, layout)
-            order = list(parts)
-            tree = shapely.STRtree([parts[o] for o in order])
+            found = _Areas(frame, layout)
+            parts, order, tree = found.parts, found.order, found.tree
             areas = {o: float(parts[o].area) for o in order}
             anchors: dict[int, FloatArray] = {}
             for k in placed:
@@ -454,9 +453,9 @@ class PreparedShape:
                 ring = layout.ring(frame, k)
                 around = None if carry.carrier is None else layout.ring(frame, carry.carrier)
                 anchors[k] = at = carry.anchor(t, ring, around)
-                if around is not None and not shapely.contains_xy(shapely.Polygon(around), at[0], at[1]):
+                if around is not None and not shapely.contains_xy(found.rings[carry.carrier], at[0], at[1]):
                     outside[k].append(t)
-                elif layout.holes[k] and _in_larger_sibling(frame, layout, k, at):
+                elif layout.holes[k] and _in_larger_sibling(layout, k, at, found):
                     outside[k].append(t)
             # A part whose point lies in a larger part's filled area (one tree query for all),
             # unless parts may overlap.
@@ -566,51 +565,58 @@ def _overlap(a: Any, b: Any) -> bool:
         return bool(shapely.intersects(a, b))
 
 
-def _in_larger_sibling(frame: FloatArray, layout: Layout, k: int, at: FloatArray) -> bool:
+def _in_larger_sibling(layout: Layout, k: int, at: FloatArray, areas: _Areas) -> bool:
     """Whether hole k's point lies inside a larger hole of the same part."""
     import shapely
 
-    mine = abs(geometry.signed_area(layout.ring(frame, k)))
-    for h in layout.children[layout.parents[k]]:
-        ring = layout.ring(frame, h)
-        if h != k and abs(geometry.signed_area(ring)) > mine and \
-                shapely.contains_xy(shapely.Polygon(ring), at[0], at[1]):
-            return True
-    return False
+    larger = [h for h in layout.children[layout.parents[k]] if h != k and areas.sizes[h] > areas.sizes[k]]
+    return bool(larger) and bool(np.any(shapely.contains_xy(areas.rings[larger], at[0], at[1])))
 
 
-def _part_polygons(frame: FloatArray, layout: Layout) -> dict[int, Any]:
-    """Each part's filled area (outer ring index -> shapely Polygon with its holes)."""
-    import shapely
+class _Areas:
+    """One frame's rings as shapely Polygons, made once for the many tests of every ring
+    against the others (made one at a time they cost minutes on a shape of hundreds of
+    holes): each ring's own polygon, each part's filled area (outer ring -> Polygon with
+    its holes) and an STRtree of those, and each ring's unsigned area."""
 
-    return {o: shapely.Polygon(layout.ring(frame, o), [layout.ring(frame, h) for h in layout.children[o]
-                                                       if layout.holes[h]])
-            for o in range(len(layout.sizes)) if not layout.holes[o]}
+    def __init__(self, frame: FloatArray, layout: Layout) -> None:
+        import shapely
+
+        self.frame, self.layout = frame, layout
+        self.rings = shapely.polygons(shapely.linearrings(frame, indices=layout.ring_of))
+        holes = [[h for h in layout.children[o] if layout.holes[h]] for o in range(len(layout.sizes))]
+        self.parts = {o: shapely.Polygon(layout.ring(frame, o), [layout.ring(frame, h) for h in holes[o]])
+                      if holes[o] else self.rings[o] for o in range(len(layout.sizes)) if not layout.holes[o]}
+        self.order = list(self.parts)
+        self.tree = shapely.STRtree([self.parts[o] for o in self.order])
+
+    @functools.cached_property
+    def sizes(self) -> FloatArray:
+        return np.array([abs(geometry.signed_area(self.layout.ring(self.frame, r)))
+                         for r in range(len(self.layout.sizes))])
 
 
-def _clear(frame: FloatArray, layout: Layout, k: int, parts: dict[int, Any] | None = None) -> bool:
+def _clear(frame: FloatArray, layout: Layout, k: int, areas: _Areas | None = None) -> bool:
     """Whether ring k of the frame keeps clear of the others: inside the ring directly
     around it, and apart from the other rings in there (a part from the filled area of every
-    other part, unless parts may overlap: it may lie in another part's hole). `parts`:
-    `_part_polygons(frame)`."""
+    other part, unless parts may overlap: it may lie in another part's hole). `areas`:
+    the frame's `_Areas`."""
     import shapely
 
     ring = layout.ring(frame, k)
     if float(np.ptp(ring, axis=0).max()) == 0.0:
         return True
-    mine = shapely.Polygon(ring)
+    areas = _Areas(frame, layout) if areas is None else areas
+    mine = areas.rings[k]
     parent = layout.parents[k]
-    count = len(layout.sizes)
-    if parent != k and not shapely.Polygon(layout.ring(frame, parent)).contains(mine):
+    if parent != k and not shapely.contains(areas.rings[parent], mine):
         return False
     if layout.holes[k]:
-        siblings = [h for h in range(count) if h != k and layout.parents[h] == parent and layout.holes[h]]
-        return not any(mine.intersects(shapely.Polygon(layout.ring(frame, h))) for h in siblings)
+        siblings = [h for h in layout.children[parent] if h != k and layout.holes[h]]
+        return not bool(np.any(shapely.intersects(mine, areas.rings[siblings]))) if siblings else True
     if layout.overlap:  # a part may overlap the others
         return True
-    parts = _part_polygons(frame, layout) if parts is None else parts
-    others = [polygon for o, polygon in parts.items() if o != k]
-    return not bool(np.any(shapely.intersects(mine, others))) if others else True
+    return all(areas.order[j] == k for j in areas.tree.query(mine, predicate="intersects").tolist())
 
 
 def _input_order(vertices: object, name: str) -> FloatArray:
