@@ -39,6 +39,7 @@ bench: $(STAMP) ## run the benchmarks (numbers, not assertions)
 	$(BIN)/python bench/cache.py
 	$(BIN)/python bench/scale.py
 	$(BIN)/python bench/startup.py
+	$(BIN)/python bench/rings.py
 	$(BIN)/python bench/fuzz.py --examples 1000
 	$(BIN)/python bench/icons.py --set both --pairs 300 --jobs 2  # needs npm for the icon sets
 
