@@ -105,6 +105,25 @@ def _named_files(ctx: click.Context) -> str:
 def main() -> None:
     """Morph one simple polygon into another (Goldstein & Gotsman, multiresolution
     representation by polygon evolution)."""
+    _exit_cleanly_on_termination()
+
+
+def _exit_cleanly_on_termination() -> None:
+    """SIGTERM (a CI job's timeout, `kill`) and SIGHUP end the command as Ctrl-C does:
+    by an exception, so temporary files are removed on the way out (their default action
+    would leave them beside the outputs). The exit status is the usual 128 + signal."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return  # (only the main thread may set handlers; a library caller keeps its own)
+
+    def leave(signum: int, _frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    for name in ("SIGTERM", "SIGHUP"):
+        if hasattr(signal, name) and signal.getsignal(getattr(signal, name)) == signal.SIG_DFL:
+            signal.signal(getattr(signal, name), leave)
 
 
 def _size(text: str) -> tuple[int, int | None]:

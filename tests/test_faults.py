@@ -369,3 +369,37 @@ def test_an_entry_zipfile_cannot_open_is_a_warning_and_recomputed(tmp_path, rng)
     got = store.represent(p, MorphParams())
     assert store.misses == 1 and len(warnings) == 1 and "corrupt" in warnings[0]
     np.testing.assert_array_equal(got.vectors, represent(p, MorphParams()).vectors)
+
+
+# SIGTERM (a CI job's timeout) at the Nth call of a function, while an output is staged:
+# a JSON file is written as its frames are made, SVG frames into a temporary folder.
+TERM_AT = r"""
+import importlib, os, runpy, signal, sys
+where, name, at = sys.argv[1], sys.argv[2], int(sys.argv[3])
+del sys.argv[1:4]
+module, _, cls = where.partition(":")
+owner = importlib.import_module(module)
+owner = getattr(owner, cls) if cls else owner
+real = getattr(owner, name)
+calls = 0
+def planted(*args, **kwargs):
+    global calls
+    calls += 1
+    if calls == at:
+        os.kill(os.getpid(), signal.SIGTERM)
+    return real(*args, **kwargs)
+setattr(owner, name, planted)
+runpy.run_module("polymorph_cli", run_name="__main__")
+"""
+
+
+@pytest.mark.parametrize("fmt, where, name", [("json", "polymorph_cli.io.jsonio", "_frame_text"),
+                                              ("svg", "pathlib:Path", "write_text")])
+def test_a_terminated_run_removes_its_temporary_files(tmp_path, fmt, where, name):
+    out = tmp_path / "out"
+    out.mkdir()
+    res = polymorph(where, name, "2", "morph", BIG, "--format", fmt, "-o", str(out / OUTPUTS[fmt]), "--no-cache",
+                    "--frames", str(SHORT), prefix=("-c", TERM_AT))
+    assert res.returncode == 128 + signal.SIGTERM, res.stderr
+    assert "Traceback" not in res.stderr
+    assert not visible(out) and not hidden(out)
