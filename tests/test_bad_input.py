@@ -217,6 +217,16 @@ def test_out_of_range_geojson_is_refused_before_any_repair(tmp_path):
     assert_one_clean_line(result, 1, "beyond", str(bad))
 
 
+def test_a_rep_file_alone_or_prepared_again(tmp_path):
+    rep = tmp_path / "blob.rep"
+    assert invoke(["prepare", BLOB, "-o", str(rep), "-q"]).exit_code == 0
+    assert_one_clean_line(invoke(["morph", str(rep), "-o", str(tmp_path / "out.json")]), 1, "give a source and a target",
+                          str(rep))
+    assert_one_clean_line(invoke(["prepare", str(rep), "-o", str(tmp_path / "again.rep")]), 1,
+                          "a representation file already", str(rep))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["blob.rep"]
+
+
 def test_a_rep_path_that_is_a_directory(tmp_path):
     bad = tmp_path / "d.rep"
     bad.mkdir()

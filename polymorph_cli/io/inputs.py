@@ -59,7 +59,7 @@ def load(
     """One JSON case file, or two shape files (JSON polygon or shape, SVG, GeoJSON or a .rep
     file written by `polymorph prepare`, mixed freely)."""
     if len(paths) == 1:
-        if _is_svg(paths[0]) or _is_geojson(paths[0]):
+        if _is_svg(paths[0]) or _is_geojson(paths[0]) or paths[0].suffix.lower() == ".rep":
             raise InputError(f"{paths[0]}: this file holds one shape; give a source and a target file")
         source, target, pairs = jsonio.read_case(paths[0])
         names = (f"{paths[0]}: source", f"{paths[0]}: target")
@@ -116,6 +116,9 @@ def load_shape(path: Path, element_id: str | None = None, tolerance: float = 0.1
     if _is_geojson(path):
         warnings: list[str] = []
         return OneShape(_geojson_shape(path, element_id, warnings), {}, warnings)
+    if path.suffix.lower() == ".rep":
+        raise InputError(f"{path}: a representation file already (what `polymorph prepare` writes); "
+                         "give the shape it was made from")
     if element_id is not None:
         raise InputError(f"{path}: element ids only apply to SVG and GeoJSON files")
     return OneShape(shape_from_json(jsonio.read_polygon(path), str(path)))
