@@ -358,14 +358,18 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         if user_pairs is not None:
             jsonio.check_index_size(user_pairs, "--pairs")
         use_pairs = user_pairs if user_pairs is not None else loaded.pairs
-        store = cache.RepresentationCache(None if no_cache else (cache_dir or cache.default_dir()), warn)
+        home = None if no_cache else cache_dir or cache.default_dir()
+        if home is not None and home.exists() and not home.is_dir():
+            warn(f"cache directory {home} is not a directory; running without the cache")
+            home = None
+        store = cache.RepresentationCache(home, warn)
         for rep, points, key in loaded.representations:
             store.preload(rep, points, key)
         represent_fn = store.represent
         started = time.perf_counter()
-        repairs = None if no_cache else cache.RepairCache(cache_dir or cache.default_dir(), warn)
+        repairs = None if home is None else cache.RepairCache(home, warn)
         # Not with representations from .rep files: a pair entry is keyed by the vertices.
-        pair_store = None if no_cache or store.preloaded else cache.PairCache(cache_dir or cache.default_dir(), warn)
+        pair_store = None if home is None or store.preloaded else cache.PairCache(home, warn)
         prepared = prepare_shape(loaded.source, loaded.target, use_pairs, params, ring_pairs=ring_pairs,
                                  names=loaded.names, represent_fn=represent_fn, repairs=repairs,
                                  prepare_fn=pair_store.prepare if pair_store is not None else prepare)
@@ -582,7 +586,7 @@ def cache_info(cache_dir: Path | None) -> None:
     """Where the cache is, and how many entries and bytes it holds."""
     from . import cache
 
-    directory = cache_dir or cache.default_dir()
+    directory = _cache_directory(cache_dir)
     count, size, kinds = cache.info(directory)
     each = ", ".join(f"{n} {kind}" for kind, n in kinds.items())
     click.echo(f"{directory}: {count} entries ({each}), {size} bytes ({size / 1e6:.1f} MB;"
@@ -595,8 +599,17 @@ def cache_clear(cache_dir: Path | None) -> None:
     """Remove every cache entry."""
     from . import cache
 
-    directory = cache_dir or cache.default_dir()
+    directory = _cache_directory(cache_dir)
     click.echo(f"removed {cache.clear(directory)} entries from {directory}")
+
+
+def _cache_directory(given: Path | None) -> Path:
+    from . import cache
+
+    directory = given or cache.default_dir()
+    if directory.exists() and not directory.is_dir():
+        raise click.ClickException(f"{directory}: not a directory (the cache is a directory)")
+    return directory
 
 
 @main.command()

@@ -19,6 +19,7 @@ from tests.conftest import SAMPLES
 TRI = "[[0,0],[4,0],[0,3]]"
 GOOD = '{"source": [[0,0],[4,0],[4,4],[0,4]], "target": [[0,0],[4,0],[0,3]]}'
 BLOB = str(SAMPLES / "svg" / "blob.svg")
+GOOD_CASE = str(SAMPLES / "star-to-cross.json")
 
 # A warning printed on the way would be a second line on stderr.
 pytestmark = pytest.mark.filterwarnings("error")
@@ -225,6 +226,18 @@ def test_a_rep_file_alone_or_prepared_again(tmp_path):
     assert_one_clean_line(invoke(["prepare", str(rep), "-o", str(tmp_path / "again.rep")]), 1,
                           "a representation file already", str(rep))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["blob.rep"]
+
+
+def test_a_cache_directory_that_is_a_file(tmp_path):
+    blocker = tmp_path / "cache"
+    blocker.write_text("x")
+    for command in ("info", "clear"):
+        assert_one_clean_line(invoke(["cache", command, "--cache-dir", str(blocker)]), 1, "not a directory", str(blocker))
+    result = invoke(["morph", GOOD_CASE, "-o", str(tmp_path / "out.json"), "--cache-dir", str(blocker)])
+    assert result.exit_code == 0, result.stderr
+    assert result.stderr.splitlines() == [f"warning: cache directory {blocker} is not a directory; running without "
+                                          "the cache", f"wrote {tmp_path / 'out.json'}"]
+    assert blocker.read_text() == "x"
 
 
 def test_a_rep_path_that_is_a_directory(tmp_path):
