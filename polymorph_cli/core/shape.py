@@ -123,7 +123,7 @@ def from_parts(parts: Sequence[Sequence[object]], name: str = "shape", lenient: 
             # Only the geometry is mended: values no shape may have are refused as they are.
             for p, rings_of_part in enumerate(parts):
                 for h, ring in enumerate(rings_of_part):
-                    coordinates(ring, f"{name}: part {p}" + (f" hole {h - 1}" if h else ""))
+                    coordinates(ring, _ring_name(name, p, h))
             import shapely
 
             def area(ring: object) -> Any:
@@ -145,8 +145,7 @@ def from_parts(parts: Sequence[Sequence[object]], name: str = "shape", lenient: 
             raise PolygonError(f"{name}: part {p} has no rings")
         checked = []
         for h, ring in enumerate(rings_of_part):
-            where = f"{name}: part {p}" + (f" hole {h - 1}" if h else "")
-            checked.append(make_ring(ring, where).points)
+            checked.append(make_ring(ring, _ring_name(name, p, h)).points)
             rings.append(np.asarray(ring, dtype=np.float64))
             part.append(p)
             hole.append(h > 0)
@@ -157,6 +156,11 @@ def from_parts(parts: Sequence[Sequence[object]], name: str = "shape", lenient: 
             reason = shapely.is_valid_reason(geometry_)
             raise PolygonError(f"{name}: rings do not form a valid shape: {reason}")
     return Shape(tuple(rings), tuple(part), tuple(hole))
+
+
+def _ring_name(name: str, part: int, index: int) -> str:
+    """How errors name ring `index` of part `part` (0: its outer ring, then its holes)."""
+    return f"{name}: part {part}" + (f" hole {index - 1}" if index else "")
 
 
 def from_areas(areas: Sequence[tuple[Sequence[FloatArray], str]], name: str = "shape") -> Shape:
