@@ -48,6 +48,12 @@ def followed(path: Path) -> Path:
     return Path(path)
 
 
+def _target(path: Path) -> tuple[Path, bool]:
+    """The file a write to `path` goes to (`followed`), and whether it is written through."""
+    path = followed(path)
+    return path, writes_through(path)
+
+
 def writes_through(path: Path) -> bool:
     """True if `path` must be written through rather than replaced by a rename: it exists
     and is not a regular file, or it is under /dev or /proc. InputError for a directory
@@ -131,8 +137,8 @@ def write_stream(path: Path, pieces: Iterable[bytes]) -> None:
     """Write `pieces` to `path` as they come (memory does not hold them all): into a
     temporary file renamed over a regular file at the end, so a failure or a kill on the way
     leaves the old file; a device or FIFO gets them all at the end, as `write_bytes` does."""
-    path = followed(path)
-    if writes_through(path):
+    path, through = _target(path)
+    if through:
         _write_through(path, b"".join(pieces))
         return
     tmp = _stage(path, pieces)
@@ -148,10 +154,10 @@ def write_all(items: Iterable[tuple[Path, bytes]]) -> None:
     """Write several files as one job: every target is checked and every regular file's
     data staged before anything is replaced, so a bad target or a full disk found while
     staging leaves all of them untouched."""
-    plan = [(path, data, writes_through(path)) for path, data in ((followed(p), data) for p, data in items)]
+    plan = [(*_target(p), data) for p, data in items]
     staged: list[tuple[str, Path]] = []
     try:
-        for path, data, through in plan:
+        for path, through, data in plan:
             if not through:
                 staged.append((_stage(path, data), path))
         for tmp, path in staged:
@@ -159,7 +165,7 @@ def write_all(items: Iterable[tuple[Path, bytes]]) -> None:
                 os.replace(tmp, path)
             except OSError as exc:
                 raise _cannot(path, exc) from None
-        for path, data, through in plan:
+        for path, through, data in plan:
             if through:
                 _write_through(path, data)
     finally:
@@ -211,8 +217,8 @@ def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]
         # FIFO or device there is written through, last.
         through = []
         for staged_file in staged:
-            final = followed(directory / staged_file.name)
-            if writes_through(final):
+            final, through_it = _target(directory / staged_file.name)
+            if through_it:
                 through.append((staged_file, final))
                 continue
             try:
