@@ -10,7 +10,6 @@ renamed, so concurrent runs (make -j) never see half an entry.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import functools
 import io
 import os
@@ -22,6 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from . import records
 from .core.digest import digest
 from .core.pipeline import Prepared, Represent, prepare, represent
 from .core.representation import Representation
@@ -47,7 +47,7 @@ STALE_TEMPORARY = 3600  # seconds after which a temporary file counts as a kille
 FORMAT = 2
 # Every field of Representation is stored as "rep_<name>", whatever the fields are, so a
 # change of the representation needs no change here.
-_REP_FIELDS = tuple(f.name for f in dataclasses.fields(Representation))
+_REP_FIELDS = tuple(f.name for f in records.fields(Representation))
 _FIELDS = (*(f"rep_{name}" for name in _REP_FIELDS), "points", "key")
 
 

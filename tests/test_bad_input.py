@@ -1,7 +1,6 @@
 """A corpus of bad inputs: each gives one line on stderr naming the file, the right exit
 code, no traceback and no internal error, and writes or replaces nothing."""
 
-import dataclasses
 import os
 import stat
 from pathlib import Path
@@ -10,7 +9,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from polymorph_cli import MorphParams, cache, cli
+from polymorph_cli import MorphParams, cache, cli, records
 from polymorph_cli.cli import main
 from polymorph_cli.core.pipeline import represent
 from polymorph_cli.core.ring import make_ring
@@ -263,7 +262,7 @@ def test_made_up_rep_file_with_a_valid_checksum(tmp_path, damage, message):
     shape = np.array([[0, 0], [4, 0], [4, 4], [0, 4], [2, 2.5]], float)
     ring = make_ring(shape)
     rep = represent(ring.points, MorphParams())
-    bad_rep = dataclasses.replace(rep, vectors=damage(rep.vectors))
+    bad_rep = records.replace(rep, vectors=damage(rep.vectors))
     bad = tmp_path / "bad.rep"
     bad.write_bytes(cache.encode(bad_rep, ring.points, cache.entry_key(ring.points, MorphParams()),
                                  {"input": shape}))

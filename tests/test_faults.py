@@ -13,7 +13,6 @@ every temporary file a run makes (the process kills itself there). Any outcome o
 must be valid, so nothing here depends on timing.
 """
 
-import dataclasses
 import os
 import re
 import signal
@@ -27,7 +26,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from polymorph_cli import MorphParams, cache
+from polymorph_cli import MorphParams, cache, records
 from polymorph_cli.cli import main
 from polymorph_cli.core.pipeline import represent
 from tests.conftest import SAMPLES, star_polygon
@@ -350,7 +349,7 @@ def test_a_damaged_cache_entry_is_never_read_as_valid(rng):
         except cache.CorruptEntry:
             continue
         assert got_key == key and np.array_equal(points, p), f"bit {i % 8} of byte {i}"
-        for field in dataclasses.fields(rep):
+        for field in records.fields(rep):
             np.testing.assert_array_equal(getattr(got, field.name), getattr(rep, field.name))
 
 

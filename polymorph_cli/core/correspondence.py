@@ -6,11 +6,11 @@ All indices here are into counter-clockwise rings (`ring.Ring.points`).
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import CorrespondenceError
+from ..records import record
 from ..types import FloatArray, IntArray
 from . import geometry
 
@@ -24,7 +24,7 @@ SIMILAR_FIT = 0.97
 ROTATION_EVIDENCE = 8.0
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class StartChoice:
     """The automatically chosen start pair and what the choice was based on."""
 
@@ -92,7 +92,7 @@ def _segment_params(s: FloatArray, perimeter: float, start: int, count: int) -> 
 COMPLETIONS = ("insert", "closest")
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class Completion:
     """A full correspondence: output point k is the point `source_fraction[k]` of the way
     along the source ring's edge from vertex `source[k]` to the next (0: the vertex itself),

@@ -31,11 +31,11 @@ convexity is judged on the input vertices.
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ConvergenceError
+from ..records import record
 from ..types import FloatArray, IntArray, MorphParams
 from . import geometry
 
@@ -53,7 +53,7 @@ REFINEMENTS = 4
 COLLAPSED_AREA = 1e-9
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class Evolution:
     """Stored levels of one polygon's evolution.
 

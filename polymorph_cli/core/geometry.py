@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 
 import numpy as np
 
+from ..records import record
 from ..types import BoolArray, FloatArray, IntArray
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class Layout:
     """Several rings stored one after another in one (N, 2) array: a shape's frame.
 

@@ -48,10 +48,10 @@ rounded coordinates decide it. So:
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 
 import numpy as np
 
+from ..records import record
 from ..types import FloatArray
 from . import geometry, parallel
 from .representation import Representation
@@ -130,7 +130,7 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return np.pi - rest
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class Interpolator:
     """Precomputed per-vector coefficients: v_t = ((1-t) A + t B) * exp(i t w).
 

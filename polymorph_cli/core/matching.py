@@ -18,11 +18,11 @@ pair binds the parts around the holes too.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import CorrespondenceError
+from ..records import record
 from ..types import FloatArray
 from . import geometry
 from .shape import Shape
@@ -30,7 +30,7 @@ from .shape import Shape
 FORCED = -1e9  # the cost of a pair given by hand: every assignment of least cost keeps it
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class RingMatch:
     """A source ring and a target ring (either None: the ring appears or vanishes)."""
 
@@ -39,7 +39,7 @@ class RingMatch:
     cost: float | None = None
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class _Frame:
     centre: FloatArray
     scale: float

@@ -6,10 +6,9 @@ source_index[k] to target vertex target_index[k].
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
-
 import numpy as np
 
+from ..records import asdict, field, record
 from ..types import FloatArray, IntArray
 from . import geometry
 from .geometry import Layout
@@ -18,7 +17,7 @@ from .geometry import Layout
 NEAR_SIMILAR = 1e-3
 
 
-@dataclass
+@record
 class Score:
     """See `score` for the definition of each figure."""
 

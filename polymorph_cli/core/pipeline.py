@@ -3,15 +3,14 @@ per batch of times (stages 4-5)."""
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import CorrespondenceError, InputError
+from ..records import astuple, record
 from ..types import FloatArray, IntArray, MorphParams
 from . import baselines, correspondence, evolution, geometry, representation, schedule
 from .digest import digest
@@ -33,7 +32,7 @@ def represent(points: FloatArray, params: MorphParams) -> Representation:
     return representation.build(evolution.evolve(points, params))
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class Prepared:
     """A source/target pair ready for interpolation.
 
@@ -93,7 +92,7 @@ class Prepared:
                 "source_index": self.source_index, "target_index": self.target_index,
                 "levels": np.array([self.depth_source, self.depth_target, self.steps_source, self.steps_target,
                                     self.features_matched]),
-                "start": np.array([] if self.start is None else dataclasses.astuple(self.start), dtype=np.float64),
+                "start": np.array([] if self.start is None else astuple(self.start), dtype=np.float64),
                 "source_end": self.ends[0], "target_end": self.ends[1], "order": self._output_order}
 
     @classmethod

@@ -45,11 +45,11 @@ counted in `FoldRepair.fallbacks`, and not continuous with its neighbours.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
+from ..records import record
 from ..types import BoolArray, FloatArray, IntArray
 from . import geometry
 from .evolution import implicit_step, solve_tridiagonal_spd
@@ -86,7 +86,7 @@ REFIT_MOST = 0.5
 LOOK_UP_FIRST_FROM = 300
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class Need:
     """At probe time `t`, the per-vertex strengths `amount` (M,) found around its folds;
     `strength` is the largest."""
@@ -246,7 +246,7 @@ def _masked_step(ring: FloatArray, tau: FloatArray, lengths: FloatArray) -> tupl
     return v, solve_tridiagonal_spd(diag, off, ring[v] * mass[:, None])
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class _Runs:
     """Runs of consecutive fold vertices: ring, first vertex (index within its ring) and
     length of each."""

@@ -9,10 +9,10 @@ d-j. Summing a row from the centroid gives back the vertex.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+from ..records import record
 from ..types import FloatArray, IntArray
 from . import geometry
 from .evolution import Evolution
@@ -26,7 +26,7 @@ NOISE_EDGE = 0.05
 NOISE_ULPS = 1e4
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class Representation:
     """centroid : complex; vectors : (n, d+1) complex; along : (n, d+1) float, the signed
     inward component of each vector's evolution motion (positive: towards the inside of its

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..errors import PolygonError
+from ..records import record
 from ..types import FloatArray, IntArray
 from . import geometry
 
@@ -18,7 +17,7 @@ MAX_COORDINATE = 1e100
 MIN_EXTENT = 1e-70
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class Ring:
     """A validated simple polygon, oriented counter-clockwise.
 

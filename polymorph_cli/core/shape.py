@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ..errors import PolygonError
+from ..records import field, record
 from ..types import FloatArray, IntArray
 from . import geometry
 from .geometry import Layout
@@ -30,7 +30,7 @@ MERGE_RELATIVE = 1e-4
 MERGE_EDGE = 0.05
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Shape:
     """Rings (each (n, 2), as given: either orientation, a closing repeat allowed), the part
     each belongs to and whether it is a hole; `notes` says what normalisation did."""

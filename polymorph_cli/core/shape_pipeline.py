@@ -23,15 +23,14 @@ depend on the pair only: see `PreparedShape.lifetimes` and `PreparedShape.closur
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 
 from ..errors import CorrespondenceError
+from ..records import fields, record
 from ..types import FloatArray, MorphParams
 from . import geometry, matching, schedule
 from .digest import digest
@@ -61,7 +60,7 @@ def _shrunk(x: float) -> float:
     return 0.5 * rate * (1.0 - x) ** 2 / VANISH_EASE
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class _Grown:
     """A ring without a partner: `points` (its own ring, input order) is drawn at
     centre(t) + scale(t) (points - anchor)."""
@@ -93,7 +92,7 @@ class _Grown:
         return np.repeat(self.gone[None, :], len(self.points), axis=0)
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class _Carry:
     """Where a matched ring sits: a point inside it (`own`: mean value weights over the
     ring's frame), which for a ring inside another (a hole in its part, an island in its
@@ -126,7 +125,7 @@ class RepairStore(Protocol):
     def save(self, identity: str, state: dict[str, np.ndarray]) -> None: ...
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class PreparedShape:
     """A source and a target shape ready for interpolation.
 
@@ -730,7 +729,7 @@ def prepare_shape(
                          weights=_weights(done, layout), carries=_carries(done, layout), repairs=repairs)
 
 
-@dataclass(frozen=True, eq=False)
+@record(frozen=True, eq=False)
 class _Kept:
     """A pair's place in a RepairStore (FoldRepair's Store)."""
 
@@ -754,7 +753,7 @@ def _identity(prepared: PreparedShape) -> str:
     def plain(ring: Prepared | _Grown | _Carry | None) -> object:
         if isinstance(ring, Prepared):
             return ring.digest
-        return None if ring is None else [getattr(ring, f.name) for f in dataclasses.fields(ring)]
+        return None if ring is None else [getattr(ring, f.name) for f in fields(ring)]
 
     return digest(json.dumps(prepared.params.as_dict(), sort_keys=True), list(prepared.layout.sizes),
                   list(prepared.layout.parents), [plain(r) for r in prepared.rings],

@@ -6,13 +6,13 @@ holes lying inside their outer ring (the core normalises what it is given).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
+from ..records import field, record
 from .jsonio import _load
 
 POLYGONAL = ("Polygon", "MultiPolygon")
@@ -20,7 +20,7 @@ OTHER_GEOMETRIES = ("Point", "MultiPoint", "LineString", "MultiLineString")
 MAX_LISTED = 10
 
 
-@dataclass
+@record
 class GeoShape:
     """The polygons of a GeoJSON file (or of one feature of it).
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -10,10 +9,11 @@ import numpy as np
 from ..core import shape as shapes
 from ..core.shape import Shape
 from ..errors import InputError
+from ..records import field, record
 from . import jsonio
 
 
-@dataclass
+@record
 class Inputs:
     source: Shape
     target: Shape
@@ -97,7 +97,7 @@ def load(
     )
 
 
-@dataclass
+@record
 class OneShape:
     shape: Shape
     labels: dict[str, int] = field(default_factory=dict)  # marker name -> vertex number

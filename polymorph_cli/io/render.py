@@ -4,22 +4,25 @@ from __future__ import annotations
 
 import io
 from collections.abc import Iterable
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import InputError
+from ..records import record
 from ..types import FloatArray
 
 SUPERSAMPLE = 4
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Style:
     fill: str = "#4a7bd0"
     stroke: str = "#1b2f59"
     background: str = "white"
     y_down: bool = False
+
+
+DEFAULT_STYLE = Style()
 
 
 def fmt_number(v: float, precision: int) -> str:
@@ -112,7 +115,7 @@ def smil_svg(
     duration: float,
     loop: bool,
     precision: int = 3,
-    style: Style = Style(),
+    style: Style = DEFAULT_STYLE,
     sizes: Sizes = None,
     parts: Parts = None,
 ) -> str:
@@ -135,7 +138,7 @@ def smil_svg(
 
 
 def sheet_svg(source: FloatArray, target: FloatArray, frames: FloatArray, precision: int = 3,
-              style: Style = Style(), sizes: Sizes = None, parts: Parts = None) -> str:
+              style: Style = DEFAULT_STYLE, sizes: Sizes = None, parts: Parts = None) -> str:
     """Source, target and a row of frames side by side, each in its own cell (a path per
     part with `parts`, see `drawn_paths`)."""
     cells = [source, target, *frames]

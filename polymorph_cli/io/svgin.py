@@ -18,7 +18,6 @@ import math
 import re
 import sys
 import warnings
-from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree.ElementTree import Element, ParseError
 
@@ -27,6 +26,7 @@ import numpy as np
 from defusedxml import DefusedXmlException
 
 from ..errors import InputError
+from ..records import field, record
 from .geojson import has_3_distinct
 
 
@@ -170,7 +170,7 @@ _COMMENT = re.compile(r"/\*.*?\*/", re.S)
 _SELECTOR = re.compile(r"(\*|[A-Za-z][\w-]*)?((?:[.#][A-Za-z_-][\w-]*)*)")
 
 
-@dataclass
+@record
 class SvgAreas:
     """The fill areas of an SVG file (or of one element of it).
 
@@ -393,7 +393,7 @@ def _declarations(text: str) -> dict[str, str]:
     return out
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class _Rule:
     tag: str | None
     classes: frozenset[str]
@@ -535,7 +535,7 @@ def _hidden(declared: dict[str, str]) -> str | None:
     return None
 
 
-@dataclass
+@record
 class _Item:
     """A drawn shape element; `state` is None for a <line>, which never has a fill area."""
 
