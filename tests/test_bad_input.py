@@ -1,6 +1,7 @@
 """A corpus of bad inputs: each gives one line on stderr naming the file, the right exit
 code, no traceback and no internal error, and writes or replaces nothing."""
 
+import gzip
 import os
 import stat
 from pathlib import Path
@@ -113,6 +114,8 @@ SVG_CASES = [
     ("path-no-numbers", svg('<path d="M L Z"/>'), [], 1, "bad.svg"),
     ("tolerance-zero", svg('<circle r="3"/>'), ["--tolerance", "0"], 1, "tolerance"),
     ("tolerance-nan", svg('<circle r="3"/>'), ["--tolerance", "nan"], 2, "finite"),
+    ("gzip-truncated", gzip.compress(svg('<rect width="5" height="5"/>').encode())[:25], [], 1, "truncated"),
+    ("gzip-garbage", b"\x1f\x8b not gzip", [], 1, "not a valid gzip-compressed SVG"),
     ("unknown-encoding", '<?xml version="1.0" encoding="bogus-enc"?>' + svg('<rect width="5" height="5"/>'), [], 1,
      "unknown encoding"),
 ]
@@ -165,6 +168,17 @@ def test_bad_svg_shape(tmp_path, content, args, code, message):
     result = invoke(["morph", str(bad), BLOB, "-o", str(out), *args])
     assert_one_clean_line(result, code, message, str(bad))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.svg"]
+
+
+def test_a_compressed_svg_that_unpacks_too_far_is_refused(tmp_path, monkeypatch):
+    from polymorph_cli.io import svgin
+
+    monkeypatch.setattr(svgin, "GUNZIPPED_AT_MOST", 4096)
+    bad = tmp_path / "bad.svgz"
+    bad.write_bytes(gzip.compress(svg(" " * 5000 + '<rect width="5" height="5"/>').encode()))
+    result = invoke(["morph", str(bad), BLOB, "-o", str(tmp_path / "out.json")])
+    assert_one_clean_line(result, 1, "unpacks to more than", str(bad))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.svgz"]
 
 
 @pytest.mark.parametrize(

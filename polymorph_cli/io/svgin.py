@@ -122,6 +122,8 @@ def _read_root(path: Path) -> Element:
         raise InputError(f"{path}: no such file") from None
     except OSError as exc:
         raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+    if data[:2] == b"\x1f\x8b":  # gzip-compressed (.svgz, as Inkscape saves it)
+        data = _gunzipped(data, path)
     try:
         root = SafeET.fromstring(data, forbid_dtd=False, forbid_entities=True, forbid_external=True)
     except DefusedXmlException:
@@ -135,6 +137,28 @@ def _read_root(path: Path) -> Element:
     if _local(root.tag) != "svg":
         raise InputError(f"{path}: not an SVG document (root element <{_local(root.tag)}>)")
     return root
+
+
+#: A compressed SVG may unpack to at most this many bytes (a small file can unpack to gigabytes).
+GUNZIPPED_AT_MOST = 256 * 2**20
+
+
+def _gunzipped(data: bytes, path: Path) -> bytes:
+    import zlib
+
+    unpack = zlib.decompressobj(wbits=31)  # (31: a gzip header and trailer)
+    try:
+        out = unpack.decompress(data, GUNZIPPED_AT_MOST)
+        if not unpack.unconsumed_tail:
+            out += unpack.flush()
+    except zlib.error as exc:
+        raise InputError(f"{path}: not a valid gzip-compressed SVG ({exc})") from None
+    if unpack.unconsumed_tail or len(out) > GUNZIPPED_AT_MOST:
+        raise InputError(f"{path}: refused: the compressed SVG unpacks to more than "
+                         f"{GUNZIPPED_AT_MOST // 2**20} MB")
+    if not unpack.eof:
+        raise InputError(f"{path}: not a valid gzip-compressed SVG (truncated)")
+    return out
 
 
 def _marker_centre(element: Element, tag: str) -> np.ndarray | None:

@@ -1,3 +1,5 @@
+import gzip
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -558,3 +560,14 @@ def test_any_path_data_gives_areas_or_one_input_error(tmp_path_factory, paths):
         for ring in sub_paths:
             assert ring.ndim == 2 and ring.shape[1] == 2 and len(ring) >= 3
             assert np.isfinite(ring).all() and not (ring[-1] == ring[0]).all()
+
+
+def test_a_gzip_compressed_svg_reads_as_the_svg_it_holds(tmp_path):
+    plain = SAMPLES / "svg" / "hand.svg"
+    packed = tmp_path / "hand.svgz"
+    packed.write_bytes(gzip.compress(plain.read_bytes()))
+    a, b = read_svg_areas(plain), read_svg_areas(packed)
+    assert len(a.areas) == len(b.areas)
+    for (rings_a, _), (rings_b, _) in zip(a.areas, b.areas, strict=True):
+        for ring_a, ring_b in zip(rings_a, rings_b, strict=True):
+            np.testing.assert_array_equal(ring_a, ring_b)
