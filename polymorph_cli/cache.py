@@ -168,13 +168,25 @@ def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
 def limit_bytes() -> int:
     """The cache's size limit: $POLYMORPH_CACHE_LIMIT_MB megabytes if that is a positive
     number, else LIMIT_MB."""
+    return int(_limit_megabytes()[0] * 1e6)
+
+
+def limit_problem() -> str | None:
+    """What is wrong with $POLYMORPH_CACHE_LIMIT_MB, if it is set and not a positive number."""
+    return _limit_megabytes()[1]
+
+
+def _limit_megabytes() -> tuple[float, str | None]:
+    text = os.environ.get("POLYMORPH_CACHE_LIMIT_MB", "")
     try:
-        megabytes = float(os.environ.get("POLYMORPH_CACHE_LIMIT_MB", ""))
+        megabytes = float(text)
     except ValueError:
-        megabytes = LIMIT_MB
-    if not 0 < megabytes < 1e12:  # (nan, inf and negatives too)
-        megabytes = LIMIT_MB
-    return int(megabytes * 1e6)
+        megabytes = float("nan")
+    if 0 < megabytes < 1e12:  # (not nan, inf or a negative)
+        return megabytes, None
+    problem = (f"$POLYMORPH_CACHE_LIMIT_MB={text!r} is not a positive number of megabytes;"
+               f" the cache's limit is {LIMIT_MB:g} MB") if text.strip() else None
+    return LIMIT_MB, problem
 
 
 def _read_entry(path: Path, warn: Callable[[str], None]) -> bytes | None:

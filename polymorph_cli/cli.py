@@ -362,6 +362,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         if home is not None and home.exists() and not home.is_dir():
             warn(f"cache directory {home} is not a directory; running without the cache")
             home = None
+        if home is not None and (problem := cache.limit_problem()):
+            warn(problem)
         store = cache.RepresentationCache(home, warn)
         for rep, points, key in loaded.representations:
             store.preload(rep, points, key)
@@ -588,6 +590,8 @@ def cache_info(cache_dir: Path | None) -> None:
 
     directory = _cache_directory(cache_dir)
     count, size, kinds = cache.info(directory)
+    if problem := cache.limit_problem():
+        click.echo(f"warning: {problem}", err=True)
     each = ", ".join(f"{n} {kind}" for kind, n in kinds.items())
     click.echo(f"{directory}: {count} entries ({each}), {size} bytes ({size / 1e6:.1f} MB;"
                f" limit {cache.limit_bytes() / 1e6:g} MB, $POLYMORPH_CACHE_LIMIT_MB)")

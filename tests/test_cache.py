@@ -443,6 +443,21 @@ def test_a_cache_over_its_limit_is_trimmed_as_entries_are_written(tmp_path, monk
     assert info(tmp_path / "cache")[0] == 4
 
 
+def test_a_bad_limit_is_said_once_and_the_default_kept(tmp_path, monkeypatch):
+    from polymorph_cli.cache import limit_problem
+
+    for value in ("many", "-1", "nan"):
+        monkeypatch.setenv("POLYMORPH_CACHE_LIMIT_MB", value)
+        output = _pair_run(tmp_path, "a.json")
+        assert output.count("POLYMORPH_CACHE_LIMIT_MB") == 1 and repr(value) in output, output
+        info = CliRunner().invoke(main, ["cache", "info", "--cache-dir", str(tmp_path / "cache")])
+        assert info.exit_code == 0 and "warning: $POLYMORPH_CACHE_LIMIT_MB" in info.stderr
+    for value in ("", "12.5"):
+        monkeypatch.setenv("POLYMORPH_CACHE_LIMIT_MB", value)
+        assert limit_problem() is None
+        assert "POLYMORPH_CACHE_LIMIT_MB" not in _pair_run(tmp_path, "b.json")
+
+
 def test_a_pair_entry_whose_values_do_not_match_its_digest_is_recomputed(tmp_path):
     import io
 
