@@ -38,9 +38,10 @@ def parse_pairs(text: str | None, hint: str = "--pairs") -> list[list[int]] | No
         return None
     pairs = []
     for item in text.split(","):
-        left, sep, right = item.strip().partition(":")
+        left, sep, right = (side.strip() for side in item.strip().partition(":"))
         try:
-            if not sep:
+            # ASCII digits only: int() also takes "1_0" and other scripts' digits
+            if not (sep and _index_text(left) and _index_text(right)):
                 raise ValueError
             pairs.append([int(left), int(right)])
         except ValueError:
@@ -48,6 +49,10 @@ def parse_pairs(text: str | None, hint: str = "--pairs") -> list[list[int]] | No
                 f"{item.strip()!r} is not SOURCE:TARGET (e.g. \"0:0,12:40\")", param_hint=hint
             ) from None
     return pairs
+
+
+def _index_text(text: str) -> bool:
+    return text.isascii() and text.lstrip("-").isdigit()
 
 
 def _say(quiet: bool, message: str) -> None:

@@ -76,6 +76,8 @@ JSON_CASES = [
                             ', "correspondence": [[0,0],[1,2],[2,1]]'), [], 1, "cross"),
     ("cli-pairs-huge", GOOD, ["--pairs", f"{10**30}:0"], 1, "out of range"),
     ("cli-pairs-garbage", GOOD, ["--pairs", "1:2:3"], 2, "SOURCE:TARGET"),
+    ("cli-pairs-underscore", GOOD, ["--pairs", "1_0:0"], 2, "SOURCE:TARGET"),
+    ("cli-pairs-other-digits", GOOD, ["--pairs", "\u0661:0"], 2, "SOURCE:TARGET"),
     ("frames-huge", GOOD, ["--frames", "100000000"], 2, "at most"),
     ("frames-negative", GOOD, ["--frames", "-5"], 2, "at least 2"),
     ("precision-99", GOOD, ["--precision", "99"], 2, "--precision"),
