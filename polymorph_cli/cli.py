@@ -51,6 +51,21 @@ def parse_pairs(text: str | None, hint: str = "--pairs") -> list[list[int]] | No
     return pairs
 
 
+def _output_path(ctx: click.Context, param: click.Parameter, value: str | None) -> Path | None:
+    """-o as a Path, remembering whether it ended in a separator (a Path drops it): a
+    name written as a directory is refused where a file is written."""
+    if value is None:
+        return None
+    ctx.meta["output as directory"] = value.endswith(("/", os.sep))
+    return Path(value)
+
+
+def _refuse_directory_name(output: Path | None, writes: str) -> None:
+    if output is not None and click.get_current_context().meta.get("output as directory"):
+        raise click.BadParameter(f"{output}{os.sep} names a directory; {writes} writes a file",
+                                 param_hint="-o/--output")
+
+
 def _index_text(text: str) -> bool:
     return text.isascii() and text.lstrip("-").isdigit()
 
@@ -244,7 +259,7 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="json", show_default=True,
               help="json: frames file; svg: one file per frame; smil: one animated SVG; "
                    "gif/apng/webp: raster animation; sheet: contact sheet (SVG and PNG).")
-@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
+@click.option("-o", "--output", type=click.Path(), default=None, callback=_output_path,
               help="json: a file or - for stdout [default: -]; svg: a directory "
                    "[default: <first input>-frames]; smil: [default: <first input>-morph.svg]; others: a "
                    "file [default: <first input>.<ext>, sheet: -sheet.svg and .png].")
@@ -323,6 +338,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
     if output is not None and str(output) == "-" and fmt != "json":
         raise click.BadParameter(f"- (standard output) is for --format json; name a {'directory' if fmt == 'svg' else 'file'}",
                                  param_hint="-o/--output")
+    if fmt != "svg":
+        _refuse_directory_name(output, f"--format {fmt}")
     user_pairs = parse_pairs(pairs)
     ring_pairs = [(a, b) for a, b in parse_pairs(ring_match, "--match") or []]
     pixels = _size(size)
@@ -547,7 +564,7 @@ def _raster_with_progress(frames: np.ndarray, pixels: tuple[int, int | None],
 
 @main.command("prepare")
 @click.argument("shape", type=click.Path(path_type=Path))
-@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
+@click.option("-o", "--output", type=click.Path(), default=None, callback=_output_path,
               help="The .rep file [default: SHAPE with suffix .rep].")
 @click.option("--id", "element_id", help="SVG: id of the element or group; GeoJSON: feature id or name.")
 @click.option("--tolerance", type=float, default=0.1, show_default=True, callback=_finite, help="SVG curve flattening tolerance.")
@@ -564,6 +581,7 @@ def prepare_command(shape: Path, output: Path | None, element_id: str | None, to
     from . import cache
 
     params = MorphParams(scheme=scheme, max_levels=max_levels)  # type: ignore[arg-type]
+    _refuse_directory_name(output, "prepare")
     output = output or shape.with_suffix(".rep")
     if str(output) == "-":
         raise click.BadParameter("- (standard output) cannot take a .rep file; name a file", param_hint="-o/--output")

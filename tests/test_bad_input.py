@@ -349,6 +349,21 @@ def test_bad_output_paths_write_nothing(tmp_path, monkeypatch, setup, out, args,
     assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == before
 
 
+@pytest.mark.parametrize("args", [
+    ["morph", "case.json", "-o", "out.json/"],
+    ["morph", "case.json", "--format", "gif", "-o", "a.gif/"],
+    ["prepare", str(SAMPLES / "svg" / "hand.svg"), "-o", "hand.rep/"],
+], ids=["json", "gif", "prepare"])
+def test_an_output_file_written_as_a_directory_is_refused(tmp_path, monkeypatch, args):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "case.json").write_text(GOOD)
+    result = invoke(args)
+    assert_one_clean_line(result, 2, "names a directory", None)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["case.json"]
+    frames = invoke(["morph", "case.json", "--format", "svg", "-o", "frames/", "--frames", "3"])
+    assert frames.exit_code == 0 and len(list((tmp_path / "frames").iterdir())) == 3
+
+
 @pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
 def test_read_only_directory(tmp_path):
     (tmp_path / "case.json").write_text(GOOD)
