@@ -448,7 +448,7 @@ def _code_digest() -> str | None:
     h = hashlib.sha256(versions.encode())
     here = Path(__file__).resolve().parent
     try:
-        for path in sorted([*(here / "core").glob("*.py"), here / "types.py"]):
+        for path in sorted([*(here / "core").glob("*.py"), here / "types.py", here / "records.py"]):
             h.update(path.name.encode() + path.read_bytes())
     except OSError:
         return None

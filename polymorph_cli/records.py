@@ -77,6 +77,8 @@ else:
         return value
 
     def _make(cls: type, frozen: bool, eq: bool, kw_only: bool) -> type:
+        if any(hasattr(base, "__record_fields__") for base in cls.__mro__[1:]):
+            raise TypeError(f"{cls.__name__}: a record cannot extend a record (its fields would be lost)")
         made = []
         for name in cls.__dict__.get("__annotations__", {}):
             value = cls.__dict__.get(name, _NONE)

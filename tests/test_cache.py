@@ -1,6 +1,7 @@
 import json
 
 import numpy as np
+import pytest
 from click.testing import CliRunner
 
 from polymorph_cli import MorphParams
@@ -138,6 +139,22 @@ def test_a_rerun_of_a_folding_pair_takes_its_fold_repair_from_the_cache(tmp_path
     assert "is corrupt" in output and "probed, and kept in the cache" in output
     assert (tmp_path / "c.json").read_bytes() == (tmp_path / "fresh.json").read_bytes()
     assert entry.read_bytes() == data  # rewritten whole
+
+
+@pytest.mark.parametrize("name", ["records.py", "types.py", "repair.py"])
+def test_the_code_digest_covers_the_modules_that_build_core_values(monkeypatch, name):
+    from pathlib import Path
+
+    from polymorph_cli import cache
+
+    cache._code_digest.cache_clear()
+    digest = cache._code_digest()
+    read = Path.read_bytes
+    monkeypatch.setattr(Path, "read_bytes", lambda self: read(self) + (b"#" if self.name == name else b""))
+    cache._code_digest.cache_clear()
+    assert cache._code_digest() != digest
+    monkeypatch.undo()
+    cache._code_digest.cache_clear()
 
 
 def test_fold_repair_entries_are_keyed_by_the_numerical_libraries_versions(monkeypatch):

@@ -123,3 +123,10 @@ def test_copies_and_pickles():
     s = _Stored(1, (2,))
     assert copy.copy(s) == s and copy.deepcopy(s) == s
     assert pickle.loads(pickle.dumps(s)) == s
+
+
+def test_a_record_extending_a_record_is_refused():
+    with pytest.raises(TypeError, match="cannot extend"):
+        @record
+        class _More(_Stored):
+            c: int = 0
