@@ -535,11 +535,20 @@ def _not_an_input(output: Path, inputs: tuple[Path, ...]) -> None:
 
 
 def _to_stdout(text: str) -> None:
+    """`text` on standard output, all of it or a one-line error: a file's buffered writer
+    returns a short count at a size limit or a full disk instead of raising."""
+    if sys.stdout is None:  # closed by the shell (>&-)
+        raise PolymorphError("standard output: cannot write: it is closed")
     try:
         stream = getattr(sys.stdout, "buffer", None)
         if stream is not None:
             sys.stdout.flush()
-            stream.write(text.encode("utf-8"))
+            rest = memoryview(text.encode("utf-8"))
+            while rest:
+                written = stream.write(rest)
+                if not written:  # (nothing taken and no error: say what a write would)
+                    raise OSError(28, "No space left on device")
+                rest = rest[written:]
             stream.flush()
         else:
             sys.stdout.write(text)
@@ -548,6 +557,11 @@ def _to_stdout(text: str) -> None:
         raise
     except OSError as exc:  # e.g. stdout redirected to a full disk
         raise PolymorphError(f"standard output: cannot write: {exc.strerror or exc}") from None
+
+
+def _print(line: str) -> None:
+    """One line of a command's report on standard output (see `_to_stdout`)."""
+    _to_stdout(line + "\n")
 
 
 def _raster_with_progress(frames: np.ndarray, pixels: tuple[int, int | None],
@@ -616,7 +630,7 @@ def cache_info(cache_dir: Path | None) -> None:
     if problem := cache.limit_problem():
         click.echo(f"warning: {problem}", err=True)
     each = ", ".join(f"{n} {kind}" for kind, n in kinds.items())
-    click.echo(f"{directory}: {count} entries ({each}), {size} bytes ({size / 1e6:.1f} MB;"
+    _print(f"{directory}: {count} entries ({each}), {size} bytes ({size / 1e6:.1f} MB;"
                f" limit {cache.limit_bytes() / 1e6:g} MB, $POLYMORPH_CACHE_LIMIT_MB)")
 
 
@@ -627,7 +641,7 @@ def cache_clear(cache_dir: Path | None) -> None:
     from . import cache
 
     directory = _cache_directory(cache_dir)
-    click.echo(f"removed {cache.clear(directory)} entries from {directory}")
+    _print(f"removed {cache.clear(directory)} entries from {directory}")
 
 
 def _cache_directory(given: Path | None) -> Path:
@@ -664,15 +678,17 @@ def score(frames_file: Path, case_file: Path | None, as_json: bool) -> None:
     except (PolymorphError, IndexError) as exc:
         raise click.ClickException(str(exc)) from None
     if as_json:
-        click.echo(json.dumps(result, indent=1))
+        _print(json.dumps(result, indent=1))
         return
+    lines = []
     for key, value in result.items():
         if key == "crossings":
             shown = ", ".join(f"frame {c['frame']} edges {c['edges'][0]}/{c['edges'][1]}" for c in value[:5])
-            click.echo(f"{'crossings':28s} {shown or '-'}")
+            lines.append(f"{'crossings':28s} {shown or '-'}")
         else:
             text = "-" if value is None else (f"{value:.4g}" if isinstance(value, float) else str(value))
-            click.echo(f"{key.replace('_', ' '):28s} {text}")
+            lines.append(f"{key.replace('_', ' '):28s} {text}")
+    _print("\n".join(lines))
 
 
 def _case_figures(doc: dict, vertices: int, frames_file: Path, case_file: Path) -> dict:
@@ -752,7 +768,7 @@ def check(frames_file: Path, reference: Path, tolerance: float) -> None:
     t_diff = float(np.abs(t_a - t_b).max()) if len(t_a) else 0.0
     bad = np.argwhere(diff > tolerance)
     if len(bad) == 0 and t_diff <= 1e-12:
-        click.echo(f"ok: {len(f_a)} frames within {tolerance:g} (largest {diff.max():.3g})")
+        _print(f"ok: {len(f_a)} frames within {tolerance:g} (largest {diff.max():.3g})")
         return
     per_frame = (diff > tolerance).sum(axis=1)
     worst = np.unravel_index(np.argmax(diff), diff.shape)

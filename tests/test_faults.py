@@ -402,3 +402,44 @@ def test_a_terminated_run_removes_its_temporary_files(tmp_path, fmt, where, name
     assert res.returncode == 128 + signal.SIGTERM, res.stderr
     assert "Traceback" not in res.stderr
     assert not visible(out) and not hidden(out)
+
+
+def _standard_output_run(args: list[str], stdout, limit: int | None = None) -> subprocess.CompletedProcess:
+    import resource
+
+    def cap() -> None:
+        if limit is not None:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return subprocess.run([sys.executable, "-m", "polymorph_cli", *args], cwd=ROOT, env=ENV, stdout=stdout,
+                          stderr=subprocess.PIPE, text=True, timeout=120, preexec_fn=cap)
+
+
+def test_standard_output_cut_short_is_an_error_not_a_success(tmp_path):
+    # A file's buffered writer returns a short count at a size limit (or a full disk) and
+    # raises nothing: the morph said "wrote" with a fifth of the frames file written.
+    case = str(SAMPLES / "S-to-2.json")
+    with open(tmp_path / "out.json", "wb") as out:
+        res = _standard_output_run(["morph", case, "--no-cache"], out, limit=20_000)
+    assert res.returncode == 1 and "standard output: cannot write: File too large" in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
+    with open(tmp_path / "whole.json", "wb") as out:
+        assert _standard_output_run(["morph", case, "--no-cache"], out).returncode == 0
+    assert (tmp_path / "whole.json").stat().st_size > 20_000
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+@pytest.mark.parametrize("command", [["score", "{frames}"], ["check", "{frames}", "{frames}"],
+                                     ["cache", "info", "--cache-dir", "{cache}"]])
+def test_reports_to_a_full_or_closed_standard_output_are_one_line(tmp_path, command):
+    frames = tmp_path / "f.json"
+    assert CliRunner().invoke(main, ["morph", str(SAMPLES / "star-to-cross.json"), "--no-cache", "-o",
+                                     str(frames)]).exit_code == 0
+    args = [a.format(frames=frames, cache=tmp_path / "cache") for a in command]
+    with open("/dev/full", "wb") as full:
+        res = _standard_output_run(args, full)
+    assert res.returncode == 1 and res.stderr.strip() == "Error: standard output: cannot write: No space left on device"
+    res = subprocess.run([sys.executable, "-m", "polymorph_cli", *args], cwd=ROOT, env=ENV, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True, timeout=120, pass_fds=(), close_fds=True,
+                         preexec_fn=lambda: os.close(1))
+    assert res.returncode == 1 and res.stderr.strip() == "Error: standard output: cannot write: it is closed"
