@@ -101,9 +101,19 @@ def _mkstemp(directory: Path, prefix: str, suffix: str) -> tuple[int, str]:
     raise FileExistsError(f"no unused temporary name in {directory}")
 
 
+def _mode_for(path: Path) -> int:
+    """The permissions a new file at `path` gets: those of the regular file it replaces
+    (a private file stays private), else a new file's under the umask."""
+    try:
+        existing = os.stat(path).st_mode
+    except OSError:
+        existing = 0
+    return stat.S_IMODE(existing) if stat.S_ISREG(existing) else 0o666 & ~_umask()
+
+
 def _stage(path: Path, data: bytes | Iterable[bytes]) -> str:
     """A temporary file beside `path` holding `data` (bytes, or pieces written as they
-    come), with a normal file's mode."""
+    come), with the mode `_mode_for` gives."""
     directory = path.parent if str(path.parent) else Path(".")
     try:
         fd, tmp = _mkstemp(directory, f".{path.name}.", ".tmp")
@@ -113,7 +123,7 @@ def _stage(path: Path, data: bytes | Iterable[bytes]) -> str:
         with os.fdopen(fd, "wb") as fh:
             for piece in ([data] if isinstance(data, bytes) else data):
                 fh.write(piece)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600
+        os.chmod(tmp, _mode_for(path))  # mkstemp makes 0600
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
         raise _cannot(path, exc) from None
@@ -152,22 +162,23 @@ def write_stream(path: Path, pieces: Iterable[bytes]) -> None:
 
 def write_all(items: Iterable[tuple[Path, bytes]]) -> None:
     """Write several files as one job: every target is checked and every regular file's
-    data staged before anything is replaced, so a bad target or a full disk found while
-    staging leaves all of them untouched."""
+    data staged before anything is replaced, and what is written through (a device that
+    may be full) is written before any rename, so a bad target or a full disk leaves the
+    regular files untouched."""
     plan = [(*_target(p), data) for p, data in items]
     staged: list[tuple[str, Path]] = []
     try:
         for path, through, data in plan:
             if not through:
                 staged.append((_stage(path, data), path))
+        for path, through, data in plan:
+            if through:
+                _write_through(path, data)
         for tmp, path in staged:
             try:
                 os.replace(tmp, path)
             except OSError as exc:
                 raise _cannot(path, exc) from None
-        for path, through, data in plan:
-            if through:
-                _write_through(path, data)
     finally:
         for tmp, _ in staged:
             Path(tmp).unlink(missing_ok=True)
@@ -195,7 +206,7 @@ def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]
                        if fresh else tempfile.mkdtemp(dir=directory, prefix=".polymorph-"))
     except OSError as exc:
         raise _cannot(directory, exc, "cannot write here") from None
-    written = []
+    written: list[Path] = []
     try:
         staged = []
         for name, text in files:
@@ -214,21 +225,22 @@ def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]
             except OSError:
                 pass
         # Regular files are replaced, and symbolic links' targets (as by `write_all`); a
-        # FIFO or device there is written through, last.
-        through = []
-        for staged_file in staged:
-            final, through_it = _target(directory / staged_file.name)
+        # FIFO or device there is written through. Every target is examined first (a
+        # directory in the way must not leave the frames before it replaced) and written
+        # through before any rename, as by `write_all`.
+        plan = [(staged_file, *_target(directory / staged_file.name)) for staged_file in staged]
+        for staged_file, final, through_it in plan:
             if through_it:
-                through.append((staged_file, final))
+                _write_through(final, staged_file.read_bytes())
+        for staged_file, final, through_it in plan:
+            if through_it:
                 continue
             try:
+                os.chmod(staged_file, _mode_for(final))
                 os.replace(staged_file, final)
             except OSError as exc:
                 raise _cannot(final, exc) from None
-            written.append(directory / staged_file.name)
-        for staged_file, final in through:
-            _write_through(final, staged_file.read_bytes())
-            written.append(directory / staged_file.name)
+        written = [directory / staged_file.name for staged_file, _, _ in plan]
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return written

@@ -170,3 +170,51 @@ def test_permission_denied_is_one_error(tmp_path):
         assert (locked / "out.json").read_text() == "old"
     finally:
         locked.chmod(0o700)
+
+
+def test_a_full_device_among_the_files_of_a_job_replaces_none_of_them(tmp_path):
+    # The sheet's PNG was renamed into place before its SVG's device was found full.
+    keep = tmp_path / "s.png"
+    keep.write_bytes(b"old")
+    full = make_device(tmp_path / "full", FULL)
+    with pytest.raises(InputError, match="No space left"):
+        atomic.write_all([(keep, b"new"), (full, b"svg")])
+    assert keep.read_bytes() == b"old" and only(tmp_path, "s.png", "full")
+    result = CliRunner().invoke(main, ["morph", CASE, "--format", "sheet", "-o", str(tmp_path / "t.svg")])
+    assert result.exit_code == 0
+    (tmp_path / "t.svg").unlink()
+    (tmp_path / "t.svg").symlink_to(full)
+    png = (tmp_path / "t.png").read_bytes()
+    result = CliRunner().invoke(main, ["morph", CASE, "--format", "sheet", "--fill", "#123456",
+                                       "-o", str(tmp_path / "t.svg")])
+    assert result.exit_code == 1 and (tmp_path / "t.png").read_bytes() == png
+
+
+def test_frames_into_a_directory_replace_none_if_one_target_is_a_directory(tmp_path):
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for k in range(5):
+        (frames / f"frame-{k:03d}.svg").write_text("old")
+    (frames / "frame-003.svg").unlink()
+    (frames / "frame-003.svg").mkdir()
+    with pytest.raises(InputError, match="frame-003.svg: is a directory"):
+        atomic.write_files(frames, [(f"frame-{k:03d}.svg", "new") for k in range(5)])
+    assert [p.read_text() for p in sorted(frames.glob("*.svg")) if p.is_file()] == ["old"] * 4
+    assert sorted(p.name for p in frames.iterdir()) == [f"frame-{k:03d}.svg" for k in range(5)]
+
+
+@pytest.mark.parametrize("fmt", ["json", "svg"])
+def test_a_replaced_file_keeps_its_permissions(tmp_path, fmt):
+    out = tmp_path / ("out.json" if fmt == "json" else "frames")
+    args = ["morph", CASE, "--format", fmt, "--frames", "3", "-o", str(out)]
+    assert CliRunner().invoke(main, args).exit_code == 0
+    private = out if fmt == "json" else out / "frame-001.svg"
+    private.chmod(0o600)
+    before = private.read_bytes()
+    private.write_text("old")
+    assert CliRunner().invoke(main, args).exit_code == 0
+    assert private.read_bytes() == before and stat.S_IMODE(private.stat().st_mode) == 0o600
+    if fmt == "svg":  # the others as a new file is made
+        umask = os.umask(0)
+        os.umask(umask)
+        assert stat.S_IMODE((out / "frame-000.svg").stat().st_mode) == 0o666 & ~umask
