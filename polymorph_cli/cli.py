@@ -66,6 +66,15 @@ def _refuse_directory_name(output: Path | None, writes: str) -> None:
                                  param_hint="-o/--output")
 
 
+def _colour(value: str, option: str, fmt: str) -> str:
+    from .io.render import colour_problem
+
+    problem = colour_problem(value, none_allowed=fmt in ("svg", "smil"))
+    if problem is not None:
+        raise click.BadParameter(f"{value!r}: {problem}", param_hint=option)
+    return value.strip()
+
+
 def _index_text(text: str) -> bool:
     return text.isascii() and text.lstrip("-").isdigit()
 
@@ -275,7 +284,9 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
 @click.option("--loop/--no-loop", default=True, show_default=True, help="Animations repeat forever.")
 @click.option("--pingpong", is_flag=True, help="Animations run forward then back.")
 @click.option("--size", default="400", show_default=True, help="Raster size: WIDTH or WIDTHxHEIGHT pixels.")
-@click.option("--fill", default="#4a7bd0", show_default=True, help="Fill colour.")
+@click.option("--fill", default="#4a7bd0", show_default=True,
+              help="Fill colour: a CSS name, #rgb, #rrggbb (with alpha: #rgba, #rrggbbaa), rgb() or hsl(); "
+                   "svg and smil also take none (for --stroke too).")
 @click.option("--stroke", default="#1b2f59", show_default=True, help="Outline colour.")
 @click.option("--background", default="white", show_default=True, help="Background colour.")
 @click.option("--method", type=click.Choice(METHODS), default=DEFAULTS.method, show_default=True,
@@ -340,6 +351,9 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
                                  param_hint="-o/--output")
     if fmt != "svg":
         _refuse_directory_name(output, f"--format {fmt}")
+    if fmt != "json":  # before the morph: the colours go into the files as given
+        fill, stroke, background = (_colour(value, option, fmt) for value, option in
+                                    ((fill, "--fill"), (stroke, "--stroke"), (background, "--background")))
     user_pairs = parse_pairs(pairs)
     ring_pairs = [(a, b) for a, b in parse_pairs(ring_match, "--match") or []]
     pixels = _size(size)

@@ -85,7 +85,7 @@ JSON_CASES = [
     ("size-zero", GOOD, ["--format", "gif", "--size", "0x0"], 2, "positive"),
     ("fps-nan", GOOD, ["--format", "gif", "--fps", "nan"], 2, "finite"),
     ("duration-inf", GOOD, ["--format", "smil", "--duration", "inf"], 2, "finite"),
-    ("bad-colour", GOOD, ["--format", "gif", "--fill", "#zz"], 1, "colour"),
+    ("bad-colour", GOOD, ["--format", "gif", "--fill", "#zz"], 2, "not a colour"),
     ("empty-source", case("[]"), [], 1, "no vertices"),
     ("empty-parts", case("[[[]]]"), [], 1, "number pairs"),
     ("stdout-for-gif", GOOD, ["--format", "gif", "-o", "-"], 2, "standard output"),

@@ -127,11 +127,38 @@ def test_sheet_named_by_its_png_writes_both(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x.png", "x.svg", "y.PNG", "y.svg"]
 
 
-def test_bad_colour_is_one_line(tmp_path):
-    res = CliRunner().invoke(main, ["morph", CASE, "--format", "gif", "--fill", "notacolour",
-                                    "-o", str(tmp_path / "a.gif")])
-    assert res.exit_code == 1 and "colour" in res.output
+@pytest.mark.parametrize("fmt, option, value", [
+    ("gif", "--fill", "notacolour"),
+    ("smil", "--stroke", 'red" onload="alert(1)'),  # was written into the file as is
+    ("smil", "--background", "black&white"),
+    ("svg", "--fill", "url(#x)"),
+    ("svg", "--fill", "#zz"),
+    ("sheet", "--stroke", "none"),  # its PNG cannot draw none
+])
+def test_a_bad_colour_is_refused_before_the_morph(tmp_path, fmt, option, value):
+    res = CliRunner().invoke(main, ["morph", CASE, "--format", fmt, option, value, "-o", str(tmp_path / "out")])
+    assert res.exit_code == 2 and option in res.stderr and ("not a colour" in res.stderr or "none" in res.stderr)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_every_colour_taken_is_one_pillow_and_svg_read(tmp_path):
+    from PIL import ImageColor
+
+    from polymorph_cli.io.render import COLOUR_NAMES, colour_problem
+
+    forms = [*COLOUR_NAMES, "RebeccaPurple", "#abc", "#abcd", "#A1B2C3", "#a1b2c3d4", "rgb(1, 2, 3)",
+             "rgb(999,0,0)", "rgb(10%, 20%, 100%)", "hsl(120, 50%, 25.5%)", " white "]
+    for value in forms:
+        assert colour_problem(value, none_allowed=False) is None, value
+        ImageColor.getrgb(value.strip())  # raises for what Pillow cannot read
+    for value in ["#ab", "#abcde", "rgb(1,2)", "rgba(1,2,3,0.5)", "hsla(1,2%,3%,0.5)", "url(#x)", "nonecolour",
+                  "currentColor", "red;", "'red'"]:
+        assert colour_problem(value, none_allowed=True) is not None, value
+    assert colour_problem("none", none_allowed=True) is None and colour_problem("none", none_allowed=False)
+    res = CliRunner().invoke(main, ["morph", CASE, "--format", "smil", "--stroke", "none", "--fill", " #ABC ",
+                                    "-o", str(tmp_path / "a.svg")])
+    assert res.exit_code == 0 and 'stroke="none"' in (tmp_path / "a.svg").read_text()
+    assert 'fill="#ABC"' in (tmp_path / "a.svg").read_text()
 
 
 def test_unknown_format_is_a_usage_error():

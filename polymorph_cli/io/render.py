@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import re
 from collections.abc import Iterable
 
 import numpy as np
@@ -12,6 +13,48 @@ from ..records import record
 from ..types import FloatArray
 
 SUPERSAMPLE = 4
+
+#: The CSS colour keywords: what SVG renderers and Pillow both know.
+COLOUR_NAMES = frozenset("""
+    aliceblue antiquewhite aqua aquamarine azure beige bisque black blanchedalmond blue
+    blueviolet brown burlywood cadetblue chartreuse chocolate coral cornflowerblue
+    cornsilk crimson cyan darkblue darkcyan darkgoldenrod darkgray darkgreen darkgrey
+    darkkhaki darkmagenta darkolivegreen darkorange darkorchid darkred darksalmon
+    darkseagreen darkslateblue darkslategray darkslategrey darkturquoise darkviolet
+    deeppink deepskyblue dimgray dimgrey dodgerblue firebrick floralwhite forestgreen
+    fuchsia gainsboro ghostwhite gold goldenrod gray green greenyellow grey honeydew
+    hotpink indianred indigo ivory khaki lavender lavenderblush lawngreen lemonchiffon
+    lightblue lightcoral lightcyan lightgoldenrodyellow lightgray lightgreen lightgrey
+    lightpink lightsalmon lightseagreen lightskyblue lightslategray lightslategrey
+    lightsteelblue lightyellow lime limegreen linen magenta maroon mediumaquamarine
+    mediumblue mediumorchid mediumpurple mediumseagreen mediumslateblue
+    mediumspringgreen mediumturquoise mediumvioletred midnightblue mintcream mistyrose
+    moccasin navajowhite navy oldlace olive olivedrab orange orangered orchid
+    palegoldenrod palegreen paleturquoise palevioletred papayawhip peachpuff peru pink
+    plum powderblue purple rebeccapurple red rosybrown royalblue saddlebrown salmon
+    sandybrown seagreen seashell sienna silver skyblue slateblue slategray slategrey
+    snow springgreen steelblue tan teal thistle tomato turquoise violet wheat white
+    whitesmoke yellow yellowgreen
+""".split())
+_NUMBER = r"\d+(?:\.\d*)?"
+#: Colour notations SVG and Pillow read alike: #rgb, #rgba, #rrggbb, #rrggbbaa,
+#: rgb() of three integers or three percentages, hsl().
+_COLOUR = re.compile(
+    r"#(?:[0-9a-f]{3,4}|[0-9a-f]{6}|[0-9a-f]{8})"
+    r"|rgb\(\s*\d+\s*,\s*\d+\s*,\s*\d+\s*\)"
+    r"|rgb\(\s*\d+%\s*,\s*\d+%\s*,\s*\d+%\s*\)"
+    rf"|hsl\(\s*{_NUMBER}\s*,\s*{_NUMBER}%\s*,\s*{_NUMBER}%\s*\)", re.IGNORECASE)
+
+
+def colour_problem(value: str, none_allowed: bool) -> str | None:
+    """Why `value` is not a colour both SVG renderers and Pillow read (None if it is
+    one); "none" counts with `none_allowed` (SVG output: no fill, no outline)."""
+    text = value.strip()
+    if text.lower() in COLOUR_NAMES or _COLOUR.fullmatch(text):
+        return None
+    if text.lower() == "none":
+        return None if none_allowed else "none (no fill or outline) is for --format svg and smil"
+    return "not a colour (a CSS name, #rrggbb, #rgb, rgb(r, g, b) or hsl(h, s%, l%))"
 
 
 @record(frozen=True)
