@@ -13,6 +13,7 @@ import contextlib
 import functools
 import io
 import os
+import re
 import stat
 import sys
 from collections.abc import Callable, Iterator
@@ -531,19 +532,34 @@ class RepairCache:
 KINDS = {SUFFIX: "representations", PAIR_SUFFIX: "ring pairs", REPAIR_SUFFIX: "fold findings"}
 
 
+#: The names this cache gives files: an entry is its key (hex) and its kind's suffix; a
+#: temporary file (atomic.write_bytes) is ".", the entry's name, "." 12 hex digits, ".tmp".
+#: Nothing else in the directory is the cache's to count, trim or clear.
+_ENTRY_NAME = r"[0-9a-f]{32,64}(?:" + "|".join(re.escape(suffix) for suffix in KINDS) + ")"
+
+
 def _files(directory: Path) -> Iterator[tuple[Path, os.stat_result, str | None]]:
     """Each regular file of the cache: (path, stat, its kind in KINDS, or None for a
     temporary file a run is writing or a killed run left)."""
-    if not Path(directory).is_dir():
+    entry, temporary = re.compile(_ENTRY_NAME), re.compile(rf"\.{_ENTRY_NAME}\.[0-9a-f]{{12}}\.tmp")
+    try:
+        names = sorted(os.listdir(directory))
+    except OSError:  # not there, or not a directory
         return
-    for pattern, kind in (*((f"*{suffix}", kind) for suffix, kind in KINDS.items()), (".*.tmp", None)):
-        for p in Path(directory).glob(pattern):
-            try:
-                st = p.stat()
-            except OSError:  # removed meanwhile (a `cache clear` running at once)
-                continue
-            if stat.S_ISREG(st.st_mode):  # not a directory, whatever its name
-                yield p, st, kind
+    for name in names:
+        if entry.fullmatch(name):
+            kind: str | None = KINDS[next(s for s in KINDS if name.endswith(s))]
+        elif temporary.fullmatch(name):
+            kind = None
+        else:
+            continue
+        p = Path(directory) / name
+        try:
+            st = p.stat()
+        except OSError:  # removed meanwhile (a `cache clear` running at once)
+            continue
+        if stat.S_ISREG(st.st_mode):  # not a directory, whatever its name
+            yield p, st, kind
 
 
 def info(directory: Path) -> tuple[int, int, dict[str, int]]:

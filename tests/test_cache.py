@@ -524,10 +524,10 @@ def test_bad_limits_and_unremovable_files_never_fail_a_morph(tmp_path, monkeypat
     monkeypatch.setenv("POLYMORPH_CACHE_LIMIT_MB", "0.000001")
     (tmp_path / "cache").mkdir()
     (tmp_path / "cache" / f"{'0' * 32}{SUFFIX}").mkdir()  # a directory where an entry would be
-    old = tmp_path / "cache" / ".left.rep.npz.x.tmp"
+    old = tmp_path / "cache" / f".{'1' * 32}{SUFFIX}.{'a' * 12}.tmp"
     old.write_bytes(b"z" * 10)
     os.utime(old, (1e9, 1e9))  # a killed run's, long ago
-    fresh = tmp_path / "cache" / ".now.rep.npz.y.tmp"
+    fresh = tmp_path / "cache" / f".{'2' * 32}{SUFFIX}.{'b' * 12}.tmp"
     fresh.write_bytes(b"z" * 10)  # perhaps another run's, being written
     output = _pair_run(tmp_path, "a.json")
     assert "internal error" not in output
@@ -582,3 +582,24 @@ def test_pairs_matched_by_features_and_by_arc_length_are_kept_apart(tmp_path):
     # gg-plain always completes by arc length: its key does not depend on the setting
     assert (cache.pair_key(p, p, None, MorphParams(method="gg-plain", align="features"), None)
             == cache.pair_key(p, p, None, MorphParams(method="gg-plain", align="arc"), None))
+
+
+def test_the_cache_counts_trims_and_clears_only_its_own_files(tmp_path, monkeypatch):
+    import os
+
+    from polymorph_cli.cache import SUFFIX, clear, trim
+
+    _pair_run(tmp_path, "a.json")
+    cache_dir = tmp_path / "cache"
+    entries = info(cache_dir)[0]
+    foreign = [".vimswap.tmp", "my-data.rep.npz", f"{'0' * 31}{SUFFIX}", "notes.txt", f".{'1' * 32}{SUFFIX}.tmp"]
+    for name in foreign:
+        (cache_dir / name).write_bytes(b"mine" * 1000)
+        os.utime(cache_dir / name, (1e9, 1e9))  # old, as a killed run's temporary file would be
+    assert info(cache_dir)[0] == entries
+    assert trim(cache_dir, 1) == entries  # every entry goes, and nothing else
+    _pair_run(tmp_path, "b.json")
+    result = CliRunner().invoke(main, ["cache", "clear", "--cache-dir", str(cache_dir)])
+    assert result.exit_code == 0 and f"removed {entries} entries" in result.stdout
+    assert clear(cache_dir) == 0
+    assert sorted(p.name for p in cache_dir.iterdir()) == sorted(foreign)
