@@ -124,6 +124,8 @@ class CorruptEntry(Exception):
 
 def _members(data: bytes, names: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
     """The arrays `names` (None: all) of an entry's .npz bytes; CorruptEntry if damaged."""
+    if not data.startswith(b"PK"):  # (np.load would read it as .npy or a pickle, and say so)
+        raise CorruptEntry("not a zip archive")
     try:
         with np.load(io.BytesIO(data), allow_pickle=False) as npz:
             return {name: npz[name] for name in (npz.files if names is None else names)}
@@ -159,6 +161,18 @@ def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
     vectors, along = np.asarray(values["vectors"]), np.asarray(values["along"])
     if vectors.ndim != 2 or vectors.shape[1] < 1 or along.shape != vectors.shape:
         raise CorruptEntry(f"vectors {vectors.shape} and along {along.shape} do not make levels")
+    points = arrays["points"]
+    kinds = {"points": (points, "f"), "vectors": (vectors, "c"), "along": (along, "f")}
+    if any(a.dtype.kind != kind or a.dtype.itemsize != 8 * (1 + (kind == "c")) for a, kind in kinds.values()):
+        raise CorruptEntry("an array is not of double precision numbers")
+    if not (isinstance(values["centroid"], complex) and isinstance(values["steps"], int)):
+        raise CorruptEntry("the centroid or the step count is not a number of its kind")
+    # Every vector is a motion of the ring's evolution, within its extent (a made-up one
+    # 1e150 times too long overflows to NaN frames).
+    reach = 4.0 * float(np.hypot(*np.ptp(points, axis=0))) if points.ndim == 2 and len(points) else 0.0
+    if not (np.abs(points).max(initial=0.0) <= 1e100 and np.abs(vectors).max(initial=0.0) <= reach
+            and np.abs(along).max(initial=0.0) <= reach and abs(values["centroid"]) <= 1e100):
+        raise CorruptEntry("its vectors do not fit its ring")
     if not (isinstance(values["noise"], float) and values["noise"] > 0):
         raise CorruptEntry("noise is not a positive length")  # turns would divide by it
     rep = Representation(**values)

@@ -262,16 +262,21 @@ def test_a_rep_path_that_is_a_directory(tmp_path):
     assert_one_clean_line(result, 1, "cannot read", str(bad))
 
 
-def test_bad_rep_file(tmp_path):
+@pytest.mark.parametrize("content", [b"PK\x03\x04 not really a zip", b"just text", b"\x93NUMPY not a zip"])
+def test_bad_rep_file(tmp_path, content):
     bad = tmp_path / "bad.rep"
-    bad.write_bytes(b"PK\x03\x04 not really a zip")
+    bad.write_bytes(content)
     result = invoke(["morph", str(bad), BLOB, "-o", str(tmp_path / "out.json")])
     assert_one_clean_line(result, 1, "not a valid representation file", str(bad))
+    assert "pickle" not in result.stderr  # numpy's advice to load it unsafely
 
 
 @pytest.mark.parametrize("damage, message", [
     (lambda v: v[:2], "vectors has 2 rows for 5 vertices"),
     (lambda v: np.full_like(v, np.nan), "vectors is not finite"),
+    (lambda v: v * 1e150, "do not fit its ring"),  # NaN frames, exit 0
+    (lambda v: v.astype(str), "not of double precision"),  # an internal error
+    (lambda v: v.real, "not of double precision"),
 ])
 def test_made_up_rep_file_with_a_valid_checksum(tmp_path, damage, message):
     # A hostile .rep can carry a correct checksum; its arrays are checked against the ring.
