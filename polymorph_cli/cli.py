@@ -737,6 +737,13 @@ def _case_figures(doc: dict, vertices: int, frames_file: Path, case_file: Path) 
                 pairs=pairs or None)
 
 
+def _whole(value: object) -> int:
+    """A ring or part number of a frames file: a JSON integer (not 0.5, true or 1e400)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError
+    return value
+
+
 def _frames_layout(doc: dict, path: Path):
     """The Layout of a version 2 frames file's rings."""
     from .core.geometry import Layout
@@ -746,9 +753,9 @@ def _frames_layout(doc: dict, path: Path):
     try:
         if not isinstance(rings, list) or len(rings) != len(sizes):
             raise ValueError
-        outer = {int(r["part"]): k for k, r in enumerate(rings) if not r["hole"]}
-        parents = tuple(int(r["around"]) if r.get("around") is not None else
-                        outer[int(r["part"])] if r["hole"] else k for k, r in enumerate(rings))
+        outer = {_whole(r["part"]): k for k, r in enumerate(rings) if not r["hole"]}
+        parents = tuple(_whole(r["around"]) if r.get("around") is not None else
+                        outer[_whole(r["part"])] if r["hole"] else k for k, r in enumerate(rings))
         if not all(0 <= x < len(sizes) for x in parents) or min(sizes, default=0) < 3:
             raise ValueError
         params = doc.get("params")

@@ -203,6 +203,16 @@ def test_bad_frames_files(tmp_path, command, content, message):
     assert_one_clean_line(invoke(args), 1, message, str(bad))
 
 
+@pytest.mark.parametrize("part", ["1e400", "0.5", "true", '"0"'])
+def test_score_refuses_ring_numbers_that_are_not_whole(tmp_path, part):
+    tri = "[[0,0],[1,0],[0,1]]"
+    bad = tmp_path / "f.json"
+    bad.write_text(f'{{"format": "polymorph-frames", "version": 2, "t": [0, 1], '
+                   f'"rings": [{{"part": {part}, "hole": false}}], "frames": [[{tri}], [{tri}]]}}')
+    result = invoke(["score", str(bad)])
+    assert_one_clean_line(result, 1, "malformed frames file", str(bad))
+
+
 @pytest.mark.parametrize("change, message", [
     ({"pairs": [[0, 0]]}, '"pairs"'), ({"pairs": "x"}, '"pairs"'), ({"pairs": [{"source": 0, "target": 0}]}, '"pairs"'),
     ({"pairs": [{"source": 0, "target": 0, "frame_vertex": 10**30}]}, '"pairs"'),
