@@ -219,13 +219,20 @@ def _check_memory(frame_count: int, vertices: int, fmt: str, pixels: tuple[int, 
     if fmt == "json":
         need += frame_count * vertices * 2 * 24  # the text and its UTF-8 copy, ~12 bytes a coordinate each
     elif fmt in ANIMATED and fmt != "smil":
+        from .io.render import SUPERSAMPLE
+
         width, height = pixels
-        need += frame_count * width * (height or width) * 3  # every image is kept until encoded
+        area = width * (height or width)
+        need += frame_count * area * 3  # every image is kept until encoded
+        need += SUPERSAMPLE**2 * area * 5  # the one being drawn: RGB, 4x supersampled, and a mask
     have = available_memory()
     if have is not None and need > have:
+        raster = fmt in ANIMATED and fmt != "smil"
         raise click.ClickException(
-            f"{names}: {frame_count} frames of at least {vertices} vertices need about "
+            f"{names}: {frame_count} frames of at least {vertices} vertices"
+            f"{f' at {pixels[0]}x{pixels[1] or pixels[0]} pixels' if raster else ''} need about "
             f"{need / 2**30:.2f} GiB, more than the {have / 2**30:.2f} GiB available; ask for fewer --frames"
+            f"{' or a smaller --size' if raster else ''}"
         )
 
 

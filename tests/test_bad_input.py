@@ -403,6 +403,13 @@ def test_frames_that_cannot_fit_in_memory_are_refused_with_the_estimate(tmp_path
     assert_one_clean_line(result, 1, "GiB, more than the 0.00 GiB available", str(bad))
     assert not (tmp_path / "out").exists()
     assert invoke(["morph", str(bad), "--frames", "20", "-o", str(tmp_path / "out.json")]).exit_code == 0
+    # One large animation frame: the supersampled image being drawn counts (8192 pixels
+    # square is 3.2 GB of RGB at 4x; it ran out of memory, or for minutes, unrefused).
+    monkeypatch.setattr(cli, "available_memory", lambda: 2 * 2**30)
+    result = invoke(["morph", str(bad), "--frames", "2", "--format", "gif", "--size", "8192",
+                     "-o", str(tmp_path / "a.gif")])
+    assert_one_clean_line(result, 1, "at 8192x8192 pixels need about", str(bad))
+    assert "or a smaller --size" in result.stderr and not (tmp_path / "a.gif").exists()
 
 
 def test_unexpected_errors_are_one_line_unless_debugging(tmp_path, monkeypatch):
