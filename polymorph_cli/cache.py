@@ -647,13 +647,9 @@ def write_rep(path: Path, vertices: FloatArray, params: MorphParams, name: str |
 def read_rep(path: Path) -> tuple[FloatArray, Representation, FloatArray, str]:
     """(input vertices, representation, ring points, key) of a .rep file."""
     from .errors import InputError
+    from .io.jsonio import read_input
 
-    try:
-        data = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except OSError as exc:  # a directory, no permission
-        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    data = read_input(path)
     try:
         rep, points, key, vertices = decode(data, ("input",))
     except CorruptEntry as exc:

@@ -172,6 +172,21 @@ def test_bad_svg_shape(tmp_path, content, args, code, message):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.svg"]
 
 
+@pytest.mark.parametrize("name", ["big.json", "big.svg", "big.geojson", "big.rep", "/dev/zero"])
+def test_an_input_too_large_is_refused_without_reading_it_all(tmp_path, monkeypatch, name):
+    from polymorph_cli.io import jsonio
+
+    monkeypatch.setattr(jsonio, "READ_AT_MOST", 1000)
+    big = Path(name) if name.startswith("/") else tmp_path / name
+    if not big.exists():
+        if name.startswith("/"):
+            pytest.skip(f"no {name} here")
+        big.write_bytes(b" " * 1001)
+    result = invoke(["morph", str(big), BLOB, "-o", str(tmp_path / "out.json")])
+    assert_one_clean_line(result, 1, "refused: larger than", str(big))
+    assert not (tmp_path / "out.json").exists()
+
+
 def test_a_compressed_svg_that_unpacks_too_far_is_refused(tmp_path, monkeypatch):
     from polymorph_cli.io import svgin
 

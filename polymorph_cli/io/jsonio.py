@@ -19,13 +19,29 @@ RINGS_VERSION = 2  # several rings: "frames" is [frame][ring][vertex][x, y], des
 EXACT = "exact"  # --precision: shortest round-trip decimals
 
 
-def _load(path: Path) -> Any:
+#: Input files larger than this are refused: a device such as /dev/zero never ends.
+READ_AT_MOST = 2**30
+
+
+def read_input(path: Path) -> bytes:
+    """The bytes of the input file `path`, or one InputError naming it."""
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        with open(path, "rb") as fh:
+            data = fh.read(READ_AT_MOST + 1)
     except FileNotFoundError:
         raise InputError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
+    except OSError as exc:  # a directory, no permission
+        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if len(data) > READ_AT_MOST:
+        raise InputError(f"{path}: refused: larger than {READ_AT_MOST // 2**20} MB")
+    return data
+
+
+def _load(path: Path) -> Any:
+    try:
+        text = read_input(path).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: cannot read: {exc}") from None
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:

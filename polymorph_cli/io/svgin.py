@@ -28,6 +28,7 @@ from defusedxml import DefusedXmlException
 from ..errors import InputError
 from ..records import field, record
 from .geojson import has_3_distinct
+from .jsonio import read_input
 
 
 def _import_svgpathtools() -> None:
@@ -116,12 +117,7 @@ def _apply(m: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 def _read_root(path: Path) -> Element:
     """The root ``<svg>`` element of `path`, parsed without entities or external references."""
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+    data = read_input(path)
     if data[:2] == b"\x1f\x8b":  # gzip-compressed (.svgz, as Inkscape saves it)
         data = _gunzipped(data, path)
     try:
