@@ -187,6 +187,15 @@ def test_an_input_too_large_is_refused_without_reading_it_all(tmp_path, monkeypa
     assert not (tmp_path / "out.json").exists()
 
 
+@pytest.mark.parametrize("scale", [1e-60, 1e77, 1e99])
+def test_shapes_at_the_ends_of_the_allowed_scales_morph_without_warnings(tmp_path, scale):
+    # (the module turns warnings into errors: numpy's overflow warnings were extra lines)
+    good = tmp_path / "case.json"
+    good.write_text(case(f"[[0,0],[{scale},0],[{scale},{scale}],[0,{scale}]]", f"[[0,0],[{4 * scale},0],[0,{3 * scale}]]"))
+    result = invoke(["morph", str(good), "--no-cache", "-o", str(tmp_path / "out.json")])
+    assert result.exit_code == 0 and result.stderr.splitlines() == [f"wrote {tmp_path / 'out.json'}"]
+
+
 def test_a_compressed_svg_that_unpacks_too_far_is_refused(tmp_path, monkeypatch):
     from polymorph_cli.io import svgin
 
@@ -207,8 +216,10 @@ def test_a_compressed_svg_that_unpacks_too_far_is_refused(tmp_path, monkeypatch)
         (f'{{"format": "polymorph-frames", "t": [0, 1], "frames": [[[0, {10**400}]], [[0, 0]]]}}', "malformed"),
         ('{"format": "polymorph-frames", "t": {}, "frames": []}', "malformed"),
         ('{"format": "other"}', "not a polymorph-frames"),
+        ('{"format": "polymorph-frames", "t": [0, 1], "frames": [[[0, 0], [1e308, 0], [0, 1]], '
+         '[[0, 0], [1, 0], [0, 1]]]}', "beyond"),
     ],
-    ids=["nested", "inf", "ragged", "huge-int", "t-object", "wrong-format"],
+    ids=["nested", "inf", "ragged", "huge-int", "t-object", "wrong-format", "huge"],
 )
 @pytest.mark.parametrize("command", ["check", "score"])
 def test_bad_frames_files(tmp_path, command, content, message):

@@ -395,7 +395,8 @@ def _pick(score: FloatArray, angle: FloatArray) -> int:
 def _correlation(zp: np.ndarray, zq: np.ndarray) -> np.ndarray:
     """Normalised sum_k zq[k + s] conj(zp[k]) for every cyclic shift s, by FFT."""
     corr = np.fft.ifft(np.fft.fft(zq) * np.conj(np.fft.fft(zp)))
-    return corr / np.sqrt(np.vdot(zp, zp).real * np.vdot(zq, zq).real)
+    # (root by root: the product of the two squared norms overflows past 1e77 coordinates)
+    return corr / (np.sqrt(np.vdot(zp, zp).real) * np.sqrt(np.vdot(zq, zq).real))
 
 
 def choose_start(

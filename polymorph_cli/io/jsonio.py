@@ -273,4 +273,8 @@ def read_frames(path: Path) -> tuple[FloatArray, FloatArray, dict[str, Any]]:
         raise InputError(f"{path}: malformed frames file")
     if not (np.isfinite(frames).all() and np.isfinite(t).all()):
         raise InputError(f"{path}: malformed frames file (a non-finite number)")
+    from ..core.ring import MAX_COORDINATE
+
+    if frames.size and not np.abs(frames).max() <= MAX_COORDINATE:  # (the figures would overflow)
+        raise InputError(f"{path}: malformed frames file (a coordinate beyond ±{MAX_COORDINATE:g})")
     return t, frames, data
