@@ -187,7 +187,7 @@ def from_areas(areas: Sequence[tuple[Sequence[FloatArray], str]], name: str = "s
     notes: list[str] = []
     rings: list[FloatArray] = []
     owner: list[int] = []
-    merged = 0
+    merged = tiny = 0
     for a, (subpaths, _) in enumerate(areas):
         for ring in subpaths:
             kept = _merge_close(np.asarray(ring, dtype=np.float64), diagonal)
@@ -195,6 +195,11 @@ def from_areas(areas: Sequence[tuple[Sequence[FloatArray], str]], name: str = "s
             if _encloses(kept, diagonal):
                 rings.append(kept)
                 owner.append(a)
+            elif len(kept) >= 3 and _encloses(kept, geometry.diameter_bound(kept)):
+                tiny += 1  # an area of its own, but none at the shape's scale
+    if tiny:
+        notes.append(f"{name}: left out {tiny} sub-path{'s' if tiny != 1 else ''} too small to bound any area "
+                     f"at the shape's size (under 1e-12 of its diagonal squared)")
     if merged:
         notes.append(f"{name}: merged {merged} point{'s' if merged != 1 else ''} closer than "
                      f"{MERGE_RELATIVE:g} of the shape's size to their neighbour")

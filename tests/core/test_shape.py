@@ -76,6 +76,15 @@ def test_near_duplicate_closing_point_is_merged_and_said():
     assert any("merged 1 point" in note for note in s.notes)
 
 
+def test_a_sub_path_with_no_area_at_the_shapes_scale_is_left_out_and_said():
+    big, speck = square(0, 0, 1e5), square(2e5, 0, 0.1)
+    s = shape.from_areas([([big], "nonzero"), ([speck], "nonzero")])
+    assert len(s.rings) == 1
+    assert any("left out 1 sub-path too small" in note for note in s.notes)
+    line = np.array([[0.0, 0], [5, 0], [10, 0]])  # no area of its own: not worth a note
+    assert not any("left out" in note for note in shape.from_areas([([big], "nonzero"), ([line], "nonzero")]).notes)
+
+
 def test_crossing_sub_paths_are_rebuilt_into_their_union():
     rings = [square(0, 0, 4), square(2, 2, 4)]
     s = shape.from_areas([(rings, "nonzero")])
