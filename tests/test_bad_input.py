@@ -69,6 +69,7 @@ JSON_CASES = [
     ("one-point", case("[[1,1],[1,1],[1,1]]"), [], 1, "at least 3 distinct"),
     ("collinear", case("[[0,0],[1,1],[2,2],[3,3]]"), [], 1, "zero area"),
     ("bow-tie", case("[[0,0],[2,2],[2,0],[0,1]]"), [], 1, "not simple"),
+    ("symmetric-bow-tie", case("[[0,0],[4,0],[0,4],[4,4]]"), [], 1, "not simple"),  # (its area is zero)
     ("pairs-floats", case(TRI, extra=', "correspondence": [[0.5, 1]]'), [], 1, "index pairs"),
     ("pairs-huge-index", case(TRI, extra=f', "correspondence": [[{10**30}, 0]]'), [], 1, "out of range"),
     ("pairs-negative", case(TRI, extra=', "correspondence": [[-1, 0]]'), [], 1, "out of range"),

@@ -122,9 +122,10 @@ def make_ring(vertices: object, name: str = "polygon") -> Ring:
             f"{name}: polygon is {extent:.3g} across, below {MIN_EXTENT:g}; scale the polygon up"
         )
     turn = geometry.orientation(pts)
-    if turn == 0:
-        raise PolygonError(f"{name}: polygon has zero area")
     crossing = np.zeros((0, 2), dtype=np.int64) if geometry.is_simple(pts) else geometry.crossing_edges(pts, limit=1)
+    # Zero area: all on a line, or lobes that cancel (a symmetric bow-tie), which crosses.
+    if turn == 0 and (not len(crossing) or np.linalg.matrix_rank(pts - pts.mean(axis=0), tol=1e-12 * extent) < 2):
+        raise PolygonError(f"{name}: polygon has zero area")
     if len(crossing):
         i, j = (int(k) for k in crossing[0])
         m = len(pts)
