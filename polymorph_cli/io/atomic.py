@@ -111,6 +111,27 @@ def _mode_for(path: Path) -> int:
     return stat.S_IMODE(existing) if stat.S_ISREG(existing) else 0o666 & ~_umask()
 
 
+#: A temporary file of this age (seconds) beside a target was left by a killed run.
+STALE_TEMPORARY = 3600
+
+
+def _remove_stale(directory: Path, name: str) -> None:
+    """Temporary files of `name` that a killed run left (SIGKILL leaves no time to remove
+    them): only names `_stage` makes, only older than STALE_TEMPORARY."""
+    import re
+    import time
+
+    ours = re.compile(rf"\.{re.escape(name)}\.[0-9a-f]{{12}}\.tmp")
+    try:
+        names = [n for n in os.listdir(directory) if ours.fullmatch(n)]
+        for n in names:
+            stale = directory / n
+            if os.lstat(stale).st_mtime < time.time() - STALE_TEMPORARY:
+                stale.unlink()
+    except OSError:  # not ours to remove, or gone meanwhile: no matter
+        pass
+
+
 def _stage(path: Path, data: bytes | Iterable[bytes]) -> str:
     """A temporary file beside `path` holding `data` (bytes, or pieces written as they
     come), with the mode `_mode_for` gives."""
@@ -119,6 +140,7 @@ def _stage(path: Path, data: bytes | Iterable[bytes]) -> str:
         fd, tmp = _mkstemp(directory, f".{path.name}.", ".tmp")
     except OSError as exc:
         raise _cannot(path, exc, "cannot write here") from None
+    _remove_stale(directory, path.name)
     try:
         with os.fdopen(fd, "wb") as fh:
             for piece in ([data] if isinstance(data, bytes) else data):

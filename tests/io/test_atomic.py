@@ -218,3 +218,16 @@ def test_a_replaced_file_keeps_its_permissions(tmp_path, fmt):
         umask = os.umask(0)
         os.umask(umask)
         assert stat.S_IMODE((out / "frame-000.svg").stat().st_mode) == 0o666 & ~umask
+
+
+def test_a_killed_runs_temporary_files_are_removed_by_the_next_write(tmp_path):
+    out = tmp_path / "out.json"
+    stale, fresh = tmp_path / f".out.json.{'a' * 12}.tmp", tmp_path / f".out.json.{'b' * 12}.tmp"
+    others = [tmp_path / ".out.json.x.tmp", tmp_path / f".other.json.{'c' * 12}.tmp"]
+    for p in (stale, fresh, *others):
+        p.write_text("left")
+    for p in (stale, *others):
+        os.utime(p, (1e9, 1e9))
+    atomic.write_text(out, "new")
+    assert out.read_text() == "new"
+    assert not stale.exists() and fresh.exists() and all(p.exists() for p in others)
