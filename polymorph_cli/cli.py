@@ -56,6 +56,8 @@ def _output_path(ctx: click.Context, param: click.Parameter, value: str | None) 
     name written as a directory is refused where a file is written."""
     if value is None:
         return None
+    if not value:  # (a Path of "" is the current directory)
+        raise click.BadParameter("is empty; name a file or directory", param_hint="-o/--output")
     ctx.meta["output as directory"] = value.endswith(("/", os.sep))
     return Path(value)
 
@@ -284,7 +286,7 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
                    "that reads back to the same double.")
 @click.option("--ease", type=click.Choice(EASES), default="linear", show_default=True,
               help="Easing of t over the frames.")
-@click.option("--duration", type=click.FloatRange(min=0.01), default=2.0, show_default=True, callback=_finite,
+@click.option("--duration", type=click.FloatRange(0.01, 1e6), default=2.0, show_default=True, callback=_finite,
               help="smil: seconds for one pass.")
 @click.option("--fps", type=click.FloatRange(min=0.1, max=100), default=20.0, show_default=True, callback=_finite,
               help="gif/apng/webp: frames per second.")

@@ -65,6 +65,10 @@ JSON_CASES = [
     ("triples", case("[[0,0,0],[1,0,0],[0,1,0]]"), [], 1, "number pairs"),
     ("source-object", case('{"x": 1}'), [], 1, "number pairs"),
     ("top-level-list", "[[0,0],[1,0],[0,1]]", [], 1, 'needs "source"'),
+    ("geojson-named-json", '{"type": "Polygon", "coordinates": [[[0,0],[1,0],[0,1],[0,0]]]}', [], 1,
+     "name the file .geojson"),
+    ("duration-huge", GOOD, ["--format", "smil", "--duration", "1e300"], 2, "--duration"),
+    ("output-empty", GOOD, ["--format", "svg", "-o", ""], 2, "is empty"),
     ("null", "null", [], 1, 'needs "source"'),
     ("one-point", case("[[1,1],[1,1],[1,1]]"), [], 1, "at least 3 distinct"),
     ("collinear", case("[[0,0],[1,1],[2,2],[3,3]]"), [], 1, "zero area"),
@@ -186,6 +190,13 @@ def test_an_input_too_large_is_refused_without_reading_it_all(tmp_path, monkeypa
     result = invoke(["morph", str(big), BLOB, "-o", str(tmp_path / "out.json")])
     assert_one_clean_line(result, 1, "refused: larger than", str(big))
     assert not (tmp_path / "out.json").exists()
+
+
+def test_a_json_file_with_a_byte_order_mark_is_read(tmp_path):
+    good = tmp_path / "case.json"
+    good.write_bytes(b"\xef\xbb\xbf" + GOOD.encode())  # as some editors save UTF-8
+    result = invoke(["morph", str(good), "--no-cache", "-o", str(tmp_path / "out.json")])
+    assert result.exit_code == 0, result.stderr
 
 
 @pytest.mark.parametrize("scale", [1e-60, 1e77, 1e99])

@@ -39,7 +39,7 @@ def read_input(path: Path) -> bytes:
 
 def _load(path: Path) -> Any:
     try:
-        text = read_input(path).decode("utf-8")
+        text = read_input(path).decode("utf-8-sig")  # (a byte-order mark, as some editors write)
     except UnicodeDecodeError as exc:
         raise InputError(f"{path}: cannot read: {exc}") from None
     try:
@@ -119,6 +119,17 @@ def shape_value(value: Any, where: str) -> list | list[list[list]]:
             for p, part in enumerate(value)]
 
 
+#: The "type" of a GeoJSON document's top-level object.
+_GEOJSON_TYPES = {"FeatureCollection", "Feature", "GeometryCollection", "Polygon", "MultiPolygon"}
+
+
+def _geojson_hint(data: Any) -> str:
+    """A hint for GeoJSON given a name that is read as polymorph's JSON."""
+    if isinstance(data, dict) and data.get("type") in _GEOJSON_TYPES:
+        return " (this looks like GeoJSON: name the file .geojson)"
+    return ""
+
+
 def is_ring(value: list) -> bool:
     """Whether a `shape_value` result is a single ring (not a list of parts)."""
     return _depth(value) == 2
@@ -129,7 +140,7 @@ def read_case(path: Path) -> tuple[list, list, list[list[int]] | None]:
     each a ring or the parts of a shape (see `shape_value`)."""
     data = _load(path)
     if not isinstance(data, dict) or "source" not in data or "target" not in data:
-        raise InputError(f"{path}: a case file needs \"source\" and \"target\" vertex lists")
+        raise InputError(f"{path}: a case file needs \"source\" and \"target\" vertex lists{_geojson_hint(data)}")
     source = shape_value(data["source"], f"{path}: source")
     target = shape_value(data["target"], f"{path}: target")
     pairs = parse_pairs_value(data.get("correspondence"), str(path))
@@ -141,7 +152,7 @@ def read_polygon(path: Path) -> list:
     data = _load(path)
     if isinstance(data, dict):
         if "polygon" not in data:
-            raise InputError(f"{path}: a polygon file needs a \"polygon\" vertex list")
+            raise InputError(f"{path}: a polygon file needs a \"polygon\" vertex list{_geojson_hint(data)}")
         data = data["polygon"]
     return shape_value(data, str(path))
 
