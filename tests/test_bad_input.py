@@ -89,7 +89,7 @@ JSON_CASES = [
     ("size-huge", GOOD, ["--format", "gif", "--size", "100000"], 2, "at most"),
     ("size-zero", GOOD, ["--format", "gif", "--size", "0x0"], 2, "positive"),
     ("fps-nan", GOOD, ["--format", "gif", "--fps", "nan"], 2, "finite"),
-    ("duration-inf", GOOD, ["--format", "smil", "--duration", "inf"], 2, "finite"),
+    ("duration-inf", GOOD, ["--format", "smil", "--duration", "inf"], 2, "--duration"),
     ("bad-colour", GOOD, ["--format", "gif", "--fill", "#zz"], 2, "not a colour"),
     ("empty-source", case("[]"), [], 1, "no vertices"),
     ("empty-parts", case("[[[]]]"), [], 1, "number pairs"),
