@@ -84,6 +84,13 @@ def load(
         warnings += one.warnings
         notes += [n for n in one.shape.notes if n not in one.warnings]  # a warning says it already
     common = sorted(set(labels[0]) & set(labels[1]))
+    for path, marked in zip(paths, labels, strict=True):
+        at: dict[int, str] = {}
+        for name in common:  # two labels nearest one vertex would pair it twice
+            if marked[name] in at:
+                raise InputError(f"{path}: labels {at[marked[name]]!r} and {name!r} both mark vertex "
+                                 f"{marked[name]} (the vertex nearest each); move one")
+            at[marked[name]] = name
     pairs = [[labels[0][k], labels[1][k]] for k in common] or None
     return Inputs(
         found[0],

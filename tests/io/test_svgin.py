@@ -571,3 +571,14 @@ def test_a_gzip_compressed_svg_reads_as_the_svg_it_holds(tmp_path):
     for (rings_a, _), (rings_b, _) in zip(a.areas, b.areas, strict=True):
         for ring_a, ring_b in zip(rings_a, rings_b, strict=True):
             np.testing.assert_array_equal(ring_a, ring_b)
+
+
+def test_two_labels_nearest_one_vertex_are_named(tmp_path):
+    from polymorph_cli.io.inputs import load
+
+    marks = '<circle cx="1" cy="1" r="0.5" data-polymorph-label="a"/><circle cx="1" cy="2" r="0.5" data-polymorph-label="b"/>'
+    source = svg(tmp_path, '<polygon points="0,0 50,0 50,50 0,50"/>' + marks, "s.svg")
+    target = svg(tmp_path, '<polygon points="0,0 60,0 30,50"/>' + marks.replace('cx="1" cy="2"', 'cx="60" cy="0"'),
+                 "t.svg")
+    with pytest.raises(InputError, match=r"s.svg: labels 'a' and 'b' both mark vertex 0"):
+        load([source, target])
