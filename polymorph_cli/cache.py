@@ -26,6 +26,7 @@ from . import records
 from .core.digest import digest
 from .core.pipeline import Prepared, Represent, prepare, represent
 from .core.representation import Representation
+from .core.ring import MAX_COORDINATE
 from .io import atomic
 from .types import ALGORITHM_VERSION, FloatArray, MorphParams
 
@@ -170,8 +171,8 @@ def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
     # Every vector is a motion of the ring's evolution, within its extent (a made-up one
     # 1e150 times too long overflows to NaN frames).
     reach = 4.0 * float(np.hypot(*np.ptp(points, axis=0))) if points.ndim == 2 and len(points) else 0.0
-    if not (np.abs(points).max(initial=0.0) <= 1e100 and np.abs(vectors).max(initial=0.0) <= reach
-            and np.abs(along).max(initial=0.0) <= reach and abs(values["centroid"]) <= 1e100):
+    if not (np.abs(points).max(initial=0.0) <= MAX_COORDINATE and np.abs(vectors).max(initial=0.0) <= reach
+            and np.abs(along).max(initial=0.0) <= reach and abs(values["centroid"]) <= MAX_COORDINATE):
         raise CorruptEntry("its vectors do not fit its ring")
     if not (isinstance(values["noise"], float) and values["noise"] > 0):
         raise CorruptEntry("noise is not a positive length")  # turns would divide by it

@@ -654,7 +654,7 @@ def cache_info(cache_dir: Path | None) -> None:
         click.echo(f"warning: {problem}", err=True)
     each = ", ".join(f"{n} {kind}" for kind, n in kinds.items())
     _print(f"{directory}: {count} entries ({each}), {size} bytes ({size / 1e6:.1f} MB;"
-               f" limit {cache.limit_bytes() / 1e6:g} MB, $POLYMORPH_CACHE_LIMIT_MB)")
+           f" limit {cache.limit_bytes() / 1e6:g} MB, $POLYMORPH_CACHE_LIMIT_MB)")
 
 
 @cache_group.command("clear")
