@@ -125,9 +125,14 @@ class _Guarded(click.Group):
             ) from None
 
 
+#: Options whose value is a path but not an input file (an error names the inputs).
+_NOT_INPUTS = ("-o", "--output", "--cache-dir")
+
+
 def _named_files(ctx: click.Context) -> str:
     argv = ctx.meta.get("polymorph.argv", [])
-    files = [a for a in argv[1:] if not a.startswith("-") and os.path.exists(a)]
+    files = [a for before, a in zip(argv, argv[1:], strict=False) if before not in _NOT_INPUTS
+             and not a.startswith("-") and os.path.exists(a)]
     return ", ".join(files) or "polymorph"
 
 

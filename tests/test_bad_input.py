@@ -465,3 +465,7 @@ def test_unexpected_errors_are_one_line_unless_debugging(tmp_path, monkeypatch):
     debug = invoke(["morph", str(good)], env={"POLYMORPH_DEBUG": "1"})
     assert isinstance(debug.exception, ZeroDivisionError)  # the real exception, traceback and all
     assert not (tmp_path / "out.json").exists()
+    existing = tmp_path / "old.json"  # an output that exists is no input to name
+    existing.write_text("old")
+    (line,) = invoke(["morph", str(good), "-o", str(existing), "--cache-dir", str(tmp_path)]).stderr.splitlines()
+    assert line.startswith(f"Error: {good}: internal error") and str(existing) not in line
