@@ -230,8 +230,17 @@ def test_a_compressed_svg_that_unpacks_too_far_is_refused(tmp_path, monkeypatch)
         ('{"format": "other"}', "not a polymorph-frames"),
         ('{"format": "polymorph-frames", "t": [0, 1], "frames": [[[0, 0], [1e308, 0], [0, 1]], '
          '[[0, 0], [1, 0], [0, 1]]]}', "beyond"),
+        ('{"format": "polymorph-frames", "t": [0, 1], "frames": [[["0", 0], [1, 0], [0, 1]], '
+         '[[0, 0], [1, 0], [0, 1]]]}', "malformed"),
+        ('{"format": "polymorph-frames", "t": ["0", 1], "frames": [[[0, 0], [1, 0], [0, 1]], '
+         '[[0, 0], [1, 0], [0, 1]]]}', "malformed"),
+        ('{"format": "polymorph-frames", "t": [0, 1], "frames": [[[true, 0], [1, 0], [0, 1]], '
+         '[[0, 0], [1, 0], [0, 1]]]}', "malformed"),
+        ('{"format": "polymorph-frames", "t": [0, 1], "frames": [[[0, 0], [1, 0]], [[0, 0], [1, 0]]]}', "malformed"),
+        ('{"format": "polymorph-frames", "version": 3, "t": [0], "frames": [[[0, 0], [1, 0], [0, 1]]]}', "version 3"),
     ],
-    ids=["nested", "inf", "ragged", "huge-int", "t-object", "wrong-format", "huge"],
+    ids=["nested", "inf", "ragged", "huge-int", "t-object", "wrong-format", "huge", "string-xy", "string-t",
+         "bool-xy", "two-vertices", "version-3"],
 )
 @pytest.mark.parametrize("command", ["check", "score"])
 def test_bad_frames_files(tmp_path, command, content, message):

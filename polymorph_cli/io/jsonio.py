@@ -267,20 +267,29 @@ def read_frames(path: Path) -> tuple[FloatArray, FloatArray, dict[str, Any]]:
     data = _load(path)
     if not isinstance(data, dict) or data.get("format") != FRAMES_FORMAT:
         raise InputError(f"{path}: not a {FRAMES_FORMAT} file")
+    version = data.get("version", FRAMES_VERSION)
+    if version not in (FRAMES_VERSION, RINGS_VERSION):
+        raise InputError(f"{path}: a frames file of version {version!r}; this reads versions 1 and 2")
     try:
+        # Numbers only: numpy would read "0" and true as numbers too.
+        if not (isinstance(data["t"], list) and all(map(_is_number, data["t"]))):
+            raise ValueError("t")
         t = np.array(data["t"], dtype=np.float64)
-        if data.get("version") == RINGS_VERSION:
-            raw = data["frames"]
+        raw = data["frames"]
+        if not isinstance(raw, list):
+            raise ValueError("frames")
+        if version == RINGS_VERSION:
             sizes = [len(r) for r in raw[0]] if raw else []
             if any([len(r) for r in f] != sizes for f in raw):
                 raise ValueError("rings differ between frames")
-            frames = np.array([[xy for ring in f for xy in ring] for f in raw], dtype=np.float64)
+            points = [[xy for ring in f for xy in _vertices(ring, "")] for f in raw]
             data["ring_sizes"] = sizes
         else:
-            frames = np.array(data["frames"], dtype=np.float64)
-    except (KeyError, TypeError, ValueError, OverflowError):
+            points = [_vertices(f, "") for f in raw]
+        frames = np.array(points, dtype=np.float64)
+    except (KeyError, TypeError, ValueError, OverflowError, InputError):
         raise InputError(f"{path}: malformed frames file") from None
-    if frames.ndim != 3 or frames.shape[2] != 2 or t.ndim != 1 or len(t) != len(frames):
+    if frames.ndim != 3 or frames.shape[2] != 2 or frames.shape[1] < 3 or t.ndim != 1 or len(t) != len(frames):
         raise InputError(f"{path}: malformed frames file")
     if not (np.isfinite(frames).all() and np.isfinite(t).all()):
         raise InputError(f"{path}: malformed frames file (a non-finite number)")
