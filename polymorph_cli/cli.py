@@ -15,7 +15,7 @@ import numpy as np
 from . import __version__
 from .errors import PolymorphError
 from .io import atomic, jsonio
-from .types import ALIGNMENTS, AREAS, COMPLETIONS, METHODS, PARTS, SCHEMES, MorphParams
+from .types import ALIGNMENTS, AREAS, COMPLETIONS, MAX_FRAMES, METHODS, PARTS, SCHEMES, MorphParams
 
 if TYPE_CHECKING:  # the core, the cache and the renderers are imported by the commands using them
     from .core.pipeline import Prepared
@@ -27,7 +27,6 @@ VECTOR = ("json", "svg", "smil")  # every frame written with --precision decimal
 ANIMATED = ("smil", "gif", "apng", "webp")
 EASES = ("linear", "in-out")
 DEFAULTS = MorphParams()
-MAX_FRAMES = 100_000  # a hard cap whatever the memory; more is never a sensible animation
 MAX_SIDE = 8192  # raster width or height in pixels (supersampled 4x while drawing)
 SVG_HELD_POINTS = 2_000_000  # SVG frames of more points than this are made twice, not held
 

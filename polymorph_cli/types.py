@@ -28,6 +28,9 @@ Alignment = Literal["features", "arc"]
 PARTS = ("apart", "overlap")
 Parts = Literal["apart", "overlap"]
 
+#: The most frames one morph makes, whatever the memory: more is never a sensible animation.
+MAX_FRAMES = 100_000
+
 #: Bumped whenever a change alters representations, so caches keyed on it go stale.
 ALGORITHM_VERSION = 2
 
@@ -51,7 +54,7 @@ class MorphParams:
     first_step:
         First time step in units of the squared mean edge length.
     step_growth:
-        Ratio between consecutive implicit time steps (> 1).
+        Ratio between consecutive implicit time steps (>= 1; 1 keeps the first step).
     max_steps:
         Evolution step budget before giving up with ConvergenceError.
     merge_distance:
@@ -98,6 +101,22 @@ class MorphParams:
     parts: Parts = "apart"
 
     def __post_init__(self) -> None:
+        # Numbers as plain Python numbers (numpy's would not go into the cache key's JSON);
+        # no bool where a number is meant, no string for a number or a flag.
+        for name, kind in (("max_levels", int), ("max_steps", int), ("first_step", float), ("step_growth", float),
+                           ("merge_distance", float), ("use_in_out", bool), ("untangle", bool)):
+            value = getattr(self, name)
+            if value is None and name == "merge_distance":
+                continue
+            if kind is bool:
+                ok = isinstance(value, (bool, np.bool_))
+            elif kind is int:
+                ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+            else:
+                ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+            if not ok:
+                raise InputError(f"{name} must be {'True or False' if kind is bool else 'a number'}, got {value!r}")
+            object.__setattr__(self, name, kind(value))
         if self.method not in METHODS:
             raise InputError(f"unknown method {self.method!r}; choose one of {', '.join(METHODS)}")
         if self.area not in AREAS:

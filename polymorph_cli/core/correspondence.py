@@ -36,6 +36,42 @@ class StartChoice:
     similar: bool = False  # the outlines' best turned fit is at least SIMILAR_FIT
 
 
+#: Indices beyond this cannot be any polygon's (and would not fit an int64 sum).
+_INDEX_AT_MOST = 2**53
+
+_PAIRS_MESSAGE = "pairs must be a list of [source, target] vertex index pairs (whole numbers)"
+
+
+def index_pairs(pairs: object) -> IntArray:
+    """(k, 2) int64 from a user's pairs (lists, tuples or arrays): whole numbers only; a
+    fraction, a bool, NaN or a ragged row is a CorrespondenceError, not truncated."""
+    if isinstance(pairs, np.ndarray) and pairs.dtype.kind in "iu" and pairs.ndim == 2 and pairs.shape[1] == 2:
+        values = pairs.reshape(-1).tolist()  # (the common case, without a loop over objects)
+    else:
+        try:
+            rows = [list(row) for row in pairs]  # type: ignore[attr-defined]
+        except TypeError:
+            raise CorrespondenceError(_PAIRS_MESSAGE) from None
+        if any(len(row) != 2 for row in rows):
+            raise CorrespondenceError(_PAIRS_MESSAGE)
+        values = [v for row in rows for v in row]
+        if not all(_whole(v) for v in values):
+            raise CorrespondenceError(_PAIRS_MESSAGE)
+        values = [int(v) for v in values]
+    big = [v for v in values if abs(v) > _INDEX_AT_MOST]
+    if big:
+        raise CorrespondenceError(f"vertex index {big[0]} is out of range")
+    return np.array(values, dtype=np.int64).reshape(-1, 2)
+
+
+def _whole(v: object) -> bool:
+    if isinstance(v, (bool, np.bool_)):
+        return False
+    if isinstance(v, (int, np.integer)):
+        return True
+    return isinstance(v, (float, np.floating)) and bool(np.isfinite(v)) and float(v).is_integer()
+
+
 def check_range(pairs: IntArray, n_p: int, n_q: int) -> None:
     """Raise CorrespondenceError for the first pair with an index outside its polygon."""
     for i, j in pairs:

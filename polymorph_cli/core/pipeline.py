@@ -11,7 +11,7 @@ import numpy as np
 
 from ..errors import CorrespondenceError, InputError
 from ..records import astuple, record
-from ..types import FloatArray, IntArray, MorphParams
+from ..types import MAX_FRAMES, FloatArray, IntArray, MorphParams
 from . import baselines, correspondence, evolution, geometry, representation, schedule
 from .digest import digest
 from .interpolate import Interpolator, global_turn, make_interpolator
@@ -135,10 +135,11 @@ class Prepared:
 
     def frame(self, t: float) -> FloatArray:
         """(M, 2) intermediate polygon at time t in [0, 1]."""
-        return next(self.iter_frames([t]))
+        return next(self.iter_frames([one_time(t)]))
 
     def frames(self, times: Sequence[float] | FloatArray) -> FloatArray:
         """(F, M, 2) intermediate polygons."""
+        times = checked_times(times)
         return _stack(self.iter_frames(times), times, len(self._output_order))
 
     def iter_frames(self, times: Sequence[float] | FloatArray, decimals: int | None = None) -> Iterator[FloatArray]:
@@ -146,7 +147,7 @@ class Prepared:
         for bit. `decimals`: the frames are to be written rounded so (see
         FoldRepair.check_made)."""
         return _with_ends(functools.partial(self.raw_frames, direct=_folds(self)),
-                          functools.partial(self._finish, decimals=decimals), self.ends, times)
+                          functools.partial(self._finish, decimals=checked_decimals(decimals)), self.ends, times)
 
     def _finish(self, frame: FloatArray, t: float, decimals: int | None = None) -> FloatArray:
         """The corrections: fold repair, then the area schedule (a uniform scaling, which
@@ -197,6 +198,41 @@ def _folds(pair: Prepared | PreparedShape) -> bool:
     return bool(pair.params.corrections[1] and pair.repair.crossing_probes)
 
 
+def checked_times(times: object) -> FloatArray:
+    """(F,) frame times from a number or a flat list of them (an iterator too): finite
+    real numbers (t below 0 or above 1 is the nearer end), else InputError (NaN gave the
+    target's frame)."""
+    if isinstance(times, Iterator):
+        times = list(times)
+    try:
+        if np.iscomplexobj(times):  # type: ignore[arg-type]
+            raise TypeError
+        arr = np.asarray(times, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError("times must be a number or a flat list of numbers") from None
+    if arr.ndim > 1:
+        raise InputError(f"times must be a flat list of numbers, not of shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise InputError("times must be finite (t outside [0, 1] gives the nearer end)")
+    return arr.reshape(-1)
+
+
+def checked_decimals(decimals: object) -> int | None:
+    """The decimals frames are written with (None: not rounded): 0 to 15."""
+    if decimals is None:
+        return None
+    if not isinstance(decimals, (int, np.integer)) or isinstance(decimals, bool) or not 0 <= decimals <= 15:
+        raise InputError(f"decimals must be a whole number from 0 to 15 or None, got {decimals!r}")
+    return int(decimals)
+
+
+def one_time(t: object) -> float:
+    """The t of a single frame (`frame`; several are `frames`)."""
+    if np.ndim(t) != 0:  # type: ignore[arg-type]
+        raise InputError("frame takes one t; frames takes several")
+    return float(checked_times(t)[0])
+
+
 def _stack(frames: Iterator[FloatArray], times: Sequence[float] | FloatArray, n: int) -> FloatArray:
     out = np.empty((len(np.asarray(times).reshape(-1)), n, 2))
     for k, frame in enumerate(frames):
@@ -208,7 +244,7 @@ def _with_ends(raw: Callable[[FloatArray], Iterator[FloatArray]], finish: Callab
                ends: tuple[FloatArray, FloatArray], times: Sequence[float] | FloatArray) -> Iterator[FloatArray]:
     """Frames at `times`: the ends bit for bit at t <= 0 and t >= 1, the raw frames
     corrected by `finish` in between."""
-    times = np.asarray(times, dtype=np.float64).reshape(-1)
+    times = checked_times(times)
     inner = (times > 0.0) & (times < 1.0)
     frames = iter(raw(times[inner]))
     for t, is_inner in zip(times, inner, strict=True):
@@ -221,10 +257,7 @@ def _with_ends(raw: Callable[[FloatArray], Iterator[FloatArray]], finish: Callab
 
 def _ring_pairs(pairs: object, source: Ring, target: Ring) -> IntArray:
     n_src, n_tgt = len(source.from_input), len(target.from_input)
-    try:
-        arr = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    except (TypeError, ValueError):
-        raise CorrespondenceError("pairs must be a list of [source, target] index pairs") from None
+    arr = correspondence.index_pairs(pairs)
     correspondence.check_range(arr, n_src, n_tgt)
     mapped = np.stack([source.from_input[arr[:, 0]], target.from_input[arr[:, 1]]], axis=1)
     for col, what in ((0, "source"), (1, "target")):
@@ -296,13 +329,20 @@ def prepare(
         as the other rings of its shape do; None decides it from this pair alone.
     """
     params = params or MorphParams()
+    if not isinstance(params, MorphParams):
+        raise InputError(f"params must be a MorphParams, got {type(params).__name__}")
+    if rotation is not None and not (isinstance(rotation, (int, float, np.integer, np.floating))
+                                     and np.isfinite(rotation)):
+        raise InputError(f"rotation must be a finite number of radians, got {rotation!r}")
     p = make_ring(source, names[0])
     q = make_ring(target, names[1])
     # Evolution does not depend on the correspondence; the automatic start pair uses its
     # coarsest level, so stage 2 runs before stage 1 here.
     rep_p, rep_q = _both(represent_fn, p.points, q.points, params)
     start = None
-    if pairs is None or len(np.asarray(pairs).reshape(-1)) == 0:
+    if pairs is not None:
+        pairs = correspondence.index_pairs(pairs)
+    if pairs is None or len(pairs) == 0:
         start = correspondence.choose_start(p.points, q.points, rep_p.coarsest(), rep_q.coarsest(),
                                             rotation=rotation)
         ring_pairs = np.array([[start.source_vertex, start.target_vertex]])
@@ -362,6 +402,6 @@ def morph(
     params: MorphParams | None = None,
 ) -> FloatArray:
     """(frames, M, 2) polygons at t evenly spaced from 0 to 1 inclusive."""
-    if frames < 2:
-        raise InputError(f"frames must be at least 2, got {frames}")
+    if not isinstance(frames, (int, np.integer)) or isinstance(frames, bool) or not 2 <= frames <= MAX_FRAMES:
+        raise InputError(f"frames must be a whole number from 2 to {MAX_FRAMES}, got {frames!r}")
     return prepare(source, target, pairs, params).frames(np.linspace(0.0, 1.0, frames))

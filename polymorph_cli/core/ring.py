@@ -69,7 +69,11 @@ def coordinates(vertices: object, name: str = "polygon") -> FloatArray:
     """An (n, 2) vertex list as floats, or PolygonError naming `name` if it is not one, has
     a non-finite coordinate or one beyond MAX_COORDINATE (make_ring's tests of the values
     alone, before any of the geometry)."""
+    if np.any(getattr(vertices, "mask", False)):  # a masked array's hidden values are no vertices
+        raise PolygonError(f"{name}: vertices must not be masked")
     try:
+        if np.iscomplexobj(vertices):  # type: ignore[arg-type]  # (numpy would drop the imaginary parts)
+            raise TypeError
         p = np.array(vertices, dtype=np.float64)
     except (TypeError, ValueError):
         raise PolygonError(f"{name}: vertices must be a list of [x, y] number pairs") from None
@@ -125,7 +129,7 @@ def make_ring(vertices: object, name: str = "polygon") -> Ring:
     crossing = np.zeros((0, 2), dtype=np.int64) if geometry.is_simple(pts) else geometry.crossing_edges(pts, limit=1)
     # Zero area: all on a line, or lobes that cancel (a symmetric bow-tie), which crosses.
     if turn == 0 and (not len(crossing) or np.linalg.matrix_rank(pts - pts.mean(axis=0), tol=1e-12 * extent) < 2):
-        raise PolygonError(f"{name}: polygon has zero area")
+        raise PolygonError(f"{name}: polygon has zero area (or is thinner than 1e-12 of its size)")
     if len(crossing):
         i, j = (int(k) for k in crossing[0])
         m = len(pts)

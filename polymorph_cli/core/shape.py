@@ -107,7 +107,7 @@ def single(vertices: object, name: str = "polygon") -> Shape:
     except (TypeError, ValueError, OverflowError):
         pass  # make_ring says what is wrong
     make_ring(vertices, name)
-    return Shape((np.asarray(vertices, dtype=np.float64),), (0,), (False,))
+    return Shape((np.array(vertices, dtype=np.float64),), (0,), (False,))  # (a copy: the caller's may change)
 
 
 def from_parts(parts: Sequence[Sequence[object]], name: str = "shape", lenient: bool = False) -> Shape:
@@ -116,10 +116,16 @@ def from_parts(parts: Sequence[Sequence[object]], name: str = "shape", lenient: 
     their part, no two rings crossing (PolygonError naming the first problem). `lenient`:
     instead of that error, the area each part's outer ring encloses less its holes, all
     parts together (files in the wild break the rules), said in the shape's notes."""
+    try:
+        parts = [list(rings_of_part) for rings_of_part in parts]
+    except TypeError:
+        raise PolygonError(f"{name}: a shape is a list of parts, each a list of rings") from None
     if lenient:
         try:
             return from_parts(parts, name)
         except PolygonError as exc:
+            if not parts or not all(parts):
+                raise
             # Only the geometry is mended: values no shape may have are refused as they are.
             for p, rings_of_part in enumerate(parts):
                 for h, ring in enumerate(rings_of_part):
@@ -129,8 +135,11 @@ def from_parts(parts: Sequence[Sequence[object]], name: str = "shape", lenient: 
             def area(ring: object) -> Any:
                 return shapely.make_valid(shapely.Polygon(np.asarray(ring, dtype=np.float64)))
 
-            region = shapely.unary_union([shapely.difference(area(part[0]), shapely.unary_union([area(h) for h in part[1:]]))
-                                          for part in parts])
+            try:
+                region = shapely.unary_union([shapely.difference(area(part[0]), shapely.unary_union([area(h) for h in part[1:]]))
+                                              for part in parts])
+            except (ValueError, shapely.errors.GEOSException):  # a ring of two points: no area to take
+                raise exc from None
             shape = from_geometry(region, name)
             return Shape(shape.rings, shape.part, shape.hole,
                          (f"{exc}; taking each part's area less its holes instead",))
@@ -146,7 +155,7 @@ def from_parts(parts: Sequence[Sequence[object]], name: str = "shape", lenient: 
         checked = []
         for h, ring in enumerate(rings_of_part):
             checked.append(make_ring(ring, _ring_name(name, p, h)).points)
-            rings.append(np.asarray(ring, dtype=np.float64))
+            rings.append(np.array(ring, dtype=np.float64))  # (a copy: the caller's may change)
             part.append(p)
             hole.append(h > 0)
         polygons.append(shapely.Polygon(checked[0], checked[1:]))

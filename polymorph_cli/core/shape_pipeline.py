@@ -32,11 +32,22 @@ import numpy as np
 from ..errors import CorrespondenceError
 from ..records import fields, record
 from ..types import FloatArray, MorphParams
-from . import geometry, matching, schedule
+from . import correspondence, geometry, matching, schedule
 from .digest import digest
 from .geometry import Layout
 from .matching import RingMatch
-from .pipeline import Prepared, Represent, _folds, _stack, _with_ends, prepare, represent
+from .pipeline import (
+    Prepared,
+    Represent,
+    _folds,
+    _stack,
+    _with_ends,
+    checked_decimals,
+    checked_times,
+    one_time,
+    prepare,
+    represent,
+)
 from .repair import FoldRepair
 from .ring import make_ring
 from .shape import Shape
@@ -299,16 +310,17 @@ class PreparedShape:
         return _identity(self)
 
     def frame(self, t: float) -> FloatArray:
-        return next(self.iter_frames([t]))
+        return next(self.iter_frames([one_time(t)]))
 
     def frames(self, times: Sequence[float] | FloatArray) -> FloatArray:
         """(F, N, 2) frames, rings stored as `layout` says."""
+        times = checked_times(times)
         return _stack(self.iter_frames(times), times, self.layout.total)
 
     def iter_frames(self, times: Sequence[float] | FloatArray, decimals: int | None = None) -> Iterator[FloatArray]:
         """See `Prepared.iter_frames`."""
         return _with_ends(functools.partial(self.raw_frames, direct=_folds(self)),
-                          functools.partial(self._finish, decimals=decimals), self.ends, times)
+                          functools.partial(self._finish, decimals=checked_decimals(decimals)), self.ends, times)
 
     def _finish(self, frame: FloatArray, t: float, decimals: int | None = None) -> FloatArray:
         """Fold repair over all rings, then the area schedule for the whole shape (one
@@ -840,10 +852,7 @@ def _vertex_pairs(source: Shape, target: Shape, pairs: object) -> list[tuple[int
     """(source ring, target ring, index in source ring, index in target ring) per pair."""
     if pairs is None:
         return []
-    try:
-        arr = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    except (TypeError, ValueError):
-        raise CorrespondenceError("pairs must be a list of [source, target] index pairs") from None
+    arr = correspondence.index_pairs(pairs)
     out = []
     for i, j in arr.tolist():
         for v, shape, what in ((i, source, "source"), (j, target, "target")):

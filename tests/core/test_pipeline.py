@@ -137,7 +137,7 @@ def test_correlation_splits_vectors_collinearly(rng):
 
 
 def test_morph_rejects_fewer_than_two_frames():
-    with pytest.raises(InputError, match="at least 2"):
+    with pytest.raises(InputError, match="from 2 to 100000, got 1"):
         morph([[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 0], [0, 1]], frames=1)
 
 
@@ -474,3 +474,76 @@ def test_frames_made_ahead_of_the_writer_are_the_same_file(tmp_path, monkeypatch
         outs.append(out.read_bytes())
     parallel.pool.cache_clear()
     assert outs[0] == outs[1]
+
+
+_SQ = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+_STAR = np.array([[np.cos(a) * (1 if k % 2 == 0 else 0.4), np.sin(a) * (1 if k % 2 == 0 else 0.4)]
+                  for k, a in enumerate(np.linspace(0, 2 * np.pi, 11)[:-1])])
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda p: p.frame(float("nan")), "finite"),  # was the target's frame
+    (lambda p: p.frame(None), "finite"),
+    (lambda p: p.frames([0.2, np.nan]), "finite"),
+    (lambda p: p.frame([]), "frame takes one t"),  # was StopIteration
+    (lambda p: p.frame(np.array([0.3, 0.6])), "frame takes one t"),  # was the frame at 0.3 alone
+    (lambda p: p.frames([0.5 + 1j]), "flat list of numbers"),
+    (lambda p: p.frames([[0.1], [0.2, 0.3]]), "flat list of numbers"),
+    (lambda p: p.frames(np.zeros((2, 2))), r"not of shape \(2, 2\)"),
+    (lambda p: p.frame(10**400), "flat list of numbers"),
+    (lambda p: list(p.iter_frames([0.5], decimals=400)), "decimals"),
+], ids=["nan", "none", "nan-in-list", "empty", "two-for-one", "complex", "ragged", "2-d", "huge", "decimals"])
+def test_bad_times_are_input_errors(call, message):
+    from polymorph_cli.core.shape import from_parts
+    from polymorph_cli.core.shape_pipeline import prepare_shape
+
+    for prepared in (prepare(_SQ, _STAR), prepare_shape(from_parts([[_SQ * 4, _SQ + 1]]), from_parts([[_STAR]]))):
+        with pytest.raises(InputError, match=message):
+            call(prepared)
+    p = prepare(_SQ, _STAR)
+    assert np.array_equal(p.frames(t for t in [0.25, 0.5]), p.frames([0.25, 0.5]))  # an iterator of times
+
+
+@pytest.mark.parametrize("pairs", [[[1.7, 3.2]], [[-0.9, 0]], [[True, False]], [[0], [1, 2]], [[np.inf, 0]],
+                                   np.array([[np.nan, 0]]), [[1e20, 0]], [[2**63, 0]], 5],
+                         ids=["fraction", "negative-fraction", "bools", "ragged", "inf", "nan", "1e20", "2^63", "int"])
+def test_pairs_that_are_not_whole_numbers_are_refused_not_truncated(pairs):
+    from polymorph_cli.core.shape import from_parts
+    from polymorph_cli.core.shape_pipeline import prepare_shape
+    from polymorph_cli.errors import CorrespondenceError
+
+    with pytest.raises(CorrespondenceError, match="whole numbers|out of range"):
+        prepare(_SQ, _STAR, pairs)
+    with pytest.raises(CorrespondenceError, match="whole numbers|out of range"):
+        prepare_shape(from_parts([[_SQ]]), from_parts([[_STAR]]), pairs)
+
+
+def test_whole_number_pairs_of_any_kind_are_the_same_pairs():
+    frames = [prepare(_SQ, _STAR, pairs).frame(0.5) for pairs in
+              ([[1, 3]], [[1.0, 3.0]], np.array([[1, 3]]), np.array([[1, 3]], dtype=np.uint16), ((1, 3),))]
+    assert all(np.array_equal(f, frames[0]) for f in frames)
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: MorphParams(first_step="0.1"), "first_step must be a number"),
+    (lambda: MorphParams(max_levels=True), "max_levels must be a number"),
+    (lambda: MorphParams(use_in_out="no"), "use_in_out must be True or False"),
+    (lambda: prepare(_SQ, _STAR, params={"method": "gg"}), "must be a MorphParams"),
+    (lambda: prepare(_SQ, _STAR, rotation=float("nan")), "rotation must be a finite number"),
+    (lambda: morph(_SQ, _STAR, frames="5"), "frames must be a whole number"),
+    (lambda: morph(_SQ, _STAR, frames=10**12), "frames must be a whole number"),  # was a MemoryError
+    (lambda: morph(_SQ.astype(complex) + 1j, _STAR), "number pairs"),  # the imaginary parts were dropped
+    (lambda: morph(np.ma.masked_array(_SQ, mask=[[0, 0], [1, 1], [0, 0], [0, 0]]), _STAR), "masked"),
+], ids=["string-step", "bool-levels", "string-flag", "dict-params", "nan-rotation", "string-frames", "huge-frames",
+        "complex", "masked"])
+def test_bad_arguments_are_the_packages_errors(call, message):
+    from polymorph_cli import PolymorphError
+
+    with pytest.raises(PolymorphError, match=message):
+        call()
+
+
+def test_numpy_numbers_in_params_are_plain_numbers():
+    params = MorphParams(max_levels=np.int64(12), first_step=np.float32(0.25))
+    assert type(params.max_levels) is int and type(params.first_step) is float
+    assert params.cache_key() == MorphParams(max_levels=12, first_step=0.25).cache_key()

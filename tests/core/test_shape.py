@@ -487,3 +487,21 @@ def test_unknown_parts_rule_is_refused():
 
     with pytest.raises(InputError, match="parts"):
         MorphParams(parts="mixed")
+
+
+def test_a_shape_keeps_copies_of_the_callers_rings():
+    # The caller reusing its array after validation got an invalid shape through.
+    outer, hole = square(0, 0, 10), square(3, 3, 2)
+    s = shape.from_parts([[outer, hole]])
+    hole += 100
+    assert s.rings[1].max() < 10 and not np.shares_memory(s.rings[0], outer)
+    one = shape.single(outer)
+    outer *= 2
+    assert one.rings[0].max() == 10
+
+
+@pytest.mark.parametrize("parts", [None, 3, [[]], [[[[0, 0], [1, 1]]]]])
+def test_shape_data_that_is_not_parts_of_rings_is_a_polygon_error(parts):
+    for lenient in (False, True):
+        with pytest.raises(PolygonError):
+            shape.from_parts(parts, lenient=lenient)
