@@ -49,6 +49,9 @@ LONG_EDGES = 4.5
 COARSE_STEP = 2.5
 #: A collapsing ring is retried with its edges cut to 1, 1/2, 1/4 ... of the median edge.
 REFINEMENTS = 4
+#: Edges shorter than this part of the mean edge are merged before the first step.
+DEGENERATE_EDGE = 1e-9
+
 #: Area (of the unit start) below which the flow has collapsed to a point.
 COLLAPSED_AREA = 1e-9
 
@@ -377,6 +380,12 @@ def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> t
     concave_at: int | None = None
     step = 0
     edges = geometry.edge_vectors(active)
+    # An edge far below rounding of the others (a vertex 1e-17 from a corner of a unit
+    # square) makes the first step singular: such vertices move as one from the start.
+    if edges[1].min() < DEGENERATE_EDGE * mean_edge:
+        merged, owner = _merge_short_edges(active, owner, edges[1], DEGENERATE_EDGE * mean_edge)
+        unmerged, active = False, merged
+        edges = geometry.edge_vectors(active)
     while True:
         kept = active if spacing is None else active[geometry.sorted_unique(owner)]
         if len(kept) < 3:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import CorrespondenceError, InputError
+from ..errors import ConvergenceError, CorrespondenceError, InputError
 from ..records import astuple, record
 from ..types import MAX_FRAMES, FloatArray, IntArray, MorphParams
 from . import baselines, correspondence, evolution, geometry, representation, schedule
@@ -277,16 +277,24 @@ def _ring_pairs(pairs: object, source: Ring, target: Ring) -> IntArray:
 SIDE_BY_SIDE_FROM = 50_000
 
 
-def _both(represent_fn: Represent, p: FloatArray, q: FloatArray,
-          params: MorphParams) -> tuple[Representation, Representation]:
+def _both(represent_fn: Represent, p: FloatArray, q: FloatArray, params: MorphParams,
+          names: tuple[str, str] = ("source", "target")) -> tuple[Representation, Representation]:
+    """Stage 2 for both rings (side by side if large); an evolution that fails names its
+    polygon."""
+    def one(points: FloatArray, name: str) -> Representation:
+        try:
+            return represent_fn(points, params)
+        except ConvergenceError as exc:
+            raise ConvergenceError(f"{name}: {exc}") from None
+
     if min(len(p), len(q)) < SIDE_BY_SIDE_FROM or (p.shape == q.shape and np.array_equal(p, q)):
         # (the same ring twice: the second is the first's cache hit)
-        return represent_fn(p, params), represent_fn(q, params)
+        return one(p, names[0]), one(q, names[1])
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(max_workers=1) as other:
-        later = other.submit(represent_fn, q, params)
-        rep_p = represent_fn(p, params)
+        later = other.submit(one, q, names[1])
+        rep_p = one(p, names[0])
         return rep_p, later.result()
 
 
@@ -338,7 +346,7 @@ def prepare(
     q = make_ring(target, names[1])
     # Evolution does not depend on the correspondence; the automatic start pair uses its
     # coarsest level, so stage 2 runs before stage 1 here.
-    rep_p, rep_q = _both(represent_fn, p.points, q.points, params)
+    rep_p, rep_q = _both(represent_fn, p.points, q.points, params, names)
     start = None
     if pairs is not None:
         pairs = correspondence.index_pairs(pairs)

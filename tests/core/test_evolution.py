@@ -208,3 +208,16 @@ def test_huge_coordinates_evolve_like_small_ones(rng):
     huge = evolution.evolve(p * 2.0**300, MorphParams())  # the centroid's sums would overflow
     assert huge.steps == small.steps
     np.testing.assert_array_equal(huge.levels, small.levels * 2.0**300)
+
+
+@pytest.mark.parametrize("offset", [1e-17, 1e-300, 1.2e-16])
+def test_a_vertex_a_rounding_error_from_its_neighbour_does_not_stop_the_evolution(offset):
+    # The first step's system was singular ("collapsed to a point at step 1").
+    from polymorph_cli import prepare
+
+    square = np.array([[0, 0], [1, 0], [1, offset], [1, 1], [0, 1]], float)
+    star = np.array([[np.cos(a) * (1 + k % 2), np.sin(a) * (1 + k % 2)] for k, a in
+                     enumerate(np.linspace(0, 2 * np.pi, 11)[:-1])])
+    frames = prepare(square, star).frames(np.linspace(0, 1, 11))
+    # (simple once the two vertices, which move as one, are taken as one)
+    assert np.isfinite(frames).all() and all(geometry.frame_is_simple(f) for f in frames)
