@@ -81,18 +81,23 @@ def check_range(pairs: IntArray, n_p: int, n_q: int) -> None:
             raise CorrespondenceError(f"pair {i}:{j}: target index {j} is out of range 0..{n_q - 1}")
 
 
-def check_pairs(pairs: IntArray, n_p: int, n_q: int) -> IntArray:
+def check_pairs(pairs: IntArray, n_p: int, n_q: int,
+                numbers: tuple[IntArray, IntArray] | None = None) -> IntArray:
     """Validate (k, 2) pairs and return them sorted by source index.
 
-    Raises CorrespondenceError for out-of-range, repeated or crossing pairs.
+    Raises CorrespondenceError for out-of-range, repeated or crossing pairs; `numbers`
+    (each ring vertex's number in the input) names vertices as the caller gave them.
     """
+    def number(side: int, vertex: int) -> int:
+        return int(vertex) if numbers is None else int(numbers[side][vertex])
+
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     check_range(pairs, n_p, n_q)
     for col, what in ((0, "source"), (1, "target")):
         values, counts = np.unique(pairs[:, col], return_counts=True)
         if np.any(counts > 1):
             raise CorrespondenceError(
-                f"{what} vertex {int(values[counts > 1][0])} appears in more than one pair"
+                f"{what} vertex {number(col, values[counts > 1][0])} appears in more than one pair"
             )
     pairs = pairs[np.argsort(pairs[:, 0], kind="stable")]
     if len(pairs) >= 3:
@@ -102,8 +107,8 @@ def check_pairs(pairs: IntArray, n_p: int, n_q: int) -> IntArray:
             k = int(np.flatnonzero(geometry.roll(j, -1) < j)[1 if descents > 1 else 0])
             a, b = pairs[k], pairs[(k + 1) % len(pairs)]
             raise CorrespondenceError(
-                f"pairs {a[0]}:{a[1]} and {b[0]}:{b[1]} cross: pairs must run in the same "
-                "cyclic order around both polygons"
+                f"pairs {number(0, a[0])}:{number(1, a[1])} and {number(0, b[0])}:{number(1, b[1])} cross: "
+                "pairs must run in the same cyclic order around both polygons"
             )
     return pairs
 

@@ -357,9 +357,11 @@ def prepare(
     else:
         ring_pairs = _ring_pairs(pairs, p, q)
     try:
-        ring_pairs = correspondence.check_pairs(ring_pairs, p.n, q.n)
+        ring_pairs = correspondence.check_pairs(ring_pairs, p.n, q.n, (p.input_index, q.input_index))
     except CorrespondenceError as exc:
-        raise CorrespondenceError(f"{exc} (after orienting both polygons counter-clockwise)") from None
+        if p.reversed == q.reversed:  # both run as given, or both the other way: the same order
+            raise
+        raise CorrespondenceError(f"{exc} (one polygon runs clockwise, the other counter-clockwise)") from None
     full = correspondence.complete(p.points, q.points, ring_pairs, params.completion_used)
     matched = 0
     # A similar pair is aligned by arc length already: matching could only move it off that.

@@ -547,3 +547,12 @@ def test_numpy_numbers_in_params_are_plain_numbers():
     params = MorphParams(max_levels=np.int64(12), first_step=np.float32(0.25))
     assert type(params.max_levels) is int and type(params.first_step) is float
     assert params.cache_key() == MorphParams(max_levels=12, first_step=0.25).cache_key()
+
+
+def test_crossing_pairs_are_named_as_given_whatever_the_orientation():
+    from polymorph_cli.errors import CorrespondenceError
+
+    pairs = [[1, 1], [2, 6], [3, 3]]  # 2:6 lies outside the run of 1:1 and 3:3 on the star
+    for source, target in ((_SQ, _STAR), (_SQ[::-1], _STAR[::-1])):
+        with pytest.raises(CorrespondenceError, match=r"pairs (1:1 and 3:3|3:3 and 1:1) cross"):
+            prepare(source, target, pairs)
