@@ -505,3 +505,11 @@ def test_shape_data_that_is_not_parts_of_rings_is_a_polygon_error(parts):
     for lenient in (False, True):
         with pytest.raises(PolygonError):
             shape.from_parts(parts, lenient=lenient)
+
+
+def test_a_repeated_vertex_in_the_pairs_is_named_in_the_shapes_numbers():
+    # (it was named in its ring's own numbers, 0 for the hole's first vertex 4)
+    outer = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float)
+    hole = np.array([[3, 3], [3, 5], [5, 5], [5, 3]], float)
+    with pytest.raises(CorrespondenceError, match="source vertex 4 appears in more than one pair"):
+        prepare_shape(shape.from_parts([[outer, hole]]), shape.from_parts([[outer * 2, hole * 2]]), [[4, 4], [4, 5]])
