@@ -67,6 +67,12 @@ def _refuse_directory_name(output: Path | None, writes: str) -> None:
                                  param_hint="-o/--output")
 
 
+def _an_id(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    if value is not None and not value.strip():  # (it picked an element whose id is empty)
+        raise click.BadParameter("is empty; name an element or feature")
+    return value
+
+
 def _colour(value: str, option: str, fmt: str) -> str:
     from .io.render import colour_problem
 
@@ -325,9 +331,9 @@ def _ease(times: np.ndarray, ease: str) -> np.ndarray:
               show_default=True, help="Most stored levels per representation.")
 @click.option("--in-out/--no-in-out", default=DEFAULTS.use_in_out, show_default=True,
               help="The paper's in/out heuristic for vector pairs.")
-@click.option("--source-id", help="SVG source: id of the element or group to morph (default: every filled "
-              "element); GeoJSON: a feature's id or name (default: every feature).")
-@click.option("--target-id", help="As --source-id, for the target.")
+@click.option("--source-id", callback=_an_id, help="SVG source: id of the element or group to morph (default: every "
+              "filled element); GeoJSON: a feature's id or name (default: every feature).")
+@click.option("--target-id", callback=_an_id, help="As --source-id, for the target.")
 @click.option("--tolerance", type=float, default=0.1, show_default=True, callback=_finite,
               help="SVG curves: largest distance (user units) between a curve and its polygon.")
 @click.option("--cache-dir", type=click.Path(path_type=Path), default=None,
@@ -607,7 +613,7 @@ def _raster_with_progress(frames: np.ndarray, pixels: tuple[int, int | None],
 @click.argument("shape", type=click.Path(path_type=Path))
 @click.option("-o", "--output", type=click.Path(), default=None, callback=_output_path,
               help="The .rep file [default: SHAPE with suffix .rep].")
-@click.option("--id", "element_id", help="SVG: id of the element or group; GeoJSON: feature id or name.")
+@click.option("--id", "element_id", callback=_an_id, help="SVG: id of the element or group; GeoJSON: feature id or name.")
 @click.option("--tolerance", type=float, default=0.1, show_default=True, callback=_finite, help="SVG curve flattening tolerance.")
 @click.option("--scheme", type=click.Choice(SCHEMES), default=DEFAULTS.scheme, show_default=True,
               help="Evolution scheme.")

@@ -69,6 +69,7 @@ JSON_CASES = [
      "name the file .geojson"),
     ("duration-huge", GOOD, ["--format", "smil", "--duration", "1e300"], 2, "--duration"),
     ("output-empty", GOOD, ["--format", "svg", "-o", ""], 2, "is empty"),
+    ("source-id-empty", GOOD, ["--source-id", " "], 2, "is empty"),
     ("null", "null", [], 1, 'needs "source"'),
     ("one-point", case("[[1,1],[1,1],[1,1]]"), [], 1, "at least 3 distinct"),
     ("collinear", case("[[0,0],[1,1],[2,2],[3,3]]"), [], 1, "zero area"),
