@@ -72,6 +72,15 @@ def _whole(v: object) -> bool:
     return isinstance(v, (float, np.floating)) and bool(np.isfinite(v)) and float(v).is_integer()
 
 
+def first_repeat(values: IntArray) -> int | None:
+    """Where in `values` the smallest value that occurs more than once first occurs (None
+    if all differ): the pair a "appears in more than one pair" error names."""
+    order = np.argsort(values, kind="stable")
+    ordered = values[order]
+    again = np.flatnonzero(ordered[1:] == ordered[:-1])
+    return int(order[again[0]]) if len(again) else None
+
+
 def check_range(pairs: IntArray, n_p: int, n_q: int) -> None:
     """Raise CorrespondenceError for the first pair with an index outside its polygon."""
     for i, j in pairs:
@@ -94,11 +103,8 @@ def check_pairs(pairs: IntArray, n_p: int, n_q: int,
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     check_range(pairs, n_p, n_q)
     for col, what in ((0, "source"), (1, "target")):
-        values, counts = np.unique(pairs[:, col], return_counts=True)
-        if np.any(counts > 1):
-            raise CorrespondenceError(
-                f"{what} vertex {number(col, values[counts > 1][0])} appears in more than one pair"
-            )
+        if (k := first_repeat(pairs[:, col])) is not None:
+            raise CorrespondenceError(f"{what} vertex {number(col, pairs[k, col])} appears in more than one pair")
     pairs = pairs[np.argsort(pairs[:, 0], kind="stable")]
     if len(pairs) >= 3:
         j = pairs[:, 1]

@@ -261,13 +261,9 @@ def _ring_pairs(pairs: object, source: Ring, target: Ring) -> IntArray:
     correspondence.check_range(arr, n_src, n_tgt)
     mapped = np.stack([source.from_input[arr[:, 0]], target.from_input[arr[:, 1]]], axis=1)
     for col, what in ((0, "source"), (1, "target")):
-        _, first, counts = np.unique(mapped[:, col], return_index=True, return_counts=True)
-        if np.any(counts > 1):
-            k = first[counts > 1][0]
+        if (k := correspondence.first_repeat(mapped[:, col])) is not None:
             raise CorrespondenceError(
-                f"{what} vertex {arr[k, col]} appears in more than one pair"
-                " (repeated vertices count as one)"
-            )
+                f"{what} vertex {arr[k, col]} appears in more than one pair (repeated vertices count as one)")
     return mapped
 
 

@@ -854,10 +854,8 @@ def _vertex_pairs(source: Shape, target: Shape, pairs: object) -> list[tuple[int
         return []
     arr = correspondence.index_pairs(pairs)
     for col, what in ((0, "source"), (1, "target")):  # in the shape's numbers, before rings split them
-        ordered = np.sort(arr[:, col])  # (sorted, not np.unique: that loads numpy.ma)
-        repeated = ordered[1:][ordered[1:] == ordered[:-1]]
-        if len(repeated):
-            raise CorrespondenceError(f"{what} vertex {int(repeated[0])} appears in more than one pair")
+        if (k := correspondence.first_repeat(arr[:, col])) is not None:
+            raise CorrespondenceError(f"{what} vertex {arr[k, col]} appears in more than one pair")
     out = []
     for i, j in arr.tolist():
         for v, shape, what in ((i, source, "source"), (j, target, "target")):
