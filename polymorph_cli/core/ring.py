@@ -72,7 +72,8 @@ def coordinates(vertices: object, name: str = "polygon") -> FloatArray:
     if np.any(getattr(vertices, "mask", False)):  # a masked array's hidden values are no vertices
         raise PolygonError(f"{name}: vertices must not be masked")
     try:
-        if np.iscomplexobj(vertices):  # type: ignore[arg-type]  # (numpy would drop the imaginary parts)
+        # numpy would drop the imaginary parts of complex coordinates
+        if np.iscomplexobj(vertices):  # type: ignore[arg-type]
             raise TypeError
         p = np.array(vertices, dtype=np.float64)
     except (TypeError, ValueError):
