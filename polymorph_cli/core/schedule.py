@@ -8,6 +8,8 @@ either end (`extent_limit`).
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from ..types import FloatArray
@@ -43,7 +45,7 @@ def scale_shape_to_area(frame: FloatArray, layout: Layout, weights: FloatArray, 
     current = sum(w * a for w, a, _ in parts)
     if current <= 0 or area <= 0:
         return frame
-    centre = sum(w * a * geometry.area_centroid(ring) for w, a, ring in parts if a != 0) / current
+    centre = cast(FloatArray, sum(w * a * geometry.area_centroid(ring) for w, a, ring in parts if a != 0) / current)
     return _scaled(frame, centre, _factor(frame, area / current, max_extent))
 
 
