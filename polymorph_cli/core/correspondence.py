@@ -241,15 +241,19 @@ def _inserted(u: FloatArray, w: FloatArray) -> tuple[IntArray, IntArray, FloatAr
     sq = np.concatenate([w[anchor_q], np.interp(u[free_p], u[anchor_p], w[anchor_q]), w[free_q]])
     real_p = np.concatenate([anchor_p, free_p, np.full(len(free_q), -1)])
     real_q = np.concatenate([anchor_q, np.full(len(free_p), -1), free_q])
-    order = np.lexsort((sq, sp))
+    order = np.lexsort((real_q, real_p, sq, sp))  # (vertices at one place in their order)
     sp, sq, real_p, real_q = sp[order], sq[order], real_p[order], real_q[order]
     # A free vertex of each side that the anchors map exactly onto each other: one pair.
+    # Two vertices of one side at the same place (an edge below rounding of the arc
+    # length) stay two: each is an input vertex, which the ends must hold.
     same = np.flatnonzero((sp[1:] == sp[:-1]) & (sq[1:] == sq[:-1]))
     if len(same):
-        real_p[same] = np.maximum(real_p[same], real_p[same + 1])
-        real_q[same] = np.maximum(real_q[same], real_q[same + 1])
         keep = np.ones(len(sp), dtype=bool)
-        keep[same + 1] = False
+        for k in same.tolist():
+            if keep[k] and min(real_p[k], real_p[k + 1]) < 0 and min(real_q[k], real_q[k + 1]) < 0:
+                real_p[k] = max(real_p[k], real_p[k + 1])
+                real_q[k] = max(real_q[k], real_q[k + 1])
+                keep[k + 1] = False
         sp, sq, real_p, real_q = sp[keep], sq[keep], real_p[keep], real_q[keep]
     ep, fp = _on_edges(u, sp, real_p)
     eq, fq = _on_edges(w, sq, real_q)

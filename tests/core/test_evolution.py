@@ -221,3 +221,9 @@ def test_a_vertex_a_rounding_error_from_its_neighbour_does_not_stop_the_evolutio
     frames = prepare(square, star).frames(np.linspace(0, 1, 11))
     # (simple once the two vertices, which move as one, are taken as one)
     assert np.isfinite(frames).all() and all(geometry.frame_is_simple(f) for f in frames)
+    # Both are in the first frame, bit for bit and in order: at one arc length, the
+    # completion kept one.
+    for ends, ring in ((frames[0], square), (frames[-1], star)):
+        at = np.array([np.flatnonzero((ends == v).all(axis=1))[0] for v in ring])
+        at = np.roll(at, -int(np.argmin(at)))
+        assert np.all(np.diff(at) > 0)
