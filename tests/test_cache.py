@@ -75,7 +75,7 @@ def test_cli_uses_the_cache_and_reports_it(tmp_path):
 def test_small_rings_are_computed_not_stored(tmp_path):
     from polymorph_cli.cache import CACHED_FROM
 
-    case = SAMPLES / "S-to-2.json"  # 148 and 79 vertices
+    case = SAMPLES / "comb-to-hand.json"  # 21 and 39 vertices
     assert max(len(r) for r in json.loads(case.read_text()).values() if isinstance(r, list)) < CACHED_FROM
     res = CliRunner().invoke(main, ["morph", str(case), "-v", "--cache-dir", str(tmp_path), "-o", str(tmp_path / "a.json")])
     assert res.exit_code == 0 and "rings: 0 hits, 0 misses, 2 small rings computed" in res.output
