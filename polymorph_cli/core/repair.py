@@ -44,6 +44,7 @@ counted in `FoldRepair.fallbacks`, and not continuous with its neighbours.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Iterable
 from typing import Protocol
 
@@ -52,7 +53,7 @@ import numpy as np
 from ..records import record
 from ..types import BoolArray, FloatArray, IntArray
 from . import geometry
-from .evolution import implicit_step, solve_tridiagonal_spd
+from .evolution import PYTHON_SOLVE_UP_TO, implicit_step, solve_tridiagonal_spd
 from .geometry import Layout
 
 PROBES = 16  # probe times k / PROBES
@@ -200,13 +201,145 @@ def smooth(frame: FloatArray, amount: FloatArray, layout: Layout | None = None) 
     if not amount.any():
         return frame
     part = amount / SUBSTEPS
+    plan = _Plan(part, layout or Layout.single(len(frame)), frame)
     for _ in range(SUBSTEPS):
-        frame = _step(frame, part, layout)
+        stepped = plan.step(frame)
+        frame = _step(frame, part, layout) if stepped is None else stepped
     return frame
 
 
+#: A ring that moves all round with more vertices than this is stepped on its own by
+#: `implicit_step`, whose corner solves are truncated there; smaller ones join the rest.
+JOINED_UP_TO = 128
+
+
+class _Plan:
+    """One smoothing's steps for every ring at once (`_step` ring by ring cost more in
+    numpy calls than in arithmetic: an icon's ladders made 64,000 of them): the moving
+    vertices of all rings in one tridiagonal system, joined by zeros (the same bits as
+    apart). A ring that moves all round is Sherman-Morrison's reduced system, as in
+    `evolution._solve_cyclic_spd`, with its corner column in a third column; one of more
+    than JOINED_UP_TO vertices is stepped by `implicit_step` itself. Made for the edges
+    whose amounts are positive; `step` gives None (step ring by ring) where a step's flow
+    times are not positive just there, or a ring's mean edge is not."""
+
+    def __init__(self, amount: FloatArray, layout: Layout, frame: FloatArray) -> None:
+        self.amount, self.layout = amount, layout
+        succ = layout.succ
+        edge_on = (amount + amount[succ]) > 0
+        # (a ring shrunk to a point has nothing to smooth, and nothing here moves it)
+        self.rings = [r for r in range(len(layout.sizes))
+                      if amount[int(layout.starts[r]):int(layout.starts[r]) + layout.sizes[r]].any()
+                      and np.ptp(layout.ring(frame, r), axis=0).max() > 0]
+        self.spans = [(int(layout.starts[r]), int(layout.starts[r]) + layout.sizes[r]) for r in self.rings]
+        self.ring_sizes = [layout.sizes[r] for r in self.rings]
+        self.alone: list[tuple[int, int]] = []  # (start, stop) of the rings for implicit_step
+        order: list[IntArray] = []  # each block's vertices, in system order
+        joined: list[BoolArray] = []
+        cyclic: list[bool] = []
+        for r in self.rings:
+            start, size = int(layout.starts[r]), layout.sizes[r]
+            positive = edge_on[start:start + size]
+            if positive.all():
+                if size > JOINED_UP_TO:
+                    self.alone.append((start, start + size))
+                    continue
+                v = np.arange(size)
+                link = np.ones(size - 1, dtype=bool)
+            else:
+                v, link = _moving_runs(~positive, positive)
+            order.append(start + v)
+            joined.append(link)
+            cyclic.append(bool(positive.all()))
+        self.edges = np.concatenate([np.arange(lo, hi) for lo, hi in self.spans] or [np.zeros(0, dtype=np.int64)])
+        self.edge_on = edge_on[self.edges]
+        self.sizes = [len(v) for v in order]
+        self.v = np.concatenate(order) if order else np.zeros(0, dtype=np.int64)
+        self.pred = layout.pred[self.v]
+        ends = np.cumsum(self.sizes, dtype=np.int64)
+        self.first = ends - np.asarray(self.sizes, dtype=np.int64)
+        self.last = ends - 1
+        # off-diagonal k joins rows k and k + 1: within a run, never across blocks
+        self.joined = np.concatenate([np.append(link, False) for link in joined])[:-1] if order else np.zeros(0, bool)
+        self.cyclic = np.flatnonzero(cyclic)
+        self.cyclic_first, self.cyclic_last = self.first[self.cyclic], self.last[self.cyclic]
+        # the rows of cyclic blocks, and for each the block's place among them
+        block = np.full(len(order), -1)
+        block[self.cyclic] = np.arange(len(self.cyclic))
+        of_row = block[np.repeat(np.arange(len(order)), self.sizes)] if order else np.zeros(0, dtype=np.int64)
+        self.cyclic_rows = np.flatnonzero(of_row >= 0)
+        self.cyclic_of_row = of_row[self.cyclic_rows]
+
+    def step(self, frame: FloatArray) -> FloatArray | None:
+        layout, edges = self.layout, self.edges
+        if not self.rings:  # (what `_step` gives: the frame itself)
+            return frame
+        lengths = np.zeros(layout.total)
+        lengths[edges] = np.hypot(*(frame[layout.succ[edges]] - frame[edges]).T)
+        # each ring's mean edge as ndarray.mean makes it (a pairwise sum over the ring, / n)
+        means = [float(np.add.reduce(lengths[lo:hi]) / (hi - lo)) for lo, hi in self.spans]
+        if not all(m > 0 for m in means):
+            return None
+        per_edge = np.repeat(means, self.ring_sizes)
+        tau = np.zeros(layout.total)
+        tau[edges] = 0.5 * (self.amount[edges] + self.amount[layout.succ[edges]]) * (per_edge * per_edge)
+        lengths[edges] = np.maximum(lengths[edges], 1e-9 * per_edge)
+        stiff = np.zeros(layout.total)
+        stiff[edges] = tau[edges] / lengths[edges]
+        if not np.array_equal(stiff[edges] > 0, self.edge_on):
+            return None
+        out = frame.copy()
+        for start, stop in self.alone:
+            out[start:stop] = implicit_step(frame[start:stop], tau[start:stop], lengths[start:stop])
+        if not len(self.v):
+            return out
+        v, pred = self.v, self.pred
+        mass = 0.5 * (lengths[pred] + lengths[v])
+        diag = mass + stiff[v] + stiff[pred]
+        off = np.where(self.joined, -stiff[v[:-1]], 0.0)
+        rhs = frame[v] * mass[:, None]
+        first, last = self.cyclic_first, self.cyclic_last
+        if len(self.cyclic):
+            gamma, corner = -diag[first], -stiff[v[last]]
+            diag[first] -= gamma
+            diag[last] -= corner * corner / gamma
+            u = np.zeros((len(v), 1))
+            u[first, 0], u[last, 0] = gamma, corner
+            rhs = np.concatenate([rhs, u], axis=1)
+        y = np.empty(rhs.shape)
+        for lo, hi in _batches(self.sizes):
+            rows = slice(int(self.first[lo]), int(self.last[hi - 1]) + 1)
+            y[rows] = solve_tridiagonal_spd(diag[rows], off[rows.start:rows.stop - 1], rhs[rows])
+        if len(self.cyclic):
+            y, z = y[:, :-1], y[:, -1]
+            scale = corner / gamma
+            factor = (y[first] + y[last] * scale[:, None]) / (1.0 + z[first] + z[last] * scale)[:, None]
+            at = self.cyclic_rows
+            for j in range(frame.shape[1]):
+                y[at, j] -= z[at] * factor[self.cyclic_of_row, j]
+        out[v] = y
+        return out
+
+
+def _batches(sizes: list[int]) -> list[tuple[int, int]]:
+    """Consecutive groups of systems of these sizes to solve as one: of at most
+    PYTHON_SOLVE_UP_TO rows together while small systems are solved in Python (a larger one
+    would import LAPACK, 0.2-0.4 s, for what Python solves in a millisecond), else all."""
+    if "scipy.linalg" in sys.modules:
+        return [(0, len(sizes))]
+    groups, lo, rows = [], 0, 0
+    for k, size in enumerate(sizes):
+        if k > lo and rows + size > PYTHON_SOLVE_UP_TO:
+            groups.append((lo, k))
+            lo, rows = k, 0
+        rows += size
+    groups.append((lo, len(sizes)))
+    return groups
+
+
 def _step(frame: FloatArray, amount: FloatArray, layout: Layout | None = None) -> FloatArray:
-    """One masked implicit curvature-flow step of each ring (see `smooth`)."""
+    """One masked implicit curvature-flow step of each ring (see `smooth`), ring by ring:
+    `_Plan`'s reference, and its fallback."""
     layout = layout or Layout.single(len(frame))
     out = frame
     for r in range(len(layout.sizes)):
@@ -232,18 +365,24 @@ def _masked_step(ring: FloatArray, tau: FloatArray, lengths: FloatArray) -> tupl
     (vertices on an edge with tau > 0, their new positions). A vertex whose edges both have
     tau = 0 keeps its place exactly, so the system splits into the runs of moving vertices,
     each a tridiagonal system of its own; they are solved as one, joined by zeros."""
-    m = len(ring)
     if tau.all():
-        return np.arange(m), implicit_step(ring, tau, lengths)
-    still_edge = int(np.flatnonzero(tau == 0)[0])
-    order = geometry.roll(np.arange(m), -(still_edge + 1))  # no positive edge joins its last and first
+        return np.arange(len(ring)), implicit_step(ring, tau, lengths)
     stiff = tau / lengths
-    on = (stiff[order] > 0) | (stiff[order - 1] > 0)
-    v = order[on]
+    v, joined = _moving_runs(tau == 0, stiff > 0)
     mass = 0.5 * (lengths[v - 1] + lengths[v])
     diag = mass + stiff[v] + stiff[v - 1]
-    off = np.where(np.diff(np.flatnonzero(on)) == 1, -stiff[v[:-1]], 0.0)
+    off = np.where(joined, -stiff[v[:-1]], 0.0)
     return v, solve_tridiagonal_spd(diag, off, ring[v] * mass[:, None])
+
+
+def _moving_runs(still: BoolArray, positive: BoolArray) -> tuple[IntArray, BoolArray]:
+    """The vertices a masked step moves, those on an edge of positive flow time, in ring
+    order from the first `still` edge on (so no run joins the last and the first), and
+    which of them follow one another."""
+    still_edge = int(np.flatnonzero(still)[0])
+    order = geometry.roll(np.arange(len(positive)), -(still_edge + 1))
+    on = positive[order] | positive[order - 1]
+    return order[on], np.diff(np.flatnonzero(on)) == 1
 
 
 @record(frozen=True, eq=False)

@@ -234,6 +234,35 @@ def test_repaired_frames_do_not_pop(name, most):
     assert score(times, pr.frames(times)).popping <= most
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_smoothing_all_rings_at_once_gives_the_bits_of_ring_by_ring(seed, monkeypatch):
+    # One system for every ring's moving vertices (an icon's ladders made 64,000 per-ring
+    # steps); the per-ring step is the reference, and the fallback.
+    rng = np.random.default_rng(seed)
+    rings, amounts = [], []
+    for size, kind in [(10, "all"), (200, "all"), (50, "some"), (7, "point"), (30, "none"), (128, "all"),
+                       (129, "all"), (3, "some")]:
+        a = np.sort(rng.uniform(0, 2 * np.pi, size))
+        ring = np.stack([np.cos(a), np.sin(a)], axis=1) * rng.uniform(0.5, 2) + rng.uniform(-5, 5, 2)
+        ring *= 1 + 0.1 * rng.random((size, 1))
+        if kind == "point":
+            ring[:] = ring[0]
+        amount = rng.uniform(0.1, 40, size) * (rng.random(size) < 0.3 if kind == "some" else kind != "none")
+        rings.append(ring)
+        amounts.append(amount)
+    layout = geometry.Layout(tuple(len(r) for r in rings), tuple(range(len(rings))))
+    frame, amount = np.concatenate(rings), np.concatenate(amounts)
+    want = frame
+    for _ in range(repair.SUBSTEPS):
+        want = repair._step(want, amount / repair.SUBSTEPS, layout)
+    def ring_by_ring(*args):
+        raise AssertionError("the joint step fell back to ring by ring")
+
+    monkeypatch.setattr(repair, "_step", ring_by_ring)
+    np.testing.assert_array_equal(repair.smooth(frame, amount, layout), want)
+    assert repair.smooth(frame, amount * 0, layout) is frame
+
+
 def test_between_two_folding_probes_each_vertex_keeps_the_lesser_need():
     # The fades of two similar needs dip between their probes (coast-to-2's fold in between
     # crossed in the dip); a probe that does not fold between them ends the bridge.
