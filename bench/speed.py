@@ -48,6 +48,10 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
+    # LAPACK from the start, as in any process past its first million rows of small solves
+    # (evolution.PYTHON_ROWS_AT_MOST): else the variant timed first pays Python-level solves
+    # and the import (n = 1000: default 250 ms, plain 90 ms, just for coming first).
+    import scipy.linalg  # noqa: F401
     ts = np.linspace(0, 1, 21)
     variants = {"default": MorphParams(), "plain": MorphParams(method="gg-plain")}
     print("prepare + 21 frames (the fold repair's probes included: a fresh pair every run)")
