@@ -97,6 +97,12 @@ UNTRUSTED_FRAME = 0.01
 TURN_SCALE = 0.25
 
 
+#: Frames are summed block by block, each of about this many runs (whole paths), so a
+#: block's terms stay in the processor's cache between the passes over them (a 200k-vertex
+#: frame, 5.7 million runs: 49 ms in one piece, 36 ms by blocks, on one core).
+BLOCK_RUNS = 1 << 15
+
+
 def _ring_average(x: FloatArray, half: int) -> FloatArray:
     """x averaged round the ring by a triangle window (two box passes of 2 half + 1), with
     constants kept bit for bit (the average is taken of x - x[0])."""
@@ -149,18 +155,21 @@ class Interpolator:
         return self.A.shape[1] - 1
 
     @functools.cached_property
-    def grouped(self) -> tuple[np.ndarray, np.ndarray, FloatArray, np.ndarray]:
+    def grouped(self) -> tuple[np.ndarray, np.ndarray, FloatArray, np.ndarray, np.ndarray]:
         """The paths with each run of consecutive levels that turn alike summed before it is
         turned (the finer levels of a path often all take the coarser turn): A, B - A and
-        omega per run, flat, and the first run of each path. Frames are sums over runs, not
+        omega per run, flat, the first run of each path, and the first path of each block
+        of about BLOCK_RUNS runs (then the path count). Frames are sums over runs, not
         levels: a 20k-vertex flower into a blob has 0.79 as many runs as vectors."""
         m, d = self.omega.shape
         first = np.ones((m, d), dtype=bool)
         first[:, 1:] = self.omega[:, 1:] != self.omega[:, :-1]
         starts = np.flatnonzero(first.ravel())
         a = np.add.reduceat(self.A.ravel(), starts)
+        path_first = np.searchsorted(starts, np.arange(m) * d)
+        blocks = geometry.sorted_unique(np.append(np.searchsorted(path_first, np.arange(0, len(a), BLOCK_RUNS)), m))
         return (a, np.add.reduceat(self.B.ravel(), starts) - a,
-                self.omega.ravel()[starts], np.searchsorted(starts, np.arange(m) * d))
+                self.omega.ravel()[starts], path_first, blocks)
 
     def centroid(self, t: float) -> complex:
         return (1.0 - t) * self.centroid0 + t * self.centroid1

@@ -18,8 +18,7 @@ REANCHOR = 32
 
 def reconstruct(interpolator: Interpolator, t: float) -> FloatArray:
     """(M, 2) polygon at time t: the centroid plus the sum of each path's vectors."""
-    turned = _turn(interpolator.grouped[2], t)
-    return _sum_paths(interpolator, t, turned, np.empty_like(turned))
+    return _sum_paths(interpolator, t, _turn(interpolator.grouped[2], t))
 
 
 def reconstruct_even(interpolator: Interpolator, t0: float, dt: float, count: int) -> Iterator[FloatArray]:
@@ -28,23 +27,22 @@ def reconstruct_even(interpolator: Interpolator, t0: float, dt: float, count: in
     omega = interpolator.grouped[2]
     step = _turn(omega, dt)
     turned = step
-    scratch = np.empty_like(step)
     for k in range(count):
         t = t0 + k * dt
         if k % REANCHOR == 0:
             # frames from t = dt on (the usual case) start from the step: the same bits
             turned = step.copy() if t == dt else _turn(omega, t)
-            yield _sum_paths(interpolator, t, turned, scratch)
+            yield _sum_paths(interpolator, t, turned)
         else:
-            yield _sum_paths(interpolator, t, turned, scratch, advance=step)
+            yield _sum_paths(interpolator, t, turned, advance=step)
 
 
 # Frames of at least parallel.PARALLEL_FROM runs (a ring of about 10k vertices) are made by
-# one thread per processor (at most four): the turns elementwise, the sums each over whole
-# paths, so each path's sum is made as in one piece: the same bits however many threads
-# (checked on the 20k and 200k pairs with 1 to 4; numpy's loops may round a part of only a
-# few runs differently, and parts here are at least 65k runs). On two, a 200k-vertex frame
-# (5.7 million runs) takes half the time, 21 frames of a 20k pair 60-70 ms instead of 95-100.
+# one thread per processor (at most four): the turns elementwise, the sums block by block
+# (Interpolator.grouped), each block of whole paths, so every path's sum is made as in one
+# piece and every block's elementwise work over the same runs: the same bits however many
+# threads (checked on the 20k and 200k pairs with 1 to 4). On two, a 200k-vertex frame
+# (5.7 million runs) takes half the time.
 
 
 def _turn(omega: FloatArray, t: float) -> np.ndarray:
@@ -60,25 +58,27 @@ def _turn(omega: FloatArray, t: float) -> np.ndarray:
     return turned
 
 
-def _sum_paths(it: Interpolator, t: float, turned: np.ndarray, scratch: np.ndarray,
-               advance: np.ndarray | None = None) -> FloatArray:
+def _sum_paths(it: Interpolator, t: float, turned: np.ndarray, advance: np.ndarray | None = None) -> FloatArray:
     """The frame: each path's runs of (A + t (B - A)) turned summed (see
-    Interpolator.grouped), after turning each run further by `advance` in place if given.
-    `scratch` holds the runs' terms (fresh temporaries of that size cost page faults)."""
-    a, d, _, first = it.grouped
+    Interpolator.grouped), after turning each run further by `advance` in place if given;
+    block by block, each block's terms in one buffer the cache holds."""
+    a, d, _, first, blocks = it.grouped
     z = np.empty(len(first), dtype=np.complex128)
 
-    def part(p0: int, p1: int) -> None:  # paths p0 to p1, and their runs lo to hi
-        lo, hi = int(first[p0]), int(first[p1]) if p1 < len(first) else len(a)
-        runs = slice(lo, hi)
-        if advance is not None:
-            np.multiply(turned[runs], advance[runs], out=turned[runs])
-        out = scratch[runs]
-        np.multiply(d[runs], t, out=out)
-        out += a[runs]
-        out *= turned[runs]
-        z[p0:p1] = np.add.reduceat(out, first[p0:p1] - lo)
+    def part(b0: int, b1: int) -> None:  # blocks b0 to b1
+        bounds = blocks[b0:b1 + 1].tolist()
+        runs_at = [int(first[p]) if p < len(first) else len(a) for p in bounds]
+        terms = np.empty(max(hi - lo for lo, hi in zip(runs_at[:-1], runs_at[1:], strict=True)), dtype=np.complex128)
+        for p0, p1, lo, hi in zip(bounds[:-1], bounds[1:], runs_at[:-1], runs_at[1:], strict=True):
+            runs = slice(lo, hi)
+            if advance is not None:
+                np.multiply(turned[runs], advance[runs], out=turned[runs])
+            out = terms[:hi - lo]
+            np.multiply(d[runs], t, out=out)
+            out += a[runs]
+            out *= turned[runs]
+            z[p0:p1] = np.add.reduceat(out, first[p0:p1] - lo)
 
-    in_parts(part, len(first), len(a))
+    in_parts(part, len(blocks) - 1, len(a))
     z += it.centroid(t)
     return z.view(np.float64).reshape(-1, 2)  # (x, y) rows in place, no copy

@@ -291,10 +291,11 @@ def test_turns_switching_between_neighbours_do_not_shoot_spikes(n, frames):
 
 
 def test_frames_summed_in_parallel_parts_are_the_same_bits(monkeypatch):
-    # Large frames are summed by several threads, each over whole paths: the frames must
-    # not depend on how many there are.
-    from polymorph_cli.core import parallel
+    # Large frames are summed by several threads, each over blocks of whole paths: the
+    # frames must not depend on how many there are (blocks of 64 runs: dozens here).
+    from polymorph_cli.core import interpolate, parallel
 
+    monkeypatch.setattr(interpolate, "BLOCK_RUNS", 64)
     case = load_sample("hand-to-turned-comb")
     prepared = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams(untangle=False))
     even, uneven = np.linspace(0, 1, 21), np.array([0.0, 0.13, 0.5, 0.77, 1.0])
@@ -306,6 +307,7 @@ def test_frames_summed_in_parallel_parts_are_the_same_bits(monkeypatch):
         np.testing.assert_array_equal(prepared.frames(even), alone[0])
         np.testing.assert_array_equal(prepared.frames(uneven), alone[1])
     parallel.pool.cache_clear()
+    assert len(prepared.interpolator.grouped[4]) > 2 * 3
 
 
 def test_coefficients_made_in_parallel_parts_are_the_same_bits(monkeypatch):
