@@ -18,7 +18,7 @@ import stat
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, BinaryIO
 
 import numpy as np
 
@@ -106,18 +106,24 @@ def _feed(h: "hashlib._Hash", name: str, a: np.ndarray) -> None:
 def encode(rep: Representation, points: FloatArray, key: str, extra: dict | None = None) -> bytes:
     """Entry bytes; `extra` arrays (e.g. the input vertices of a .rep file) ride along,
     covered by the checksum too."""
+    buf = io.BytesIO()
+    _saver(_entry_arrays(rep, points, key, extra))(buf)
+    return buf.getvalue()
+
+
+def _entry_arrays(rep: Representation, points: FloatArray, key: str, extra: dict | None = None) -> dict[str, np.ndarray]:
     arrays = {f"rep_{name}": np.asarray(getattr(rep, name)) for name in _REP_FIELDS}
     arrays["points"] = np.asarray(points, dtype=np.float64)
     arrays["key"] = np.frombuffer(key.encode(), dtype=np.uint8)
     extras = {f"extra_{k}": np.asarray(v) for k, v in (extra or {}).items()}
     digest = _digest(arrays) + "".join(_digest_one(k, v) for k, v in sorted(extras.items()))
-    return _npz({"checksum": np.frombuffer(digest.encode(), dtype=np.uint8), **arrays, **extras})
+    return {"checksum": np.frombuffer(digest.encode(), dtype=np.uint8), **arrays, **extras}
 
 
-def _npz(arrays: dict[str, np.ndarray]) -> bytes:
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    return buf.getvalue()
+def _saver(arrays: dict[str, np.ndarray]) -> Callable[[BinaryIO], None]:
+    """What writes `arrays` as an .npz archive into a file (straight into the entry's
+    temporary file: a 200k-vertex ring's 160 MB entry made in memory first took 0.2 s more)."""
+    return lambda fh: np.savez(fh, **arrays)
 
 
 class CorruptEntry(Exception):
@@ -266,21 +272,21 @@ def writing_behind() -> Iterator[None]:
         _behind.pop().finish()
 
 
-def _write_entry(path: Path, make: Callable[[], bytes], warn: Callable[[str], None]) -> None:
-    """Store the entry `make` encodes, atomically, then keep the cache under its limit (in
-    the background within `writing_behind`); a cache that cannot be written must not fail
-    the morph. `make` must only read arrays nobody changes."""
+def _write_entry(path: Path, make: Callable[[], Callable[[BinaryIO], None]], warn: Callable[[str], None]) -> None:
+    """Store the entry whose writer `make` gives, atomically, then keep the cache under its
+    limit (in the background within `writing_behind`); a cache that cannot be written must
+    not fail the morph. `make` must only read arrays nobody changes."""
     if _behind:
         _behind[-1].submit(_store_entry, path, make, warn)
     else:
         _store_entry(path, make, warn)
 
 
-def _store_entry(path: Path, make: Callable[[], bytes], warn: Callable[[str], None]) -> None:
+def _store_entry(path: Path, make: Callable[[], Callable[[BinaryIO], None]], warn: Callable[[str], None]) -> None:
     try:
-        data = make()
+        fill = make()
         path.parent.mkdir(parents=True, exist_ok=True)
-        atomic.write_bytes(path, data)
+        atomic.write_with(path, fill)
     except Exception as exc:
         warn(f"cannot write cache entry in {path.parent}: {exc}")
         return
@@ -349,7 +355,7 @@ class RepresentationCache:
                 self.warn(f"cache entry {path} is corrupt ({exc}); recomputing")
         self.outcomes.append("miss")
         rep = represent(points, params)
-        _write_entry(path, functools.partial(encode, rep, points, key), self.warn)
+        _write_entry(path, lambda: _saver(_entry_arrays(rep, points, key)), self.warn)
         return rep
 
 
@@ -422,7 +428,7 @@ class PairCache:
         arrays = {k: np.asarray(v) for k, v in pair.values().items() if k not in Prepared.DERIVED}
         arrays["key"] = np.frombuffer(key.encode(), dtype=np.uint8)
         arrays["digest"] = np.frombuffer(pair.digest.encode(), dtype=np.uint8)  # here: a cached property
-        _write_entry(path, functools.partial(_npz, arrays), self.warn)
+        _write_entry(path, functools.partial(_saver, arrays), self.warn)
         return pair
 
     def _load(self, path: Path, key: str) -> dict[str, np.ndarray] | None:
@@ -541,7 +547,7 @@ class RepairCache:
         arrays["identity"] = np.frombuffer(identity.encode(), dtype=np.uint8)
         checksum = "".join(_digest_one(k, arrays[k]) for k in sorted(arrays))
         arrays["checksum"] = np.frombuffer(checksum.encode(), dtype=np.uint8)
-        _write_entry(path, functools.partial(_npz, arrays), self.warn)
+        _write_entry(path, functools.partial(_saver, arrays), self.warn)
 
 
 #: What each kind of entry holds, as `cache info` names it.

@@ -542,13 +542,13 @@ def test_entries_written_behind_are_complete_when_the_block_ends(tmp_path, rng, 
     from polymorph_cli.io import atomic
 
     writers = []
-    real_write = atomic.write_bytes
+    real_write = atomic.write_with
 
-    def recording(path, data):
+    def recording(path, fill):
         writers.append(threading.current_thread() is threading.main_thread())
-        real_write(path, data)
+        real_write(path, fill)
 
-    monkeypatch.setattr(atomic, "write_bytes", recording)
+    monkeypatch.setattr(atomic, "write_with", recording)
     p = star_polygon(rng, 400)
     with cache.writing_behind():
         first = RepresentationCache(tmp_path).represent(p, MorphParams())
@@ -565,7 +565,7 @@ def test_a_write_behind_that_fails_warns_and_the_block_still_ends(tmp_path, rng,
     def failing(path, data):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(atomic, "write_bytes", failing)
+    monkeypatch.setattr(atomic, "write_with", failing)
     warnings = []
     with cache.writing_behind():
         RepresentationCache(tmp_path, warnings.append).represent(star_polygon(rng, 400), MorphParams())

@@ -14,8 +14,9 @@ from __future__ import annotations
 import os
 import stat
 import threading
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import BinaryIO
 
 from ..errors import InputError
 
@@ -132,9 +133,9 @@ def _remove_stale(directory: Path, name: str) -> None:
         pass
 
 
-def _stage(path: Path, data: bytes | Iterable[bytes]) -> str:
-    """A temporary file beside `path` holding `data` (bytes, or pieces written as they
-    come), with the mode `_mode_for` gives."""
+def _stage(path: Path, data: bytes | Iterable[bytes] | Callable[[BinaryIO], object]) -> str:
+    """A temporary file beside `path` holding `data` (bytes, pieces written as they come,
+    or what a function given the open file writes), with the mode `_mode_for` gives."""
     directory = path.parent if str(path.parent) else Path(".")
     try:
         fd, tmp = _mkstemp(directory, f".{path.name}.", ".tmp")
@@ -143,8 +144,11 @@ def _stage(path: Path, data: bytes | Iterable[bytes]) -> str:
     _remove_stale(directory, path.name)
     try:
         with os.fdopen(fd, "wb") as fh:
-            for piece in ([data] if isinstance(data, bytes) else data):
-                fh.write(piece)
+            if callable(data):
+                data(fh)
+            else:
+                for piece in ([data] if isinstance(data, bytes) else data):
+                    fh.write(piece)
         os.chmod(tmp, _mode_for(path))  # mkstemp makes 0600
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
@@ -169,11 +173,30 @@ def write_stream(path: Path, pieces: Iterable[bytes]) -> None:
     """Write `pieces` to `path` as they come (memory does not hold them all): into a
     temporary file renamed over a regular file at the end, so a failure or a kill on the way
     leaves the old file; a device or FIFO gets them all at the end, as `write_bytes` does."""
+    _replace_with(path, pieces, lambda: b"".join(pieces))
+
+
+def write_with(path: Path, fill: Callable[[BinaryIO], object]) -> None:
+    """Write what `fill(file)` writes to `path` (np.savez, say: no copy of it in memory),
+    as `write_stream` does; a device or FIFO gets it through a buffer."""
+    def buffered() -> bytes:
+        import io
+
+        buffer = io.BytesIO()
+        fill(buffer)
+        return buffer.getvalue()
+
+    _replace_with(path, fill, buffered)
+
+
+def _replace_with(path: Path, data: Iterable[bytes] | Callable[[BinaryIO], object], whole: Callable[[], bytes]) -> None:
+    """`data` staged beside a regular file's `path` and renamed over it, or `whole()`
+    written through anything else."""
     path, through = _target(path)
     if through:
-        _write_through(path, b"".join(pieces))
+        _write_through(path, whole())
         return
-    tmp = _stage(path, pieces)
+    tmp = _stage(path, data)
     try:
         os.replace(tmp, path)
     except OSError as exc:

@@ -149,6 +149,24 @@ def test_regular_files_are_still_replaced_atomically(tmp_path):
     assert only(tmp_path, "out.json")
 
 
+def test_what_a_function_writes_replaces_a_file_whole_or_not_at_all(tmp_path):
+    target = tmp_path / "entry.npz"
+    target.write_text("old")
+    atomic.write_with(target, lambda fh: (fh.write(b"ne"), fh.write(b"w")))
+    assert target.read_text() == "new" and only(tmp_path, "entry.npz")
+
+    def failing(fh):
+        fh.write(b"half")
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(InputError, match=r"entry.npz: cannot write: No space left on device$"):
+        atomic.write_with(target, failing)
+    assert target.read_text() == "new" and only(tmp_path, "entry.npz")
+    null = make_device(tmp_path / "null", NULL)
+    atomic.write_with(null, lambda fh: fh.write(b"through"))
+    assert is_char_device(null) and only(tmp_path, "entry.npz", "null")
+
+
 def test_a_multi_file_job_replaces_nothing_if_one_target_is_bad(tmp_path):
     keep = tmp_path / "a.png"
     keep.write_bytes(b"old")
