@@ -236,7 +236,8 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
         turn[:, rows] = np.angle(product).T
         trust_t[:, rows], vague_t[:, rows], flip_t[:, rows], loose_t[:, rows] = trust.T, vague.T, flip.T, loose.T
 
-    parallel.in_parts(elementwise, m, v0.size)
+    piece = max(1, parallel.CHUNK // levels)  # paths
+    parallel.in_parts(elementwise, m, v0.size, piece)
     global_rotation = global_turn(v0[:, 0], v1[:, 0])
     widest = (m - 1) // 2
     half = min(int(UNTRUSTED_FRAME * m), widest)
@@ -284,5 +285,5 @@ def make_interpolator(r0: Representation, r1: Representation, use_in_out: bool =
         part[polar] = np.where(flip, -br, br) * (v0[rows][polar] / np.where(ar > 0, ar, 1.0))
         B[rows] = part
 
-    parallel.in_parts(coefficients, m, v0.size)
+    parallel.in_parts(coefficients, m, v0.size, piece)
     return Interpolator(v0, B, omega, r0.centroid, r1.centroid, global_rotation)

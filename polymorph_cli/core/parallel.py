@@ -17,6 +17,8 @@ if TYPE_CHECKING:
 #: Work of at least this many elements (a 20k-vertex pair's frame: 0.5 million runs) is
 #: split; below it threads cost more than they save.
 PARALLEL_FROM = 1 << 18
+#: Elementwise work over more elements than this goes piece by piece (see `in_parts`).
+CHUNK = 1 << 16
 
 
 @functools.cache
@@ -77,9 +79,20 @@ def workers() -> int:
     return max(1, min(4, usable))
 
 
-def in_parts(work: Callable[[int, int], None], items: int, size: int) -> None:
+def in_parts(work: Callable[[int, int], None], items: int, size: int, chunk: int | None = None) -> None:
     """work(lo, hi) over items [0, items) in even parts, one per thread when the whole job
-    has PARALLEL_FROM elements (`size`) or more, else in one piece."""
+    has PARALLEL_FROM elements (`size`) or more, else in one piece. With `chunk`, each part
+    is worked piece by piece, at multiples of `chunk` (the same pieces however many
+    threads), so that the temporaries of elementwise work stay in the processor's cache."""
+    if chunk is not None and items > chunk:
+        pieces = [*range(0, items, chunk), items]
+
+        def by_pieces(lo: int, hi: int) -> None:  # pieces lo to hi
+            for a, b in zip(pieces[lo:hi], pieces[lo + 1:hi + 1], strict=True):
+                work(a, b)
+
+        in_parts(by_pieces, len(pieces) - 1, size)
+        return
     parts = workers() if size >= PARALLEL_FROM else 1
     if parts == 1 or items < 2 * parts:
         work(0, items)

@@ -312,13 +312,15 @@ def test_frames_summed_in_parallel_parts_are_the_same_bits(monkeypatch):
 
 def test_coefficients_made_in_parallel_parts_are_the_same_bits(monkeypatch):
     # The interpolator's elementwise work and its per-level averages are split between
-    # threads for large pairs: the coefficients must not depend on how many there are.
+    # threads for large pairs, and pieces that stay in cache: the coefficients must not
+    # depend on how many there are.
     from polymorph_cli.core import parallel
 
     case = load_sample("coast-to-2")
     alone = prepare(case["source"], case["target"], case.get("correspondence")).interpolator
     monkeypatch.setattr(parallel, "PARALLEL_FROM", 1)
-    for workers in (2, 3, 4):
+    monkeypatch.setattr(parallel, "CHUNK", 200)  # and piece by piece: a few paths each
+    for workers in (1, 2, 3, 4):
         monkeypatch.setattr(parallel, "workers", lambda workers=workers: workers)
         parallel.pool.cache_clear()
         split = prepare(case["source"], case["target"], case.get("correspondence")).interpolator
