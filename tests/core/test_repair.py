@@ -301,7 +301,9 @@ def test_crossing_sites_leave_parts_that_may_overlap_alone():
 
 
 def _bow_tie(centre, size):
-    return np.asarray(centre) + size * np.array([[0, 0], [1, 1], [1, 0], [0, 1]], float)
+    # (not mirror-symmetric: smoothing a symmetric one collapses it onto a segment, which
+    # is "simple" or not by a rounding error)
+    return np.asarray(centre) + size * np.array([[0, 0], [1, 1], [1.2, 0.1], [0.1, 1.3]], float)
 
 
 def test_a_ring_the_repair_has_collapsed_to_a_speck_climbs_no_further():
