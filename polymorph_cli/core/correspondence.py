@@ -436,6 +436,12 @@ def _as_complex(p: FloatArray) -> np.ndarray:
     return (p[:, 0] - c[0]) + 1j * (p[:, 1] - c[1])
 
 
+#: Arc-length misses (parts of the perimeter) closer than this are equal: their order is
+#: rounding's (star-to-cross's source vertices 2 and 8 miss by 0.0124999315872555 and
+#: ...5635; an ulp more in one edge length swapped them, and the morph turned the other way).
+TIE = 1e-9
+
+
 def _pick(score: FloatArray, angle: FloatArray) -> int:
     """Best score; among near-ties (symmetric shapes) the smallest rotation."""
     best = score.max()
@@ -515,11 +521,12 @@ def _choose_start(p: FloatArray, q: FloatArray, p_coarse: FloatArray | None, q_c
         j0 = int(_nearest(w, np.array([offset]))[0]) % n
         j0 = _refine_equal_counts(p, q, j0, rotation_aware, window=2 * n // count + 2)
     else:
-        # The vertex pair that realises the best arc-length offset most closely.
+        # The vertex pair that realises the best arc-length offset most closely; of pairs
+        # that do so equally but for rounding (a symmetric shape's), the first source vertex.
         want = (s_p / len_p + offset) % 1.0
         near = _nearest(w, want)
         miss = np.abs(w[near] - want)
-        i0 = int(np.argmin(miss))
+        i0 = int(np.flatnonzero(miss <= miss.min() + TIE)[0])
         j0 = int(near[i0]) % n
     if not rotation_aware:
         rotation = 0.0

@@ -231,3 +231,17 @@ def test_features_that_would_swing_the_morph_round_are_not_kept():
         same = all(np.array_equal(getattr(pairs["arc"], k), getattr(pairs["features"], k))
                    for k in ("source_index", "target_index"))
         assert same != kept
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_a_symmetric_pairs_start_is_not_decided_by_rounding(seed):
+    # star-to-cross: source vertices 2 and 8 realise the best offset equally but for
+    # rounding; coordinates off by 1e-12 must not swap them (an ulp more in one edge length
+    # swapped them, and the morph turned the other way).
+    case = load_sample("star-to-cross")
+    want = prepare(case["source"], case["target"]).start
+    rng = np.random.default_rng(seed)
+    source = np.asarray(case["source"], float)
+    nudged = source * (1 + 1e-12 * rng.uniform(-1, 1, source.shape))
+    got = prepare(nudged, case["target"]).start
+    assert (got.source_vertex, got.target_vertex) == (want.source_vertex, want.target_vertex)
