@@ -275,7 +275,7 @@ class _Plan:
         if not self.rings:  # (what `_step` gives: the frame itself)
             return frame
         lengths = np.zeros(layout.total)
-        lengths[edges] = np.hypot(*(frame[layout.succ[edges]] - frame[edges]).T)
+        lengths[edges] = geometry.norms(frame[layout.succ[edges]] - frame[edges])
         # each ring's mean edge as ndarray.mean makes it (a pairwise sum over the ring, / n)
         means = [float(np.add.reduce(lengths[lo:hi]) / (hi - lo)) for lo, hi in self.spans]
         if not all(m > 0 for m in means):
