@@ -4,7 +4,9 @@
 
 Pairs are a wavy flower (7 petals) into a star-shaped blob with n vertices each. Times are
 the best of --repeat runs; the ratio to linear interpolation on the same full
-correspondence is measured in the same run, so machine noise mostly cancels.
+correspondence is measured in the same run, so machine noise mostly cancels. Then 21
+frames of a prepared pair alone, and one ring's representation (evolution and build) at
+1k, 20k and 200k vertices.
 """
 
 from __future__ import annotations
@@ -74,6 +76,27 @@ def main() -> None:
               + f" {times['default'] / times['plain']:14.2f} {times['plain'] / t_linear:13.0f}"
               f" {m:7d} {folds:12d}")
     frames_alone(args.repeat)
+    rings_alone(args.repeat)
+
+
+def rings_alone(repeat: int) -> None:
+    """Stage 2 of one ring, as a cold run pays for it: the evolution to convexity and the
+    representation built from its levels (best of `repeat`, of 2 at 200k)."""
+    from polymorph_cli.core import evolution, representation
+
+    print("one ring's representation (evolution + build)")
+    print(f"{'n':>7s} {'ring':>7s} {'steps':>6s} {'evolve ms':>10s} {'build ms':>9s} {'total ms':>9s}")
+    for n in (1000, 20000, 200000):
+        for name, ring in (("flower", flower(n)), ("blob", blob(n))):
+            evolve_s = build_s = float("inf")
+            for _ in range(repeat if n < 100_000 else 2):
+                t0 = time.perf_counter()
+                evolved = evolution.evolve(ring, MorphParams())
+                t1 = time.perf_counter()
+                representation.build(evolved)
+                evolve_s, build_s = min(evolve_s, t1 - t0), min(build_s, time.perf_counter() - t1)
+            print(f"{n:7d} {name:>7s} {evolved.steps:6d} {evolve_s * 1e3:10.1f} {build_s * 1e3:9.1f}"
+                  f" {(evolve_s + build_s) * 1e3:9.1f}")
 
 
 def frames_alone(repeat: int) -> None:
