@@ -221,7 +221,7 @@ class _Plan:
     `evolution._solve_cyclic_spd`, with its corner column in a third column; one of more
     than JOINED_UP_TO vertices is stepped by `implicit_step` itself. Made for the edges
     whose amounts are positive; `step` gives None (step ring by ring) where a step's flow
-    times are not positive just there, or a ring's mean edge is not."""
+    times are not positive and finite just there, or a ring's mean edge is not."""
 
     def __init__(self, amount: FloatArray, layout: Layout, frame: FloatArray) -> None:
         self.amount, self.layout = amount, layout
@@ -286,7 +286,8 @@ class _Plan:
         lengths[edges] = np.maximum(lengths[edges], 1e-9 * per_edge)
         stiff = np.zeros(layout.total)
         stiff[edges] = tau[edges] / lengths[edges]
-        if not np.array_equal(stiff[edges] > 0, self.edge_on):
+        # (an infinite one, of a ring near the float maximum, would spread NaN to the rest)
+        if not (np.array_equal(stiff[edges] > 0, self.edge_on) and np.isfinite(stiff[edges]).all()):
             return None
         out = frame.copy()
         for start, stop in self.alone:

@@ -263,6 +263,21 @@ def test_smoothing_all_rings_at_once_gives_the_bits_of_ring_by_ring(seed, monkey
     assert repair.smooth(frame, amount * 0, layout) is frame
 
 
+def test_a_ring_whose_flow_time_overflows_leaves_the_other_rings_as_ring_by_ring():
+    # Joined by zeros in one system, an infinite step of one ring would make NaN of all.
+    a = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    circle = np.stack([np.cos(a), np.sin(a)], axis=1)
+    layout = geometry.Layout((8, 8), (0, 1))
+    frame, amount = np.concatenate([circle * 1e160, circle + 3.0]), np.ones(16)
+    want = frame
+    with np.errstate(all="ignore"):
+        for _ in range(repair.SUBSTEPS):
+            want = repair._step(want, amount / repair.SUBSTEPS, layout)
+        got = repair.smooth(frame, amount, layout)
+    assert np.isfinite(got[8:]).all()
+    np.testing.assert_array_equal(got[8:], want[8:])
+
+
 def test_between_two_folding_probes_each_vertex_keeps_the_lesser_need():
     # The fades of two similar needs dip between their probes (coast-to-2's fold in between
     # crossed in the dip); a probe that does not fold between them ends the bridge.
