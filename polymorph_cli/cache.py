@@ -1,6 +1,6 @@
 """Content-addressed on-disk store of polygon representations (stage 2, the expensive part).
 
-An entry is an .npz file (loaded with allow_pickle=False: plain arrays, never unpickled)
+An entry is a file of plain numeric arrays (io.arrays: read in place, never unpickled)
 named by a hash of the ring's vertex bytes, every parameter that changes the result and
 the algorithm version. It carries a SHA-256 of its own arrays, so a truncated or corrupt
 entry is detected, reported and recomputed. Writes go to a temporary file that is then
@@ -27,6 +27,7 @@ from .core.digest import digest
 from .core.pipeline import Prepared, Represent, prepare, represent
 from .core.representation import Representation
 from .core.ring import MAX_COORDINATE
+from .io import arrays as arrays_file
 from .io import atomic
 from .types import ALGORITHM_VERSION, FloatArray, MorphParams
 
@@ -34,20 +35,23 @@ if TYPE_CHECKING:
     import hashlib
     from concurrent.futures import Future, ThreadPoolExecutor
 
-SUFFIX = ".rep.npz"
+SUFFIX = ".rep.arrays"
 #: Rings with fewer vertices are computed, not stored: that takes less time than reading
 #: an entry and the imports reading one needs (comb-to-hand's 21 and 39 vertices: 23 ms to
 #: prepare, 32 ms stored). Above it reading wins: S-to-2's 148 and 79, 39 ms against 20.
 CACHED_FROM = 100
-PAIR_SUFFIX = ".pair.npz"
-REPAIR_SUFFIX = ".fold.npz"
+PAIR_SUFFIX = ".pair.arrays"
+REPAIR_SUFFIX = ".fold.arrays"
+#: Entries of earlier versions (.npz archives): never read, but counted, trimmed and
+#: cleared as the cache's own.
+LEGACY_SUFFIXES = {".rep.npz": SUFFIX, ".pair.npz": PAIR_SUFFIX, ".fold.npz": REPAIR_SUFFIX}
 #: The cache's size limit in megabytes unless $POLYMORPH_CACHE_LIMIT_MB says otherwise: past
 #: it, writing an entry removes the least recently used ones, down to TRIM_TO of it.
 LIMIT_MB = 4000
 TRIM_TO = 0.8
 STALE_TEMPORARY = 3600  # seconds after which a temporary file counts as a killed run's
 #: Bumped when the entry layout changes, so old entries are misses, not corrupt entries.
-FORMAT = 2
+FORMAT = 3
 # Every field of Representation is stored as "rep_<name>", whatever the fields are, so a
 # change of the representation needs no change here.
 _REP_FIELDS = tuple(f.name for f in records.fields(Representation))
@@ -121,19 +125,24 @@ def _entry_arrays(rep: Representation, points: FloatArray, key: str, extra: dict
 
 
 def _saver(arrays: dict[str, np.ndarray]) -> Callable[[BinaryIO], None]:
-    """What writes `arrays` as an .npz archive into a file (straight into the entry's
-    temporary file: a 200k-vertex ring's 160 MB entry made in memory first took 0.2 s more)."""
-    return lambda fh: np.savez(fh, **arrays)
+    """What writes `arrays` into a file (straight into the entry's temporary file: a
+    200k-vertex ring's 160 MB entry made in memory first took 0.2 s more)."""
+    return lambda fh: arrays_file.write(fh, arrays)
 
 
 class CorruptEntry(Exception):
     pass
 
 
-def _members(data: bytes, names: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
-    """The arrays `names` (None: all) of an entry's .npz bytes; CorruptEntry if damaged."""
+def _members(data: bytes | bytearray, names: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+    """The arrays `names` (None: all) of an entry's bytes (or of an .npz archive, as .rep
+    files of earlier versions are); CorruptEntry if damaged. Views of `data` if it is a
+    bytearray, else of a copy (loaded arrays are writable, as np.load made them)."""
     if not data.startswith(b"PK"):  # (np.load would read it as .npy or a pickle, and say so)
-        raise CorruptEntry("not a zip archive")
+        try:
+            return arrays_file.read(data if isinstance(data, bytearray) else bytearray(data), names)
+        except arrays_file.BadArrays as exc:
+            raise CorruptEntry(str(exc)) from None
     try:
         with np.load(io.BytesIO(data), allow_pickle=False) as npz:
             return {name: npz[name] for name in (npz.files if names is None else names)}
@@ -145,7 +154,7 @@ def _members(data: bytes, names: tuple[str, ...] | None = None) -> dict[str, np.
         raise CorruptEntry(str(exc) or type(exc).__name__) from None
 
 
-def decode(data: bytes, extra: tuple[str, ...] = ()) -> tuple:
+def decode(data: bytes | bytearray, extra: tuple[str, ...] = ()) -> tuple:
     """Representation, ring points and key from an entry's bytes, then the `extra` arrays
     asked for; CorruptEntry if damaged."""
     found = _members(data, (*_FIELDS, *(f"extra_{k}" for k in extra), "checksum"))
@@ -212,10 +221,13 @@ def _limit_megabytes() -> tuple[float, str | None]:
     return LIMIT_MB, problem
 
 
-def _read_entry(path: Path, warn: Callable[[str], None]) -> bytes | None:
+def _read_entry(path: Path, warn: Callable[[str], None]) -> bytearray | None:
     """An entry's bytes, None if there is none; a read entry counts as used (see trim)."""
     try:
-        data = path.read_bytes()
+        with path.open("rb") as fh:  # into a bytearray: its arrays are views, not copies
+            data = bytearray(os.fstat(fh.fileno()).st_size)
+            got = fh.readinto(data)
+        del data[got:]  # (an entry is never written in place: short only if removed meanwhile)
     except FileNotFoundError:
         return None
     except OSError as exc:
@@ -552,12 +564,13 @@ class RepairCache:
 
 #: What each kind of entry holds, as `cache info` names it.
 KINDS = {SUFFIX: "representations", PAIR_SUFFIX: "ring pairs", REPAIR_SUFFIX: "fold findings"}
+_KIND_OF = {**KINDS, **{old: KINDS[new] for old, new in LEGACY_SUFFIXES.items()}}
 
 
 #: The names this cache gives files: an entry is its key (hex) and its kind's suffix; a
 #: temporary file (atomic.write_bytes) is ".", the entry's name, "." 12 hex digits, ".tmp".
 #: Nothing else in the directory is the cache's to count, trim or clear.
-_ENTRY_NAME = r"[0-9a-f]{32,64}(?:" + "|".join(re.escape(suffix) for suffix in KINDS) + ")"
+_ENTRY_NAME = r"[0-9a-f]{32,64}(?:" + "|".join(re.escape(suffix) for suffix in _KIND_OF) + ")"
 
 
 def _files(directory: Path) -> Iterator[tuple[Path, os.stat_result, str | None]]:
@@ -570,7 +583,7 @@ def _files(directory: Path) -> Iterator[tuple[Path, os.stat_result, str | None]]
         return
     for name in names:
         if entry.fullmatch(name):
-            kind: str | None = KINDS[next(s for s in KINDS if name.endswith(s))]
+            kind: str | None = _KIND_OF[next(s for s in _KIND_OF if name.endswith(s))]
         elif temporary.fullmatch(name):
             kind = None
         else:

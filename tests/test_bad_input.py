@@ -320,7 +320,8 @@ def test_a_rep_path_that_is_a_directory(tmp_path):
     assert_one_clean_line(result, 1, "cannot read", str(bad))
 
 
-@pytest.mark.parametrize("content", [b"PK\x03\x04 not really a zip", b"just text", b"\x93NUMPY not a zip"])
+@pytest.mark.parametrize("content", [b"PK\x03\x04 not really a zip", b"just text", b"\x93NUMPY not a zip",
+                                     b"\x93POLYMORPH-ARRAYS\n\x05\0\0\0\0\0\0\0[[]]]"])
 def test_bad_rep_file(tmp_path, content):
     bad = tmp_path / "bad.rep"
     bad.write_bytes(content)
@@ -333,18 +334,25 @@ def test_bad_rep_file(tmp_path, content):
     (lambda v: v[:2], "vectors has 2 rows for 5 vertices"),
     (lambda v: np.full_like(v, np.nan), "vectors is not finite"),
     (lambda v: v * 1e150, "do not fit its ring"),  # NaN frames, exit 0
-    (lambda v: v.astype(str), "not of double precision"),  # an internal error
+    (lambda v: v.astype(str), "not of double precision"),  # an internal error (an .npz .rep file)
     (lambda v: v.real, "not of double precision"),
 ])
 def test_made_up_rep_file_with_a_valid_checksum(tmp_path, damage, message):
     # A hostile .rep can carry a correct checksum; its arrays are checked against the ring.
+    import io
+
     shape = np.array([[0, 0], [4, 0], [4, 4], [0, 4], [2, 2.5]], float)
     ring = make_ring(shape)
     rep = represent(ring.points, MorphParams())
     bad_rep = records.replace(rep, vectors=damage(rep.vectors))
     bad = tmp_path / "bad.rep"
-    bad.write_bytes(cache.encode(bad_rep, ring.points, cache.entry_key(ring.points, MorphParams()),
-                                 {"input": shape}))
+    key = cache.entry_key(ring.points, MorphParams())
+    if bad_rep.vectors.dtype.kind in "fc":
+        bad.write_bytes(cache.encode(bad_rep, ring.points, key, {"input": shape}))
+    else:  # not plain numbers: only an .npz archive (an earlier version's .rep file) holds them
+        buf = io.BytesIO()
+        np.savez(buf, **cache._entry_arrays(bad_rep, ring.points, key, {"input": shape}))
+        bad.write_bytes(buf.getvalue())
     result = invoke(["morph", str(bad), BLOB, "-o", str(tmp_path / "out.json")])
     assert_one_clean_line(result, 1, message, str(bad))
     assert not (tmp_path / "out.json").exists()

@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from polymorph_cli import MorphParams
+from polymorph_cli import MorphParams, cache
 from polymorph_cli.cache import RepresentationCache, entry_key, info
 from polymorph_cli.cli import main
 from polymorph_cli.core.pipeline import represent
+from polymorph_cli.io import arrays as arrays_file
 from tests.conftest import SAMPLES, star_polygon
 
 CASE = str(SAMPLES / "outline3000-turned.json")  # rings large enough to be stored
@@ -39,7 +40,7 @@ def test_key_covers_vertices_and_parameters(rng):
 def test_corrupt_or_truncated_entries_are_reported_and_recomputed(tmp_path, rng):
     p = star_polygon(rng, 400)
     RepresentationCache(tmp_path).represent(p, MorphParams())
-    (entry,) = tmp_path.glob("*.rep.npz")
+    (entry,) = tmp_path.glob(f"*{cache.SUFFIX}")
     data = entry.read_bytes()
     for damaged in (data[: len(data) // 2], data[:200] + bytes([data[200] ^ 0xFF]) + data[201:]):
         entry.write_bytes(damaged)
@@ -252,9 +253,9 @@ def test_a_shapes_settled_closures_are_kept_on_disk_and_give_the_same_bytes(tmp_
         outputs.append((tmp_path / f"{name}.json").read_bytes())
     assert outputs[0] == outputs[1] == outputs[2]
     (entry,) = (tmp_path / "cache").glob(f"*{REPAIR_SUFFIX}")
-    with np.load(entry) as kept:
-        assert {"settled_lifetimes", "settled_closures", "times", "amounts"} <= set(kept.files)
-        assert len(kept["settled_closures"])  # at-to-a's hole closes over spans
+    kept = cache._members(entry.read_bytes())
+    assert {"settled_lifetimes", "settled_closures", "times", "amounts"} <= set(kept)
+    assert len(kept["settled_closures"])  # at-to-a's hole closes over spans
 
 
 def test_a_pair_identity_covers_ring_sizes_and_the_representations_used():
@@ -343,8 +344,7 @@ def test_damaged_pair_entries_are_reported_and_recomputed(tmp_path):
     _pair_run(tmp_path, "first.json")
     (entry,) = (tmp_path / "cache").glob(f"*{PAIR_SUFFIX}")
     data = entry.read_bytes()
-    # truncated; a bit of the interpolator flipped (the zip's own CRC or the digest
-    # catches it)
+    # truncated; a bit of the interpolator flipped (the digest catches it)
     for damaged in (data[: len(data) // 2], data[: len(data) // 2] + bytes([data[len(data) // 2] ^ 1])
                     + data[len(data) // 2 + 1:]):
         entry.write_bytes(damaged)
@@ -482,8 +482,7 @@ def test_a_pair_entry_whose_values_do_not_match_its_digest_is_recomputed(tmp_pat
 
     _pair_run(tmp_path, "first.json")
     (entry,) = (tmp_path / "cache").glob(f"*{PAIR_SUFFIX}")
-    with np.load(entry) as npz:
-        stored = {k: npz[k] for k in npz.files}
+    stored = cache._members(entry.read_bytes())
     for change in ("value", "member"):
         edited = dict(stored)
         if change == "value":  # a whole, readable file: only the digest can tell
@@ -492,7 +491,7 @@ def test_a_pair_entry_whose_values_do_not_match_its_digest_is_recomputed(tmp_pat
         else:
             del edited["start"]
         buf = io.BytesIO()
-        np.savez(buf, **edited)
+        arrays_file.write(buf, edited)
         entry.write_bytes(buf.getvalue())
         output = _pair_run(tmp_path, "again.json")
         assert ("checksum mismatch" if change == "value" else "is corrupt (no start)") in output
@@ -570,7 +569,7 @@ def test_a_write_behind_that_fails_warns_and_the_block_still_ends(tmp_path, rng,
     with cache.writing_behind():
         RepresentationCache(tmp_path, warnings.append).represent(star_polygon(rng, 400), MorphParams())
     assert len(warnings) == 1 and "cannot write cache entry" in warnings[0]
-    assert not list(tmp_path.glob("*.rep.npz"))
+    assert not list(tmp_path.glob(f"*{cache.SUFFIX}"))
 
 
 def test_pairs_matched_by_features_and_by_arc_length_are_kept_apart(tmp_path):
@@ -592,7 +591,8 @@ def test_the_cache_counts_trims_and_clears_only_its_own_files(tmp_path, monkeypa
     _pair_run(tmp_path, "a.json")
     cache_dir = tmp_path / "cache"
     entries = info(cache_dir)[0]
-    foreign = [".vimswap.tmp", "my-data.rep.npz", f"{'0' * 31}{SUFFIX}", "notes.txt", f".{'1' * 32}{SUFFIX}.tmp"]
+    foreign = [".vimswap.tmp", "my-data.rep.npz", f"{'0' * 31}{SUFFIX}", "notes.txt", f".{'1' * 32}{SUFFIX}.tmp",
+               f"{'2' * 32}.rep.zip"]
     for name in foreign:
         (cache_dir / name).write_bytes(b"mine" * 1000)
         os.utime(cache_dir / name, (1e9, 1e9))  # old, as a killed run's temporary file would be
@@ -603,3 +603,26 @@ def test_the_cache_counts_trims_and_clears_only_its_own_files(tmp_path, monkeypa
     assert result.exit_code == 0 and f"removed {entries} entries" in result.stdout
     assert clear(cache_dir) == 0
     assert sorted(p.name for p in cache_dir.iterdir()) == sorted(foreign)
+
+
+def test_entries_of_earlier_versions_are_counted_trimmed_and_cleared_but_not_read(tmp_path):
+    """.npz entries (before the arrays files): another name, so never read; the cache's own
+    still, so `cache info` counts them and trimming and `cache clear` remove them."""
+    import os
+
+    from polymorph_cli.cache import LEGACY_SUFFIXES, TRIM_TO, clear, trim
+
+    _pair_run(tmp_path, "a.json")
+    cache_dir = tmp_path / "cache"
+    entries, size, _ = info(cache_dir)
+    for k, old in enumerate(LEGACY_SUFFIXES):
+        (cache_dir / f"{k:032x}{old}").write_bytes(b"PK" + bytes(size))
+        os.utime(cache_dir / f"{k:032x}{old}", (1e9, 1e9))
+    assert info(cache_dir)[0] == entries + len(LEGACY_SUFFIXES)
+    assert "ring pairs: 1 hits" in _pair_run(tmp_path, "b.json")
+    # over the limit by the old entries alone: they go, being the least recently used
+    assert trim(cache_dir, int(size / TRIM_TO) + 1) == len(LEGACY_SUFFIXES)
+    assert info(cache_dir)[:2] == (entries, size)
+    for k, old in enumerate(LEGACY_SUFFIXES):
+        (cache_dir / f"{k:032x}{old}").write_bytes(b"PK")
+    assert clear(cache_dir) == entries + len(LEGACY_SUFFIXES) and not list(cache_dir.iterdir())

@@ -29,6 +29,7 @@ from click.testing import CliRunner
 from polymorph_cli import MorphParams, cache, records
 from polymorph_cli.cli import main
 from polymorph_cli.core.pipeline import represent
+from polymorph_cli.errors import InputError
 from tests.conftest import SAMPLES, star_polygon
 
 pytestmark = pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs SIGKILL")
@@ -41,7 +42,7 @@ LONG, SHORT = 400, 4  # frames: runs to kill at a delay; runs to kill at each wr
 OUTPUTS = {"json": "frames.json", "svg": "frames", "sheet": "sheet.svg"}
 #: What a killed run may leave beside its outputs and in the cache.
 TEMPORARY = re.compile(r"\..+\.tmp|\.polymorph-.+")
-CACHE_TEMPORARY = re.compile(r"\..+\.(rep|pair|fold)\.npz\..+\.tmp")
+CACHE_TEMPORARY = re.compile(r"\..+\.(rep|pair|fold)\.arrays\..+\.tmp")
 
 # Runs the CLI and SIGKILLs it at the Nth call of one function: "replace N" just before
 # the Nth os.replace (its file complete, not yet renamed), "mkstemp N" and "mkdtemp N"
@@ -334,7 +335,7 @@ def test_two_batches_on_one_cache_while_it_is_cleared(tmp_path):
 def test_a_damaged_cache_entry_is_never_read_as_valid(rng):
     """Truncations and a flipped bit in every byte of an entry (tests/test_cache.py has
     one of each, through the store): a truncated entry is CorruptEntry; a flipped one
-    is too, or the bit is one nothing reads (a time stamp in the zip) and the very
+    is too, or the bit is one nothing reads (the padding between arrays) and the very
     arrays come back."""
     p = star_polygon(rng, 8)  # a small entry: headers are most of it
     rep = represent(p, MorphParams())
@@ -353,21 +354,26 @@ def test_a_damaged_cache_entry_is_never_read_as_valid(rng):
             np.testing.assert_array_equal(getattr(got, field.name), getattr(rep, field.name))
 
 
-def test_an_entry_zipfile_cannot_open_is_a_warning_and_recomputed(tmp_path, rng):
-    """One flipped bit in a member's compression method: zipfile raises
-    NotImplementedError, which used to end the run as an internal error."""
+def test_a_rep_file_of_an_earlier_version_reads_and_one_zipfile_cannot_open_is_corrupt(tmp_path, rng):
+    """.rep files used to be .npz archives: they still read. One flipped bit in a
+    member's compression method: zipfile raises NotImplementedError, which used to end
+    the run as an internal error."""
+    import io
+
     p = star_polygon(rng, 400)
-    store = cache.RepresentationCache(tmp_path)
-    store.represent(p, MorphParams())
-    (entry,) = tmp_path.glob(f"*{cache.SUFFIX}")
-    data = bytearray(entry.read_bytes())
+    rep = represent(p, MorphParams())
+    buf = io.BytesIO()
+    np.savez(buf, **cache._entry_arrays(rep, p, cache.entry_key(p, MorphParams()), {"input": p}))
+    old = tmp_path / "old.rep"
+    old.write_bytes(buf.getvalue())
+    vertices, got, _, key = cache.read_rep(old)
+    assert key == cache.entry_key(p, MorphParams()) and np.array_equal(vertices, p)
+    np.testing.assert_array_equal(got.vectors, rep.vectors)
+    data = bytearray(buf.getvalue())
     data[data.find(b"PK\x01\x02") + 10] ^= 0x01  # central directory: compression method
-    entry.write_bytes(bytes(data))
-    warnings: list[str] = []
-    store = cache.RepresentationCache(tmp_path, warnings.append)
-    got = store.represent(p, MorphParams())
-    assert store.misses == 1 and len(warnings) == 1 and "corrupt" in warnings[0]
-    np.testing.assert_array_equal(got.vectors, represent(p, MorphParams()).vectors)
+    old.write_bytes(bytes(data))
+    with pytest.raises(InputError, match="not a valid representation file"):
+        cache.read_rep(old)
 
 
 # SIGTERM (a CI job's timeout) at the Nth call of a function, while an output is staged:
