@@ -69,6 +69,18 @@ def default_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "polymorph"
 
 
+def directory_problem(directory: Path) -> str | None:
+    """Why `directory` cannot hold the cache (it need not exist yet), or None."""
+    try:
+        if not stat.S_ISDIR(os.stat(directory).st_mode):
+            return "not a directory"
+    except FileNotFoundError:
+        return None
+    except OSError as exc:  # a file on its way there, a name too long
+        return (exc.strerror or str(exc)).lower()
+    return None
+
+
 def entry_key(points: FloatArray, params: MorphParams) -> str:
     """A representation's key: the ring's vertices, the parameters of stage 2, the algorithm
     version and the code (`_code_digest`: another version's entries are misses)."""

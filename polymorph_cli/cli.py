@@ -414,8 +414,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             jsonio.check_index_size(user_pairs, "--pairs")
         use_pairs = user_pairs if user_pairs is not None else loaded.pairs
         home = None if no_cache else cache_dir or cache.default_dir()
-        if home is not None and home.exists() and not home.is_dir():
-            warn(f"cache directory {home} is not a directory; running without the cache")
+        if home is not None and (problem := cache.directory_problem(home)):
+            warn(f"cache directory {home}: {problem}; running without the cache")
             home = None
         if home is not None and (problem := cache.limit_problem()):
             warn(problem)
@@ -681,8 +681,8 @@ def _cache_directory(given: Path | None) -> Path:
     from . import cache
 
     directory = given or cache.default_dir()
-    if directory.exists() and not directory.is_dir():
-        raise click.ClickException(f"{directory}: not a directory (the cache is a directory)")
+    if problem := cache.directory_problem(directory):
+        raise click.ClickException(f"cache directory {directory}: {problem}")
     return directory
 
 

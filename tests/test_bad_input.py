@@ -239,9 +239,11 @@ def test_a_compressed_svg_that_unpacks_too_far_is_refused(tmp_path, monkeypatch)
          '[[0, 0], [1, 0], [0, 1]]]}', "malformed"),
         ('{"format": "polymorph-frames", "t": [0, 1], "frames": [[[0, 0], [1, 0]], [[0, 0], [1, 0]]]}', "malformed"),
         ('{"format": "polymorph-frames", "version": 3, "t": [0], "frames": [[[0, 0], [1, 0], [0, 1]]]}', "version 3"),
+        ('{"format": "polymorph-frames", "t": [0, 1e308], "frames": [[[0, 0], [1, 0], [0, 1]], '
+         '[[0, 0], [2, 0], [0, 1]]]}', "a t outside 0 to 1"),  # NaN figures, numpy's warnings
     ],
     ids=["nested", "inf", "ragged", "huge-int", "t-object", "wrong-format", "huge", "string-xy", "string-t",
-         "bool-xy", "two-vertices", "version-3"],
+         "bool-xy", "two-vertices", "version-3", "t-beyond-1"],
 )
 @pytest.mark.parametrize("command", ["check", "score"])
 def test_bad_frames_files(tmp_path, command, content, message):
@@ -308,7 +310,7 @@ def test_a_cache_directory_that_is_a_file(tmp_path):
         assert_one_clean_line(invoke(["cache", command, "--cache-dir", str(blocker)]), 1, "not a directory", str(blocker))
     result = invoke(["morph", GOOD_CASE, "-o", str(tmp_path / "out.json"), "--cache-dir", str(blocker)])
     assert result.exit_code == 0, result.stderr
-    assert result.stderr.splitlines() == [f"warning: cache directory {blocker} is not a directory; running without "
+    assert result.stderr.splitlines() == [f"warning: cache directory {blocker}: not a directory; running without "
                                           "the cache", f"wrote {tmp_path / 'out.json'}"]
     assert blocker.read_text() == "x"
 
@@ -487,3 +489,60 @@ def test_unexpected_errors_are_one_line_unless_debugging(tmp_path, monkeypatch):
     existing.write_text("old")
     (line,) = invoke(["morph", str(good), "-o", str(existing), "--cache-dir", str(tmp_path)]).stderr.splitlines()
     assert line.startswith(f"Error: {good}: internal error") and str(existing) not in line
+
+
+def test_output_names_up_to_the_file_systems_limit_are_written(tmp_path):
+    """A temporary name adds 18 bytes to the output's: it is cut to fit NAME_MAX, so a
+    250-byte name (legal) is written, JSON file and SVG frame folder alike."""
+    (tmp_path / "good.json").write_text(GOOD)
+    for fmt, name in (("json", "c" * 245 + ".json"), ("svg", "d" * 250)):
+        out = tmp_path / name
+        result = invoke(["morph", str(tmp_path / "good.json"), "--format", fmt, "--frames", "3", "-o", str(out),
+                         "-q", "--no-cache"])
+        assert result.exit_code == 0, result.stderr
+        assert out.exists() and {p.name for p in tmp_path.iterdir()} >= {name}
+    assert {p.name for p in tmp_path.iterdir()} == {"good.json", "c" * 245 + ".json", "d" * 250}
+    assert len(list((tmp_path / ("d" * 250)).iterdir())) == 3
+
+
+def test_names_too_long_are_one_line_or_a_warning(tmp_path):
+    (tmp_path / "good.json").write_text(GOOD)
+    too_long = tmp_path / ("a" * 256)
+    out = tmp_path / "out.json"
+    result = invoke(["morph", str(tmp_path / "good.json"), "-o", str(out)], env={"POLYMORPH_CACHE_DIR": str(too_long)})
+    assert result.exit_code == 0 and out.exists()
+    assert "file name too long; running without the cache" in result.stderr
+    for args in (["cache", "info"], ["cache", "clear", "--cache-dir", str(too_long)]):
+        result = invoke(args, env={"POLYMORPH_CACHE_DIR": str(too_long)})
+        assert_one_clean_line(result, 1, "file name too long", str(too_long))
+    result = invoke(["morph", str(tmp_path / "good.json"), "--format", "svg", "-o", str(tmp_path / ("b" * 300))])
+    assert_one_clean_line(result, 1, "File name too long", "b" * 300)
+    for name in ("c" * 256 + ".json", "é" * 127 + ".json"):
+        result = invoke(["morph", str(tmp_path / "good.json"), "-o", str(tmp_path / name), "--no-cache"])
+        assert_one_clean_line(result, 1, "File name too long", name)
+    assert {p.name for p in tmp_path.iterdir()} == {"good.json", "out.json"}
+
+
+def test_a_cache_directory_below_a_file_is_one_warning(tmp_path):
+    (tmp_path / "file").write_text("")
+    out = tmp_path / "out.json"
+    result = invoke(["morph", str(SAMPLES / "circle30-to-flower800.json"), "-o", str(out)],
+                    env={"POLYMORPH_CACHE_DIR": str(tmp_path / "file" / "sub")})
+    assert result.exit_code == 0 and out.exists()
+    assert [ln for ln in result.stderr.splitlines() if "warning" in ln] == [
+        f"warning: cache directory {tmp_path / 'file' / 'sub'}: not a directory; running without the cache"]
+
+
+def test_figures_of_ends_with_no_area_are_null_not_infinity(tmp_path):
+    """Ends shrunk to a point: figures relative to their area or length are no number, and
+    --json stays JSON (it printed Infinity, with numpy's overflow warnings)."""
+    import json
+
+    bad = tmp_path / "f.json"
+    bad.write_text('{"format": "polymorph-frames", "t": [0, 0.5, 1], "frames": [[[0, 0], [0, 0], [0, 0]], '
+                   '[[0, 0], [0, 1e10], [1e10, 0]], [[0, 0], [0, 0], [0, 0]]]}')
+    result = invoke(["score", str(bad), "--json"])
+    assert result.exit_code == 0 and not result.stderr
+    figures = json.loads(result.stdout, parse_constant=lambda name: pytest.fail(f"{name} in JSON"))
+    assert figures["area_deviation"] is None and figures["perimeter_deviation"] is None
+    assert figures["distortion"] is None and figures["self_intersecting_frames"] == 2

@@ -25,15 +25,16 @@ class Score:
     self_intersecting_frames: int
     crossings: list[dict] = field(default_factory=list)
     invalid_frames: int | None = None
-    area_deviation: float = 0.0
-    min_area_ratio: float = 1.0
+    # (None: no number, as for frames whose ends have no area or no length)
+    area_deviation: float | None = 0.0
+    min_area_ratio: float | None = 1.0
     endpoint_error: float | None = None
     pair_error: float | None = None
     input_similarity_residual: float | None = None
     similarity_residual: float | None = None
-    perimeter_deviation: float = 0.0
+    perimeter_deviation: float | None = 0.0
     popping: float = 0.0
-    distortion: float = 0.0
+    distortion: float | None = 0.0
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -79,6 +80,13 @@ def _filled_area(frame: FloatArray, layout: Layout) -> float:
         a = abs(geometry.signed_area(layout.ring(frame, r)))
         total += -a if layout.holes[r] else a
     return total
+
+
+def _ratio(num: float, den: float) -> float | None:
+    """num / den, or None where that is no number (an end of no area, say)."""
+    with np.errstate(all="ignore"):
+        ratio = np.float64(num) / np.float64(den)
+    return float(ratio) if den > 0 and np.isfinite(ratio) else None
 
 
 def _similarity_fit(a: FloatArray, b: FloatArray) -> float:
@@ -148,8 +156,8 @@ def score(
         frames=f_count,
         self_intersecting_frames=bad,
         crossings=crossings,
-        area_deviation=float(np.abs(areas - linear).max() / max(abs(a0), abs(a1), 1e-300)),
-        min_area_ratio=float(areas.min() / max(min(abs(a0), abs(a1)), 1e-300)),
+        area_deviation=_ratio(np.abs(areas - linear).max(), max(abs(a0), abs(a1))),
+        min_area_ratio=_ratio(areas.min(), min(abs(a0), abs(a1))),
     )
     if len(layout.sizes) > 1:
         from .shape import frame_is_valid
@@ -161,11 +169,9 @@ def score(
     lengths = np.hypot(*(frames[:, layout.succ] - frames).transpose(2, 0, 1))
     perimeter = lengths.sum(axis=1)
     lin_perimeter = (1 - times) * perimeter[0] + times * perimeter[-1]
-    result.perimeter_deviation = float(
-        np.abs(perimeter - lin_perimeter).max() / max(perimeter[0], perimeter[-1], 1e-300))
+    result.perimeter_deviation = _ratio(np.abs(perimeter - lin_perimeter).max(), max(perimeter[0], perimeter[-1]))
     lin_len = (1 - times)[:, None] * lengths[0] + times[:, None] * lengths[-1]
-    mean_edge = max(float(0.5 * (lengths[0].mean() + lengths[-1].mean())), 1e-300)
-    result.distortion = float(np.abs(lengths - lin_len).max() / mean_edge)
+    result.distortion = _ratio(np.abs(lengths - lin_len).max(), 0.5 * (lengths[0].mean() + lengths[-1].mean()))
     if source is not None and target is not None and source_index is not None and target_index is not None:
         src, tgt = np.asarray(source, float), np.asarray(target, float)
         d_src = max(geometry.diameter_bound(src), 1e-300)

@@ -22,6 +22,8 @@ from ..errors import InputError
 
 #: Directories of special files: never rename anything there, never create temp files.
 SPECIAL_DIRS = ("/dev/", "/proc/")
+#: The longest file name (bytes) most file systems take; temporary names stay within it.
+NAME_MAX = 255
 
 
 _UMASK_LOCK = threading.Lock()
@@ -88,6 +90,17 @@ def _write_through(path: Path, data: bytes) -> None:
         os.close(fd)
 
 
+def _stem(name: str, added: int) -> str:
+    """`name` cut (by its bytes) so that a temporary name `added` bytes longer fits NAME_MAX
+    (an output named with 250 bytes is legal; its temporary file must be too)."""
+    raw = os.fsencode(name)
+    return name if len(raw) + added <= NAME_MAX else os.fsdecode(raw[:NAME_MAX - added])
+
+
+#: What `_stage` adds to a name: ".", ".", 12 hex digits, ".tmp".
+_STAGED_ADDS = 18
+
+
 def _mkstemp(directory: Path, prefix: str, suffix: str) -> tuple[int, str]:
     """tempfile.mkstemp's file (new, private, opened for writing), without importing
     tempfile (with shutil, bz2, lzma and random: milliseconds of every small job)."""
@@ -122,7 +135,7 @@ def _remove_stale(directory: Path, name: str) -> None:
     import re
     import time
 
-    ours = re.compile(rf"\.{re.escape(name)}\.[0-9a-f]{{12}}\.tmp")
+    ours = re.compile(rf"\.{re.escape(_stem(name, _STAGED_ADDS))}\.[0-9a-f]{{12}}\.tmp")
     try:
         names = [n for n in os.listdir(directory) if ours.fullmatch(n)]
         for n in names:
@@ -138,7 +151,7 @@ def _stage(path: Path, data: bytes | Iterable[bytes] | Callable[[BinaryIO], obje
     or what a function given the open file writes), with the mode `_mode_for` gives."""
     directory = path.parent if str(path.parent) else Path(".")
     try:
-        fd, tmp = _mkstemp(directory, f".{path.name}.", ".tmp")
+        fd, tmp = _mkstemp(directory, f".{_stem(path.name, _STAGED_ADDS)}.", ".tmp")
     except OSError as exc:
         raise _cannot(path, exc, "cannot write here") from None
     _remove_stale(directory, path.name)
@@ -236,7 +249,13 @@ def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]
     files or none; into an existing directory (never swapped for another) they are moved
     one by one."""
     directory = Path(directory)
-    if directory.exists() and not directory.is_dir():
+    try:
+        mode: int | None = os.stat(directory).st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:  # a name too long, say
+        raise _cannot(directory, exc, "cannot create output directory") from None
+    if mode is not None and not stat.S_ISDIR(mode):
         raise InputError(f"{directory}: is not a directory (frames go into a directory)")
     fresh = not os.path.lexists(directory)
     try:
@@ -247,7 +266,8 @@ def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]
     import tempfile
 
     try:
-        staging = Path(tempfile.mkdtemp(dir=directory.parent, prefix=f".{directory.name}.", suffix=".tmp")
+        # (mkdtemp adds 8 characters to prefix and suffix)
+        staging = Path(tempfile.mkdtemp(dir=directory.parent, prefix=f".{_stem(directory.name, 14)}.", suffix=".tmp")
                        if fresh else tempfile.mkdtemp(dir=directory, prefix=".polymorph-"))
     except OSError as exc:
         raise _cannot(directory, exc, "cannot write here") from None

@@ -293,6 +293,8 @@ def read_frames(path: Path) -> tuple[FloatArray, FloatArray, dict[str, Any]]:
         raise InputError(f"{path}: malformed frames file")
     if not (np.isfinite(frames).all() and np.isfinite(t).all()):
         raise InputError(f"{path}: malformed frames file (a non-finite number)")
+    if not ((t >= 0.0) & (t <= 1.0)).all():
+        raise InputError(f"{path}: malformed frames file (a t outside 0 to 1)")
     from ..core.ring import MAX_COORDINATE
 
     if frames.size and not np.abs(frames).max() <= MAX_COORDINATE:  # (the figures would overflow)
