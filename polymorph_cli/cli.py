@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -24,6 +25,8 @@ if TYPE_CHECKING:  # the core, the cache and the renderers are imported by the c
 
 FORMATS = ("json", "svg", "smil", "gif", "apng", "webp", "sheet")
 VECTOR = ("json", "svg", "smil")  # every frame written with --precision decimals
+#: The names of SVG frames ("frame-007.svg", at least three digits).
+FRAME_NAME = re.compile(r"frame-[0-9]{3,}\.svg")
 ANIMATED = ("smil", "gif", "apng", "webp")
 EASES = ("linear", "in-out")
 DEFAULTS = MorphParams()
@@ -438,6 +441,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         times = _ease(np.linspace(0.0, 1.0, frame_count), ease)
         # what vector output is rounded to: repaired frames are also checked as written
         decimals = precision if isinstance(precision, int) and fmt in VECTOR else None
+        _warn_coarse_precision(prepared, decimals, warn, fmt == "json")
         if to_file:
             _not_an_input(output, inputs)  # type: ignore[arg-type]
         meta = None
@@ -504,7 +508,9 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
             svgs = frame_svgs(frames if frames is not None else _iter_with_progress(prepared, times, quiet, decimals),
                               precision=precision, fill=fill, stroke=stroke, y_down=loaded.y_down,
                               sizes=sizes, box=box, parts=parts_drawn)
-            atomic.write_files(output, zip(names, svgs, strict=True))
+            # an earlier run's frames past this one's go (never an input)
+            atomic.write_files(output, zip(names, svgs, strict=True),
+                               lambda name: FRAME_NAME.fullmatch(name) is not None and not _is_input(output / name, inputs))
         elif fmt == "smil":
             output = output or Path(f"{stem}-morph.svg")
             _not_an_input(output, inputs)
@@ -533,6 +539,25 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
         raise click.ClickException(_naming(str(exc), inputs, output)) from None
 
 
+#: Digits across the smaller shape below which the written decimals are said to be too few.
+FEWEST_DIGITS = 2
+
+
+def _warn_coarse_precision(prepared: PreparedShape, decimals: int | None, warn: Callable[[str], None],
+                           exact_allowed: bool) -> None:
+    """Say so if `decimals` keep fewer than FEWEST_DIGITS digits across the smaller shape
+    (a shape 1e-7 across, at 6 decimals, is written as one point)."""
+    if decimals is None:
+        return
+    from .core import geometry
+
+    size = min(geometry.diameter_bound(end) for end in prepared.ends)
+    if 10.0 ** -decimals > size * 10.0 ** -FEWEST_DIGITS:
+        more = "more --precision decimals, or exact," if exact_allowed else "more --precision decimals"
+        warn(f"the shapes are {size:.3g} across: at {decimals} decimals their frames are written with fewer"
+             f" than {FEWEST_DIGITS} digits across ({more} keep them)")
+
+
 def _warn_left_crossing(prepared: PreparedShape, frame_count: int, warn: Callable[[str], None],
                         decimals: int | None, exact_allowed: bool = True) -> None:
     """Say so if some frames were written crossing: the repair could not untangle them, or a
@@ -558,13 +583,18 @@ def _naming(message: str, inputs: tuple[Path, ...], output: Path | None) -> str:
 
 
 def _not_an_input(output: Path, inputs: tuple[Path, ...]) -> None:
-    for path in inputs:
+    if _is_input(output, inputs):
+        raise click.UsageError(f"output {output} is an input file; choose another -o")
+
+
+def _is_input(path: Path, inputs: tuple[Path, ...]) -> bool:
+    for given in inputs:
         try:
-            same = os.path.samefile(output, path)
+            if os.path.samefile(path, given):
+                return True
         except OSError:  # either does not exist (or cannot be examined: the write will say)
-            same = False
-        if same:
-            raise click.UsageError(f"output {output} is an input file; choose another -o")
+            pass
+    return False
 
 
 def _to_stdout(text: str) -> None:

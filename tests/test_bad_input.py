@@ -202,10 +202,11 @@ def test_a_json_file_with_a_byte_order_mark_is_read(tmp_path):
 
 @pytest.mark.parametrize("scale", [1e-60, 1e77, 1e99])
 def test_shapes_at_the_ends_of_the_allowed_scales_morph_without_warnings(tmp_path, scale):
-    # (the module turns warnings into errors: numpy's overflow warnings were extra lines)
+    # (the module turns warnings into errors: numpy's overflow warnings were extra lines;
+    # exact decimals, as 6 would write the 1e-60 shapes as points, and say so)
     good = tmp_path / "case.json"
     good.write_text(case(f"[[0,0],[{scale},0],[{scale},{scale}],[0,{scale}]]", f"[[0,0],[{4 * scale},0],[0,{3 * scale}]]"))
-    result = invoke(["morph", str(good), "--no-cache", "-o", str(tmp_path / "out.json")])
+    result = invoke(["morph", str(good), "--no-cache", "--precision", "exact", "-o", str(tmp_path / "out.json")])
     assert result.exit_code == 0 and result.stderr.splitlines() == [f"wrote {tmp_path / 'out.json'}"]
 
 
@@ -546,3 +547,14 @@ def test_figures_of_ends_with_no_area_are_null_not_infinity(tmp_path):
     figures = json.loads(result.stdout, parse_constant=lambda name: pytest.fail(f"{name} in JSON"))
     assert figures["area_deviation"] is None and figures["perimeter_deviation"] is None
     assert figures["distortion"] is None and figures["self_intersecting_frames"] == 2
+
+
+def test_decimals_too_few_for_the_shapes_are_said(tmp_path):
+    """A shape 1e-7 across at the default 6 decimals was written as a point, silently."""
+    tiny = tmp_path / "tiny.json"
+    tiny.write_text('{"source": [[0,0],[1e-7,0],[1e-7,1e-7],[0,1e-7]], "target": [[0,0],[4e-7,0],[0,3e-7]]}')
+    for extra, said in (([], True), (["--precision", "12"], False), (["--precision", "exact"], False)):
+        out = tmp_path / "out.json"
+        result = invoke(["morph", str(tiny), "--frames", "3", "-o", str(out), "--no-cache", *extra])
+        assert result.exit_code == 0 and out.exists(), result.stderr
+        assert ("at 6 decimals their frames are written with fewer than 2 digits across" in result.stderr) == said

@@ -224,3 +224,22 @@ def test_a_shapes_frame_does_not_depend_on_how_many_are_asked_for(sample):
     many = json.loads(run("morph", str(SAMPLES / sample), "--frames", "21").stdout)
     assert few["t"][1] == many["t"][10] == 0.5
     assert few["frames"][1] == many["frames"][10]
+
+
+def test_svg_frames_into_a_folder_replace_an_earlier_runs_frames(tmp_path):
+    """A rerun with fewer frames left the earlier run's last frames beside its own (and
+    frame-000.svg beside frame-0000.svg after one of 1001 frames): the folder holds this
+    run's frames, and whatever else was there that is not a frame of ours, or an input."""
+    out = tmp_path / "frames"
+    assert run("morph", CASE, "--format", "svg", "--frames", "5", "-o", str(out)).exit_code == 0
+    (out / "notes.txt").write_text("mine")
+    (out / "frame-1.svg").write_text("not our name")  # fewer than three digits
+    (out / "frame-0999.svg").mkdir()
+    assert run("morph", CASE, "--format", "svg", "--frames", "3", "-o", str(out)).exit_code == 0
+    source = out / "frame-0500.svg"  # named as a frame of ours, but an input now
+    source.write_text((SAMPLES / "svg" / "blob.svg").read_text())
+    assert run("morph", str(source), str(SAMPLES / "svg" / "hand.svg"), "--format", "svg", "--frames", "3",
+               "-o", str(out)).exit_code == 0
+    assert {p.name for p in out.iterdir()} == {"frame-000.svg", "frame-001.svg", "frame-002.svg", "frame-0500.svg",
+                                                "frame-0999.svg", "frame-1.svg", "notes.txt"}
+    assert "<svg" in (out / "frame-002.svg").read_text() and (out / "notes.txt").read_text() == "mine"

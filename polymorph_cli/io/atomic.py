@@ -242,12 +242,32 @@ def write_all(items: Iterable[tuple[Path, bytes]]) -> None:
             Path(tmp).unlink(missing_ok=True)
 
 
-def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]:
+def _remove_others(directory: Path, written: set[str], replaces: Callable[[str], bool]) -> None:
+    try:
+        names = os.listdir(directory)
+    except OSError as exc:
+        raise _cannot(directory, exc, "cannot list") from None
+    for name in sorted(names):
+        if name in written or not replaces(name):
+            continue
+        path = directory / name
+        try:
+            if stat.S_ISREG(os.lstat(path).st_mode):
+                path.unlink()
+        except FileNotFoundError:
+            pass
+        except OSError as exc:
+            raise _cannot(path, exc, "cannot remove an earlier run's file") from None
+
+
+def write_files(directory: Path, files: Iterable[tuple[str, str]],
+                replaces: Callable[[str], bool] | None = None) -> list[Path]:
     """Write (name, text) files into `directory`: all are written to a fresh temporary
     folder first, so a failure leaves nothing new behind. A directory that is not there
     yet is that folder, renamed into place whole, so even a killed run leaves all the
     files or none; into an existing directory (never swapped for another) they are moved
-    one by one."""
+    one by one, and then the regular files there that `replaces` accepts by name and that
+    were not written now are removed (an earlier run's frames past this run's last)."""
     directory = Path(directory)
     try:
         mode: int | None = os.stat(directory).st_mode
@@ -306,6 +326,8 @@ def write_files(directory: Path, files: Iterable[tuple[str, str]]) -> list[Path]
             except OSError as exc:
                 raise _cannot(final, exc) from None
         written = [directory / staged_file.name for staged_file, _, _ in plan]
+        if replaces is not None:
+            _remove_others(directory, {p.name for p in written}, replaces)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return written
