@@ -228,7 +228,7 @@ def _limit_megabytes() -> tuple[float, str | None]:
         megabytes = float("nan")
     if 0 < megabytes < 1e12:  # (not nan, inf or a negative)
         return megabytes, None
-    problem = (f"$POLYMORPH_CACHE_LIMIT_MB={text!r} is not a positive number of megabytes;"
+    problem = (f"$POLYMORPH_CACHE_LIMIT_MB={text!r} is not a positive number of megabytes below 1e12;"
                f" the cache's limit is {LIMIT_MB:g} MB") if text.strip() else None
     return LIMIT_MB, problem
 

@@ -105,10 +105,13 @@ class _Guarded(click.Group):
     def invoke(self, ctx: click.Context) -> object:
         try:
             return super().invoke(ctx)
-        except (click.ClickException, click.exceptions.Exit, click.Abort):
+        except click.ClickException as exc:
+            exc.message = one_line(exc.message)
+            raise
+        except (click.exceptions.Exit, click.Abort):
             raise
         except PolymorphError as exc:
-            raise click.ClickException(str(exc)) from None
+            raise click.ClickException(one_line(str(exc))) from None
         except MemoryError:
             raise click.ClickException(
                 f"{_named_files(ctx)}: out of memory; ask for fewer --frames or a smaller --size"
@@ -131,6 +134,15 @@ class _Guarded(click.Group):
                 f"{_named_files(ctx)}: internal error ({detail}); please report it "
                 "(POLYMORPH_DEBUG=1 shows the traceback)"
             ) from None
+
+
+#: Line breaks and other control characters, as escapes: a file name may hold them, and a
+#: message stays one line.
+_ESCAPED = {c: repr(chr(c))[1:-1] for c in (*range(32), 0x7F, 0x85, 0x2028, 0x2029) if c != 9}
+
+
+def one_line(message: str) -> str:
+    return message.translate(_ESCAPED)
 
 
 #: Options whose value is a path but not an input file (an error names the inputs).
@@ -384,7 +396,7 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
     params = MorphParams(method=method, area=area, untangle=untangle, completion=completion, align=align,  # type: ignore[arg-type]
                          parts=parts, scheme=scheme,  # type: ignore[arg-type]
                          max_levels=max_levels, use_in_out=in_out)
-    warn = (lambda m: None) if quiet else (lambda m: click.echo(f"warning: {m}", err=True))
+    warn = (lambda m: None) if quiet else (lambda m: click.echo(f"warning: {one_line(m)}", err=True))
     from . import cache
     from .core.pipeline import prepare
     from .core.shape_pipeline import prepare_shape

@@ -104,6 +104,8 @@ SVG_CASES = [
     ("external-entity", EXTERNAL + svg('<text>&x;</text><rect width="5" height="5"/>'), [], 1, "refused"),
     ("deep-groups", svg("<g>" * 50_000 + '<rect width="5" height="5"/>' + "</g>" * 50_000), [], 1,
      "nested too deeply"),
+    ("deep-transformed-groups", svg('<g transform="scale(1)">' * 990 + '<rect width="5" height="5"/>' + "</g>" * 990),
+     [], 1, "nested too deeply"),  # (the recursion ran out in a transform: "cannot parse transform")
     ("absurd-arc", svg('<path d="M0 0 A 1e308 1e308 0 0 1 10 0 L 10 10 L 0 10 Z"/>'), [], 1, "arc"),
     ("flat-arc", svg('<path d="M0 0 A 1e200 1e-200 0 0 1 10 0 L 10 10 L 0 10 Z"/>'), [], 1, "arc"),
     ("huge-coordinate", svg('<path d="M0 0 L 1e400 0 L 0 10 Z"/>'), [], 1, "bad.svg"),
@@ -558,3 +560,13 @@ def test_decimals_too_few_for_the_shapes_are_said(tmp_path):
         result = invoke(["morph", str(tiny), "--frames", "3", "-o", str(out), "--no-cache", *extra])
         assert result.exit_code == 0 and out.exists(), result.stderr
         assert ("at 6 decimals their frames are written with fewer than 2 digits across" in result.stderr) == said
+
+
+def test_a_file_name_with_a_line_break_stays_one_line(tmp_path):
+    bad = tmp_path / "bad\nname.json"
+    bad.write_text(case("[[0,0],[1,0]]"))
+    for args in (["morph", str(bad), "-o", str(tmp_path / "out.json")], ["score", str(tmp_path / "no\rsuch.json")]):
+        result = invoke(args)
+        assert result.exit_code in (1, 2)
+        lines = [ln for ln in result.stderr.splitlines() if ln.startswith("Error:")]
+        assert len(lines) == 1 and ("bad\\nname.json" in lines[0] or "no\\rsuch.json" in lines[0]), result.stderr

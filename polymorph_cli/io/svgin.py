@@ -68,6 +68,8 @@ def _matrix(attr: str | None, where: str) -> np.ndarray:
         with warnings.catch_warnings():
             warnings.simplefilter("error")
             m = np.asarray(parse_transform(attr, strict=True), dtype=float)
+    except RecursionError:  # deep in nested groups: the walk says so
+        raise
     except Exception:
         raise InputError(f"{where}: cannot parse transform {attr!r}") from None
     if not np.isfinite(m).all():
