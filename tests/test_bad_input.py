@@ -570,3 +570,30 @@ def test_a_file_name_with_a_line_break_stays_one_line(tmp_path):
         assert result.exit_code in (1, 2)
         lines = [ln for ln in result.stderr.splitlines() if ln.startswith("Error:")]
         assert len(lines) == 1 and ("bad\\nname.json" in lines[0] or "no\\rsuch.json" in lines[0]), result.stderr
+
+
+def test_an_element_id_for_a_rep_file_is_refused_as_for_json(tmp_path):
+    rep = tmp_path / "square.rep"
+    cache.write_rep(rep, np.array([[0, 0], [4, 0], [4, 4], [0, 4]], float), MorphParams())
+    for option in ("--source-id", "--target-id"):
+        inputs = [str(rep), BLOB] if option == "--source-id" else [BLOB, str(rep)]
+        result = invoke(["morph", *inputs, option, "part", "-o", str(tmp_path / "out.json")])
+        assert_one_clean_line(result, 1, "element ids only apply to SVG and GeoJSON files", str(rep))
+    assert not (tmp_path / "out.json").exists()
+
+
+def test_a_pair_on_a_closing_repeat_pairs_vertex_zero(tmp_path):
+    """A pair on the closing repeat was "out of range"; on an interior repeat it pairs the
+    vertex repeated. Both now pair that vertex."""
+    import json
+
+    frames = {}
+    for name, source, pair in (("closed", "[[0,0],[4,0],[4,4],[0,4],[0,0]]", "[[4,1]]"),
+                               ("open", "[[0,0],[4,0],[4,4],[0,4]]", "[[0,1]]")):
+        good = tmp_path / f"{name}.json"
+        good.write_text(case(source, extra=f', "correspondence": {pair}'))
+        out = tmp_path / f"{name}-frames.json"
+        result = invoke(["morph", str(good), "--no-cache", "-o", str(out)])
+        assert result.exit_code == 0, result.stderr
+        frames[name] = json.loads(out.read_text())["frames"]
+    assert frames["closed"] == frames["open"]

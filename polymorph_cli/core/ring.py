@@ -98,16 +98,14 @@ def coordinates(vertices: object, name: str = "polygon") -> FloatArray:
 def make_ring(vertices: object, name: str = "polygon") -> Ring:
     """Validate an (n, 2) vertex list and orient it counter-clockwise.
 
-    A last vertex equal to the first is dropped; consecutive repeated vertices are merged.
+    Consecutive repeated vertices are merged, and a last vertex equal to the first (a
+    closing repeat) is vertex 0: its input index maps there, as an interior repeat's does.
     Raises PolygonError naming `name` for non-finite values, coordinates beyond
     MAX_COORDINATE, an extent below MIN_EXTENT, fewer than three distinct vertices, zero
     area or self-intersection.
     """
     p = coordinates(vertices, name)
     n_input = len(p)
-    if n_input >= 2 and np.array_equal(p[0], p[-1]):
-        n_input -= 1
-        p = p[:-1]
     if n_input == 0:
         raise PolygonError(f"{name}: no vertices")
     keep = np.ones(n_input, dtype=bool)

@@ -73,6 +73,8 @@ def load(
         if path.suffix.lower() == ".rep":
             from ..cache import read_rep
 
+            if element_id is not None:
+                raise InputError(f"{path}: element ids only apply to SVG and GeoJSON files")
             vertices, rep, points, key = read_rep(path)
             found.append(shapes.single(vertices, str(path)))
             labels.append({})

@@ -11,7 +11,7 @@ def test_closing_vertex_and_repeats_are_dropped_with_index_maps():
     ring = make_ring([[0, 0], [1, 0], [1, 0], [1, 1], [0, 1], [0, 0]])
     assert ring.n == 4
     assert ring.input_index.tolist() == [0, 1, 3, 4]
-    assert ring.from_input.tolist() == [0, 1, 1, 2, 3]
+    assert ring.from_input.tolist() == [0, 1, 1, 2, 3, 0]  # the closing repeat is vertex 0, as a pair names it
     assert not ring.reversed
 
 
