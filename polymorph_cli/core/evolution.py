@@ -382,10 +382,13 @@ def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> t
     edges = geometry.edge_vectors(active)
     # An edge far below rounding of the others (a vertex 1e-17 from a corner of a unit
     # square) makes the first step singular: such vertices move as one from the start.
+    # (Unless that would leave no polygon of the input vertices: such short edges are a
+    # thin ring's sides, 1e-11 of its length, say, not rounding.)
     if edges[1].min() < DEGENERATE_EDGE * mean_edge:
-        merged, owner = _merge_short_edges(active, owner, edges[1], DEGENERATE_EDGE * mean_edge)
-        unmerged, active = False, merged
-        edges = geometry.edge_vectors(active)
+        merged, merged_owner = _merge_short_edges(active, owner, edges[1], DEGENERATE_EDGE * mean_edge)
+        if len(geometry.sorted_unique(merged_owner)) >= 3:
+            unmerged, active, owner = False, merged, merged_owner
+            edges = geometry.edge_vectors(active)
     while True:
         kept = active if spacing is None else active[geometry.sorted_unique(owner)]
         if len(kept) < 3:

@@ -227,3 +227,17 @@ def test_a_vertex_a_rounding_error_from_its_neighbour_does_not_stop_the_evolutio
         at = np.array([np.flatnonzero((ends == v).all(axis=1))[0] for v in ring])
         at = np.roll(at, -int(np.argmin(at)))
         assert np.all(np.diff(at) > 0)
+
+
+@pytest.mark.parametrize("thin", [1e-11, 1e-10])
+def test_a_convex_ring_whose_short_sides_are_far_below_its_long_ones_is_its_own_convex_level(thin):
+    """A rectangle 1e11 by 1 (thinner than the degenerate-edge rule's 1e-9 of the mean
+    edge): merging its short sides left two vertices ("collapsed to 2 vertices at step 0");
+    it is convex already, and a turned, scaled copy evolves the same way."""
+    rectangle = np.array([[0, 0], [1, 0], [1, thin], [0, thin]])
+    got = evolution.evolve(rectangle, MorphParams())
+    assert got.steps == 0
+    np.testing.assert_array_equal(got.levels[0], rectangle)
+    c, s = np.cos(0.7), np.sin(0.7)
+    turned = evolution.evolve(3.0 * rectangle @ np.array([[c, s], [-s, c]]) + [5.0, -2.0], MorphParams())
+    assert turned.steps == 0
