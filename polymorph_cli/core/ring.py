@@ -86,7 +86,9 @@ def coordinates(vertices: object, name: str = "polygon") -> FloatArray:
         raise PolygonError(f"{name}: vertices must be a list of [x, y] number pairs")
     if not np.all(np.isfinite(p)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(p), axis=1))[0])
-        raise PolygonError(f"{name}: vertex {bad} has a non-finite coordinate")
+        # (a number written past the float range, 1e400 say, reads as infinite)
+        raise PolygonError(f"{name}: vertex {bad} has a non-finite coordinate (NaN, or infinite or past"
+                           f" ±1.8e308)")
     if p.size and np.abs(p).max() > MAX_COORDINATE:
         bad = int(np.flatnonzero(np.abs(p).max(axis=1) > MAX_COORDINATE)[0])
         raise PolygonError(
