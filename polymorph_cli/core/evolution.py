@@ -400,7 +400,10 @@ def _flow(q: FloatArray, params: MorphParams, spacing: float | None = None) -> t
         # settles most steps (the same arithmetic as the full test, so the same answer).
         if concave_at is None or concave_at >= len(kept) or not _turns_too_little(kept, concave_at):
             known = edges if spacing is None else None
-            if geometry.is_strictly_convex(kept, edges=known):
+            # (a triangle is convex, however thin: the margin, there to keep near-collinear
+            # vertices' decisions away from rounding, would have the flow shrink it, as thin
+            # as it is, to a point)
+            if (len(kept) == 3 and geometry.signed_area(kept) > 0) or geometry.is_strictly_convex(kept, edges=known):
                 break
             concave_at = int(np.argmin(geometry.turning_cross(kept, edges=known)))
         if step >= params.max_steps:

@@ -241,3 +241,15 @@ def test_a_convex_ring_whose_short_sides_are_far_below_its_long_ones_is_its_own_
     c, s = np.cos(0.7), np.sin(0.7)
     turned = evolution.evolve(3.0 * rectangle @ np.array([[c, s], [-s, c]]) + [5.0, -2.0], MorphParams())
     assert turned.steps == 0
+
+
+@pytest.mark.parametrize("height", [1e-10, 1e-11])
+def test_a_thin_triangle_is_its_own_convex_level(height):
+    """Its base angles turn by 2e-10, under the convexity margin: the flow shrank it, as
+    thin as it was, to a point ("collapsed to a point at step 12")."""
+    triangle = np.array([[0, 0], [1, 0], [0.5, height]])
+    got = evolution.evolve(triangle, MorphParams())
+    assert got.steps == 0
+    np.testing.assert_array_equal(got.levels[0], triangle)
+    frames = morph(triangle, [[0, 0], [4, 0], [0, 3]], frames=5)
+    assert np.isfinite(frames).all() and all(geometry.frame_is_simple(f) for f in frames)
