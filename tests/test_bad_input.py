@@ -126,6 +126,8 @@ SVG_CASES = [
     ("tolerance-nan", svg('<circle r="3"/>'), ["--tolerance", "nan"], 2, "finite"),
     ("gzip-truncated", gzip.compress(svg('<rect width="5" height="5"/>').encode())[:25], [], 1, "truncated"),
     ("gzip-garbage", b"\x1f\x8b not gzip", [], 1, "not a valid gzip-compressed SVG"),
+    ("gzip-trailing-garbage", gzip.compress(svg('<rect width="5" height="5"/>').encode()) + b"junk", [], 1,
+     "4 bytes after its end"),  # (read as its first member alone)
     ("unknown-encoding", '<?xml version="1.0" encoding="bogus-enc"?>' + svg('<rect width="5" height="5"/>'), [], 1,
      "unknown encoding"),
 ]
@@ -597,3 +599,18 @@ def test_a_pair_on_a_closing_repeat_pairs_vertex_zero(tmp_path):
         assert result.exit_code == 0, result.stderr
         frames[name] = json.loads(out.read_text())["frames"]
     assert frames["closed"] == frames["open"]
+
+
+def test_a_compressed_svg_of_several_gzip_members_is_read_whole(tmp_path):
+    """gzip reads concatenated members as one stream; only the first was read."""
+    text = svg('<rect width="5" height="5"/><rect x="10" width="5" height="5"/>').encode()
+    whole, split = tmp_path / "whole.svgz", tmp_path / "split.svgz"
+    whole.write_bytes(gzip.compress(text))
+    split.write_bytes(gzip.compress(text[:60]) + gzip.compress(text[60:]))
+    outs = []
+    for source in (whole, split):
+        out = tmp_path / f"{source.stem}.json"
+        result = invoke(["morph", str(source), BLOB, "--no-cache", "-o", str(out), "-q"])
+        assert result.exit_code == 0, result.stderr
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]

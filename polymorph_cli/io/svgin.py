@@ -142,21 +142,31 @@ GUNZIPPED_AT_MOST = 256 * 2**20
 
 
 def _gunzipped(data: bytes, path: Path) -> bytes:
+    """The bytes of every gzip member of `data`, one after another (as gzip reads them)."""
     import zlib
 
-    unpack = zlib.decompressobj(wbits=31)  # (31: a gzip header and trailer)
-    try:
-        out = unpack.decompress(data, GUNZIPPED_AT_MOST)
-        if not unpack.unconsumed_tail:
-            out += unpack.flush()
-    except zlib.error as exc:
-        raise InputError(f"{path}: not a valid gzip-compressed SVG ({exc})") from None
-    if unpack.unconsumed_tail or len(out) > GUNZIPPED_AT_MOST:
-        raise InputError(f"{path}: refused: the compressed SVG unpacks to more than "
-                         f"{GUNZIPPED_AT_MOST // 2**20} MB")
-    if not unpack.eof:
-        raise InputError(f"{path}: not a valid gzip-compressed SVG (truncated)")
-    return out
+    pieces: list[bytes] = []
+    rest = data
+    while True:
+        unpack = zlib.decompressobj(wbits=31)  # (31: a gzip header and trailer)
+        room = GUNZIPPED_AT_MOST - sum(map(len, pieces))
+        try:
+            out = unpack.decompress(rest, room)
+            if not unpack.unconsumed_tail:
+                out += unpack.flush()
+        except zlib.error as exc:
+            raise InputError(f"{path}: not a valid gzip-compressed SVG ({exc})") from None
+        if unpack.unconsumed_tail or len(out) > room:
+            raise InputError(f"{path}: refused: the compressed SVG unpacks to more than "
+                             f"{GUNZIPPED_AT_MOST // 2**20} MB")
+        if not unpack.eof:
+            raise InputError(f"{path}: not a valid gzip-compressed SVG (truncated)")
+        pieces.append(out)
+        rest = unpack.unused_data
+        if not rest:
+            return b"".join(pieces)
+        if rest[:2] != b"\x1f\x8b":  # (gzip itself warns, and reads on)
+            raise InputError(f"{path}: not a valid gzip-compressed SVG ({len(rest)} bytes after its end)")
 
 
 def _marker_centre(element: Element, tag: str) -> np.ndarray | None:
