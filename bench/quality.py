@@ -140,8 +140,7 @@ def main() -> None:
             totals[method] = totals.get(method, 0) + figures["self_intersecting_frames"]
             cells = [_cell(figures[c]) for c in columns]
             lines.append(f"| {path.stem} | {method} | " + " | ".join(cells) + " |")
-            perimeter.setdefault(method, []).append(figures["perimeter_deviation"])
-            popping.setdefault(method, []).append(figures["popping"])
+            _collect(perimeter, popping, method, figures)
         if args.flubber:
             src = np.asarray(case["source"], float)
             tgt = np.asarray(case["target"], float)
@@ -155,8 +154,7 @@ def main() -> None:
                 totals["flubber"] = totals.get("flubber", 0) + figures["self_intersecting_frames"]
                 cells = [_cell(figures[c]) for c in columns]
                 lines.append(f"| {path.stem} | flubber | " + " | ".join(cells) + " |")
-                perimeter.setdefault("flubber", []).append(figures["perimeter_deviation"])
-                popping.setdefault("flubber", []).append(figures["popping"])
+                _collect(perimeter, popping, "flubber", figures)
                 del m
         sheet(path.stem, rows, case["source"], case["target"], args.out)
     lines.append("")
@@ -170,6 +168,13 @@ def main() -> None:
     (args.out / "quality.md").write_text(table)
     print(table)
     print(f"contact sheets in {args.out}/")
+
+
+def _collect(perimeter: dict[str, list[float]], popping: dict[str, list[float]], method: str, figures: dict) -> None:
+    """A sample's figures into the summary's lists (a figure of no number, None, is left out)."""
+    if figures["perimeter_deviation"] is not None:
+        perimeter.setdefault(method, []).append(figures["perimeter_deviation"])
+    popping.setdefault(method, []).append(figures["popping"])
 
 
 if __name__ == "__main__":

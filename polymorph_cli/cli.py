@@ -106,16 +106,17 @@ class _Guarded(click.Group):
         try:
             return super().invoke(ctx)
         except click.ClickException as exc:
-            exc.message = one_line(exc.message)
+            if not isinstance(exc, _HELP_AS_ERROR):  # (a group run bare: its help, lines and all)
+                exc.message = one_line(exc.message)
             raise
         except (click.exceptions.Exit, click.Abort):
             raise
         except PolymorphError as exc:
             raise click.ClickException(one_line(str(exc))) from None
         except MemoryError:
-            raise click.ClickException(
+            raise click.ClickException(one_line(
                 f"{_named_files(ctx)}: out of memory; ask for fewer --frames or a smaller --size"
-            ) from None
+            )) from None
         except BrokenPipeError:
             # The reader went away (e.g. `| head`); nothing more can be written there.
             # Point stdout at /dev/null so the interpreter's final flush does not fail too.
@@ -130,15 +131,20 @@ class _Guarded(click.Group):
             if os.environ.get("POLYMORPH_DEBUG"):
                 raise
             detail = " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
-            raise click.ClickException(
+            raise click.ClickException(one_line(
                 f"{_named_files(ctx)}: internal error ({detail}); please report it "
                 "(POLYMORPH_DEBUG=1 shows the traceback)"
-            ) from None
+            )) from None
 
 
 #: Line breaks and other control characters, as escapes: a file name may hold them, and a
 #: message stays one line.
 _ESCAPED = {c: repr(chr(c))[1:-1] for c in (*range(32), 0x7F, 0x85, 0x2028, 0x2029) if c != 9}
+
+
+#: click 8.2 and later raise this (a UsageError) for a group run without a command: its
+#: message is the help.
+_HELP_AS_ERROR = getattr(click.exceptions, "NoArgsIsHelpError", ())
 
 
 def one_line(message: str) -> str:
@@ -522,7 +528,8 @@ def morph(inputs: tuple[Path, ...], pairs: str | None, ring_match: str | None, f
                               sizes=sizes, box=box, parts=parts_drawn)
             # an earlier run's frames past this one's go (never an input)
             atomic.write_files(output, zip(names, svgs, strict=True),
-                               lambda name: FRAME_NAME.fullmatch(name) is not None and not _is_input(output / name, inputs))
+                               lambda name: FRAME_NAME.fullmatch(name) is not None and not _is_input(output / name, inputs),
+                               warn)
         elif fmt == "smil":
             output = output or Path(f"{stem}-morph.svg")
             _not_an_input(output, inputs)

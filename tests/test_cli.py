@@ -448,3 +448,11 @@ def test_raster_frames_fill_the_union_of_parts_that_overlap():
     xor = render.raster_frames([two], (100, 100), style, sizes=(4, 4))[0]
     union = render.raster_frames([two], (100, 100), style, sizes=(4, 4), parts=(0, 1))[0]
     assert xor.getpixel(centre) == (255, 255, 255) and union.getpixel(centre) == (0, 0, 0)
+
+
+def test_a_group_run_bare_shows_its_help_as_lines():
+    """click 8.2+ raises the help as a usage error; escaping line breaks in messages made
+    it one line of literal \\n."""
+    result = CliRunner().invoke(main, ["cache"])
+    text = result.output + (result.stderr if result.stderr_bytes is not None else "")
+    assert "Commands:" in text and "\\n" not in text and len(text.splitlines()) > 3

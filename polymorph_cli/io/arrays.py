@@ -23,9 +23,10 @@ import numpy as np
 
 MAGIC = b"\x93POLYMORPH-ARRAYS\n"
 ALIGN = 64
-#: Byte order, kind (bool, integers, floats, complex) and size: nothing else is stored.
-_DTYPE = re.compile(r"[<>|][biufc][1-9][0-9]?")
+#: Byte order, kind and size of what is stored: bool, integers, floats, complex numbers.
+_DTYPE = re.compile(r"[<>|](b1|[iu][1248]|f[248]|c8|c16)")
 _LARGEST = 1 << 48  # bytes an array may claim
+_MOST_DIMENSIONS = 32  # (numpy 1's limit; numpy 2's is 64)
 
 
 class BadArrays(ValueError):
@@ -66,7 +67,10 @@ def read(data: bytes | bytearray, names: tuple[str, ...] | None = None) -> dict[
     out = {}
     for name in names:
         dtype, shape, offset, count = layout[name]
-        out[name] = np.frombuffer(data, dtype=dtype, count=count, offset=offset).reshape(shape)
+        try:
+            out[name] = np.frombuffer(data, dtype=dtype, count=count, offset=offset).reshape(shape)
+        except ValueError as exc:  # (nothing _layout lets through should get here)
+            raise BadArrays(f"array {name!r}: {exc}") from None
     return out
 
 
@@ -89,7 +93,7 @@ def _layout(data: bytes | bytearray) -> dict[str, tuple[np.dtype, tuple[int, ...
     for item in header:
         if not (isinstance(item, list) and len(item) == 3 and isinstance(item[0], str)
                 and isinstance(item[1], str) and _DTYPE.fullmatch(item[1]) and isinstance(item[2], list)
-                and all(type(k) is int and 0 <= k < _LARGEST for k in item[2])):
+                and len(item[2]) <= _MOST_DIMENSIONS and all(type(k) is int and 0 <= k < _LARGEST for k in item[2])):
             raise BadArrays("unreadable header")
         name, dtype_text, shape = item
         try:

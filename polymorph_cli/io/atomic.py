@@ -91,14 +91,21 @@ def _write_through(path: Path, data: bytes) -> None:
 
 
 def _stem(name: str, added: int) -> str:
-    """`name` cut (by its bytes) so that a temporary name `added` bytes longer fits NAME_MAX
-    (an output named with 250 bytes is legal; its temporary file must be too)."""
+    """`name` cut (by its bytes, at a character's start) so that a temporary name `added`
+    bytes longer fits NAME_MAX (an output named with 250 bytes is legal; its temporary file
+    must be too)."""
     raw = os.fsencode(name)
-    return name if len(raw) + added <= NAME_MAX else os.fsdecode(raw[:NAME_MAX - added])
+    if len(raw) + added <= NAME_MAX:
+        return name
+    end = NAME_MAX - added
+    while end > 0 and raw[end] & 0xC0 == 0x80:  # a UTF-8 continuation byte: mid-character
+        end -= 1
+    return os.fsdecode(raw[:end])
 
 
-#: What `_stage` adds to a name: ".", ".", 12 hex digits, ".tmp".
-_STAGED_ADDS = 18
+#: What `_stage` and a staging folder add to a name: ".", ".", random characters, ".tmp".
+_STAGED_ADDS = len("..") + 12 + len(".tmp")
+_FOLDER_ADDS = len("..") + 8 + len(".tmp")  # (tempfile.mkdtemp's 8)
 
 
 def _mkstemp(directory: Path, prefix: str, suffix: str) -> tuple[int, str]:
@@ -242,11 +249,15 @@ def write_all(items: Iterable[tuple[Path, bytes]]) -> None:
             Path(tmp).unlink(missing_ok=True)
 
 
-def _remove_others(directory: Path, written: set[str], replaces: Callable[[str], bool]) -> None:
+def _remove_others(directory: Path, written: set[str], replaces: Callable[[str], bool],
+                   warn: Callable[[str], None]) -> None:
+    """Remove what `write_files` says; what cannot be removed is warned about (the new
+    files are in place: the job is done)."""
     try:
         names = os.listdir(directory)
     except OSError as exc:
-        raise _cannot(directory, exc, "cannot list") from None
+        warn(f"{directory}: cannot list it to remove an earlier run's files: {exc.strerror or exc}")
+        return
     for name in sorted(names):
         if name in written or not replaces(name):
             continue
@@ -257,17 +268,18 @@ def _remove_others(directory: Path, written: set[str], replaces: Callable[[str],
         except FileNotFoundError:
             pass
         except OSError as exc:
-            raise _cannot(path, exc, "cannot remove an earlier run's file") from None
+            warn(f"{path}: an earlier run's file, left: cannot remove it: {exc.strerror or exc}")
 
 
-def write_files(directory: Path, files: Iterable[tuple[str, str]],
-                replaces: Callable[[str], bool] | None = None) -> list[Path]:
+def write_files(directory: Path, files: Iterable[tuple[str, str]], replaces: Callable[[str], bool] | None = None,
+                warn: Callable[[str], None] = lambda message: None) -> list[Path]:
     """Write (name, text) files into `directory`: all are written to a fresh temporary
     folder first, so a failure leaves nothing new behind. A directory that is not there
     yet is that folder, renamed into place whole, so even a killed run leaves all the
     files or none; into an existing directory (never swapped for another) they are moved
     one by one, and then the regular files there that `replaces` accepts by name and that
-    were not written now are removed (an earlier run's frames past this run's last)."""
+    were not written now are removed (an earlier run's frames past this run's last; `warn`
+    hears of those that cannot be)."""
     directory = Path(directory)
     try:
         mode: int | None = os.stat(directory).st_mode
@@ -286,8 +298,7 @@ def write_files(directory: Path, files: Iterable[tuple[str, str]],
     import tempfile
 
     try:
-        # (mkdtemp adds 8 characters to prefix and suffix)
-        staging = Path(tempfile.mkdtemp(dir=directory.parent, prefix=f".{_stem(directory.name, 14)}.", suffix=".tmp")
+        staging = Path(tempfile.mkdtemp(dir=directory.parent, prefix=f".{_stem(directory.name, _FOLDER_ADDS)}.", suffix=".tmp")
                        if fresh else tempfile.mkdtemp(dir=directory, prefix=".polymorph-"))
     except OSError as exc:
         raise _cannot(directory, exc, "cannot write here") from None
@@ -327,7 +338,7 @@ def write_files(directory: Path, files: Iterable[tuple[str, str]],
                 raise _cannot(final, exc) from None
         written = [directory / staged_file.name for staged_file, _, _ in plan]
         if replaces is not None:
-            _remove_others(directory, {p.name for p in written}, replaces)
+            _remove_others(directory, {p.name for p in written}, replaces, warn)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return written

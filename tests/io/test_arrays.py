@@ -39,7 +39,7 @@ def test_arrays_come_back_as_they_went_in_aligned_and_writable():
 
 
 def test_only_plain_numbers_are_written():
-    for bad in (np.array(["text"]), np.array([object()]), np.zeros(2, dtype=[("x", "f8")])):
+    for bad in (np.array(["text"]), np.array([object()]), np.zeros(2, dtype=[("x", "f8")]), np.zeros(2, np.longdouble)):
         with pytest.raises(ValueError, match="not plain numbers"):
             written({"bad": bad})
 
@@ -74,6 +74,15 @@ def header(items) -> bytes:
     return arrays.MAGIC + len(text).to_bytes(8, "little") + text
 
 
+def whole(head: bytes, nbytes: int) -> bytes:
+    """`head` and one array's `nbytes` after its padding: lengths that add up."""
+    return head + bytes(-len(head) % arrays.ALIGN + nbytes)
+
+
+def test_a_header_and_its_bytes_that_add_up_read():
+    assert arrays.read(whole(header([["a", "|u1", [1, 1]]]), 1))["a"].shape == (1, 1)
+
+
 @pytest.mark.parametrize("data", [
     b"",
     b"PK\x03\x04",
@@ -92,6 +101,8 @@ def header(items) -> bytes:
     header([["a", "<f8", []], ["a", "<f8", []]]),
     header([["a", "<f8", [4]]]),  # truncated
     header([["a", "<f8", [], "extra"]]),
+    whole(header([["a", "|u1", [1] * 65]]), 1),  # numpy's reshape refused it: an internal error
+    header([["a", "<f16", [1]]]),  # a type no entry holds
 ])
 def test_hostile_headers_are_bad_arrays(data):
     with pytest.raises(arrays.BadArrays):

@@ -249,3 +249,33 @@ def test_a_killed_runs_temporary_files_are_removed_by_the_next_write(tmp_path):
     atomic.write_text(out, "new")
     assert out.read_text() == "new"
     assert not stale.exists() and fresh.exists() and all(p.exists() for p in others)
+
+
+def test_a_temporary_name_is_cut_at_a_characters_start():
+    """Cut by bytes mid-character, the name was not UTF-8 (file systems that insist on it
+    would refuse a legal 255-byte output name)."""
+    from polymorph_cli.io.atomic import NAME_MAX, _stem
+
+    name = "é" * 125 + ".json"  # 255 bytes
+    for added in (14, 18, 19):
+        stem = _stem(name, added)
+        raw = stem.encode("utf-8")  # (a lone byte would be a surrogate here, and fail)
+        assert len(raw) + added <= NAME_MAX and name.startswith(stem) and len(raw) >= NAME_MAX - added - 1
+    assert _stem("short.json", 18) == "short.json"
+
+
+def test_an_earlier_file_that_cannot_be_removed_is_a_warning_once_the_new_ones_are_in(tmp_path, monkeypatch):
+    (tmp_path / "frame-009.svg").write_text("old")
+    real = Path.unlink
+
+    def refusing(self, *args, **kwargs):
+        if self.name == "frame-009.svg":
+            raise PermissionError(13, "Permission denied")
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "unlink", refusing)
+    said: list[str] = []
+    written = atomic.write_files(tmp_path, [("frame-000.svg", "new")], lambda name: name.startswith("frame-"),
+                                 said.append)
+    assert [p.name for p in written] == ["frame-000.svg"] and (tmp_path / "frame-000.svg").read_text() == "new"
+    assert len(said) == 1 and "frame-009.svg" in said[0] and "Permission denied" in said[0]
