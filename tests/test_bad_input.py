@@ -614,3 +614,34 @@ def test_a_compressed_svg_of_several_gzip_members_is_read_whole(tmp_path):
         assert result.exit_code == 0, result.stderr
         outs.append(out.read_bytes())
     assert outs[0] == outs[1]
+
+
+def test_gzip_members_past_a_budget_filled_exactly_are_refused(tmp_path, monkeypatch):
+    """A first member of exactly the budget left no room, and zlib takes a max_length of 0
+    as no limit: the next member was unpacked whole (a bomb's gigabytes) before the size
+    check refused it."""
+    import zlib
+
+    from polymorph_cli.io import svgin
+
+    limits: list[int] = []
+    real = zlib.decompressobj
+
+    class Recording:
+        def __init__(self, *args, **kwargs):
+            self.inner = real(*args, **kwargs)
+
+        def decompress(self, data, max_length=0):
+            limits.append(max_length)
+            return self.inner.decompress(data, max_length)
+
+        def __getattr__(self, name):
+            return getattr(self.inner, name)
+
+    monkeypatch.setattr(zlib, "decompressobj", Recording)
+    monkeypatch.setattr(svgin, "GUNZIPPED_AT_MOST", 4096)
+    bad = tmp_path / "bad.svgz"
+    bad.write_bytes(gzip.compress(b" " * 4096) + gzip.compress(b" " * 100_000))
+    result = invoke(["morph", str(bad), BLOB, "-o", str(tmp_path / "out.json")])
+    assert_one_clean_line(result, 1, "unpacks to more than", str(bad))
+    assert limits and all(limit > 0 for limit in limits)

@@ -73,8 +73,7 @@ def load(
         if path.suffix.lower() == ".rep":
             from ..cache import read_rep
 
-            if element_id is not None:
-                raise InputError(f"{path}: element ids only apply to SVG and GeoJSON files")
+            _no_element_id(path, element_id)
             vertices, rep, points, key = read_rep(path)
             found.append(shapes.single(vertices, str(path)))
             labels.append({})
@@ -113,6 +112,11 @@ class OneShape:
     warnings: list[str] = field(default_factory=list)
 
 
+def _no_element_id(path: Path, element_id: str | None) -> None:
+    if element_id is not None:
+        raise InputError(f"{path}: element ids only apply to SVG and GeoJSON files")
+
+
 def load_shape(path: Path, element_id: str | None = None, tolerance: float = 0.1) -> OneShape:
     """The shape in one file: a JSON polygon or shape, SVG (the element or group
     `element_id`, else all filled elements) or GeoJSON (the feature `element_id`, else all)."""
@@ -128,8 +132,7 @@ def load_shape(path: Path, element_id: str | None = None, tolerance: float = 0.1
     if path.suffix.lower() == ".rep":
         raise InputError(f"{path}: a representation file already (what `polymorph prepare` writes); "
                          "give the shape it was made from")
-    if element_id is not None:
-        raise InputError(f"{path}: element ids only apply to SVG and GeoJSON files")
+    _no_element_id(path, element_id)
     return OneShape(shape_from_json(jsonio.read_polygon(path), str(path)))
 
 

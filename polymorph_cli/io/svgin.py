@@ -150,6 +150,9 @@ def _gunzipped(data: bytes, path: Path) -> bytes:
     while True:
         unpack = zlib.decompressobj(wbits=31)  # (31: a gzip header and trailer)
         room = GUNZIPPED_AT_MOST - sum(map(len, pieces))
+        if room <= 0:  # (a max_length of 0 would mean no limit to zlib)
+            raise InputError(f"{path}: refused: the compressed SVG unpacks to more than "
+                             f"{GUNZIPPED_AT_MOST // 2**20} MB")
         try:
             out = unpack.decompress(rest, room)
             if not unpack.unconsumed_tail:
