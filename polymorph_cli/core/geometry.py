@@ -153,16 +153,29 @@ def orientation(p: FloatArray) -> float:
     """+1 for a counter-clockwise ring, -1 for a clockwise one, 0 for one whose area is
     round-off (at most 1e-12 of its squared extent). Centred first: far from the origin the
     shoelace sums cancel, and their rounding could decide the orientation of a thin ring."""
+    return turn_of(centred_area(p), p)
+
+
+def centred_area(p: FloatArray) -> float:
+    """`signed_area` from coordinates centred on the vertex mean: far from the origin the
+    plain shoelace sums cancel (the bits of `moments`' area)."""
     # Column by column (numpy runs (n, 2) reductions as inner loops of length 2: ten times
     # slower at 23,500 vertices).
-    area = _shoelace(p[:, 0] - p[:, 0].mean(), p[:, 1] - p[:, 1].mean())
-    if not abs(area) > 1e-12 * diameter_bound(p) ** 2:
+    return _shoelace(p[:, 0] - p[:, 0].mean(), p[:, 1] - p[:, 1].mean())
+
+
+def turn_of(centred_area: float, p: FloatArray) -> float:
+    """`orientation` of the ring p from its signed area as `moments` gives it (the same
+    bits as orientation's own)."""
+    if not abs(centred_area) > 1e-12 * diameter_bound(p) ** 2:
         return 0.0
-    return 1.0 if area > 0 else -1.0
+    return 1.0 if centred_area > 0 else -1.0
 
 
-def area_centroid(p: FloatArray) -> FloatArray:
-    """Centroid of the region an (n, 2) simple ring encloses (vertex mean if degenerate)."""
+def moments(p: FloatArray) -> tuple[float, FloatArray]:
+    """(signed area, centroid) of the region an (n, 2) ring encloses, both from sums
+    centred on the vertex mean (the area has `orientation`'s bits; the centroid is the
+    vertex mean if the area vanishes)."""
     # Column by column with 1-D (pairwise) sums: numpy runs (n, 2) broadcasts and row
     # reductions as inner loops of length 2, several times slower.
     x, y = p[:, 0], p[:, 1]
@@ -173,9 +186,14 @@ def area_centroid(p: FloatArray) -> FloatArray:
     cross = qx * ny - nx * qy
     a = cross.sum()
     if abs(a) <= 1e-300:
-        return mean
+        return 0.5 * float(a), mean
     c = np.array([((qx + nx) * cross).sum(), ((qy + ny) * cross).sum()]) / (3.0 * a)
-    return c + mean
+    return 0.5 * float(a), c + mean
+
+
+def area_centroid(p: FloatArray) -> FloatArray:
+    """Centroid of the region an (n, 2) simple ring encloses (vertex mean if degenerate)."""
+    return moments(p)[1]
 
 
 def norms(v: FloatArray) -> FloatArray:

@@ -74,10 +74,10 @@ def _filled_area(frame: FloatArray, layout: Layout) -> float:
     """Area of the outer rings less that of the holes; one ring: its signed area (so a frame
     that turns inside out counts negative)."""
     if len(layout.sizes) == 1:
-        return geometry.signed_area(frame)
+        return geometry.centred_area(frame)
     total = 0.0
     for r in range(len(layout.sizes)):
-        a = abs(geometry.signed_area(layout.ring(frame, r)))
+        a = abs(geometry.centred_area(layout.ring(frame, r)))
         total += -a if layout.holes[r] else a
     return total
 

@@ -129,7 +129,7 @@ class Prepared:
                    interpolator=Interpolator(a, b, omega, complex(centroids[0]), complex(centroids[1]),
                                              float(rotation)),
                    ends=ends, _output_order=order,
-                   _end_areas=(geometry.signed_area(ends[0]), geometry.signed_area(ends[1])),
+                   _end_areas=(geometry.centred_area(ends[0]), geometry.centred_area(ends[1])),
                    _intrinsic=baselines.Intrinsic(*ends) if params.method == "intrinsic" else None,
                    features_matched=int(levels[4]))
 
@@ -154,6 +154,7 @@ class Prepared:
         cannot make a frame cross)."""
         area, untangle = self.params.corrections
         smoothed, raw = False, frame
+        turns = None
         if untangle:
             repaired = self.repair(frame, t)
             smoothed, frame = repaired is not frame, repaired
@@ -161,10 +162,12 @@ class Prepared:
             a0, a1 = self._end_areas
             sign = 1.0 if a0 > 0 else -1.0
             wanted = sign * ((1 - t) * a0 + t * a1)
-            limit = schedule.extent_limit(raw, sign * geometry.signed_area(raw), wanted, self.ends) if smoothed else np.inf
-            frame = schedule.scale_to_area(frame, wanted, sign, limit)
+            limit = schedule.extent_limit(raw, sign * geometry.centred_area(raw), wanted, self.ends) if smoothed else np.inf
+            measured = geometry.moments(frame)
+            turns = np.array([geometry.turn_of(measured[0], frame)])
+            frame = schedule.scale_to_area(frame, wanted, sign, limit, measured)
         if untangle:
-            frame = self.repair.check_made(frame, t, self._orientation, decimals, smoothed)
+            frame = self.repair.check_made(frame, t, self._orientation, decimals, smoothed, turns)
         return frame
 
     @functools.cached_property
@@ -394,7 +397,7 @@ def prepare(
         interpolator=interp,
         ends=(source_pts, target_pts),
         _output_order=order,
-        _end_areas=(geometry.signed_area(source_pts), geometry.signed_area(target_pts)),
+        _end_areas=(geometry.centred_area(source_pts), geometry.centred_area(target_pts)),
         _intrinsic=baselines.Intrinsic(source_pts, target_pts) if params.method == "intrinsic" else None,
         features_matched=matched,
     )

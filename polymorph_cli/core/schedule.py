@@ -16,36 +16,53 @@ from ..types import FloatArray
 from . import geometry
 from .geometry import Layout
 
+#: Each ring's (signed area, centroid), as `geometry.moments` gives them.
+Moments = list[tuple[float, FloatArray]]
 
-def scale_to_area(frame: FloatArray, area: float, orientation: float, max_extent: float = np.inf) -> FloatArray:
+
+def measure(frame: FloatArray, layout: Layout) -> Moments:
+    """`geometry.moments` of each ring of the frame: what the schedule scales by, and, as
+    a uniform scaling keeps them, each ring's turn (`turns`)."""
+    return [geometry.moments(layout.ring(frame, r)) for r in range(len(layout.sizes))]
+
+
+def turns(frame: FloatArray, layout: Layout, measured: Moments) -> FloatArray:
+    """(R,) each ring's `geometry.orientation`, from its measured area."""
+    return np.array([geometry.turn_of(a, layout.ring(frame, r)) for r, (a, _) in enumerate(measured)])
+
+
+def scale_to_area(frame: FloatArray, area: float, orientation: float, max_extent: float = np.inf,
+                  measured: tuple[float, FloatArray] | None = None) -> FloatArray:
     """`frame` scaled about its centroid so that its signed area (times `orientation`)
     equals `area`, or less where its bounding-box diagonal would pass `max_extent`;
-    unchanged if either area is not positive."""
-    current = orientation * geometry.signed_area(frame)
+    unchanged if either area is not positive. `measured`: its `geometry.moments`."""
+    signed, centre = geometry.moments(frame) if measured is None else measured
+    current = orientation * signed
     if current <= 0 or area <= 0:
         return frame
-    return _scaled(frame, geometry.area_centroid(frame), _factor(frame, area / current, max_extent))
+    return _scaled(frame, centre, _factor(frame, area / current, max_extent))
 
 
 def filled_area(frame: FloatArray, layout: Layout, weights: FloatArray) -> float:
     """Sum over rings of weight times signed area: with weights +-1 (outer rings counted
     positive in their own orientation, holes negative) the area the shape fills."""
-    return float(sum(w * geometry.signed_area(layout.ring(frame, r)) for r, w in enumerate(weights.tolist())))
+    return float(sum(w * geometry.centred_area(layout.ring(frame, r)) for r, w in enumerate(weights.tolist())))
 
 
 def scale_shape_to_area(frame: FloatArray, layout: Layout, weights: FloatArray, area: float,
-                        max_extent: float = np.inf) -> FloatArray:
+                        max_extent: float = np.inf, measured: Moments | None = None) -> FloatArray:
     """The frame of several rings scaled about its centroid so that its `filled_area`
     equals `area` (one ring: `scale_to_area`), within `max_extent` as there; unchanged if
-    either area is not positive."""
+    either area is not positive. `measured`: its rings' moments (`measure`)."""
+    if measured is None:
+        measured = measure(frame, layout)
     if len(layout.sizes) == 1:
-        return scale_to_area(frame, area, float(weights[0]), max_extent)
-    parts = [(w, geometry.signed_area(layout.ring(frame, r)), layout.ring(frame, r))
-             for r, w in enumerate(weights.tolist())]
+        return scale_to_area(frame, area, float(weights[0]), max_extent, measured[0])
+    parts = [(w, a, c) for w, (a, c) in zip(weights.tolist(), measured, strict=True)]
     current = sum(w * a for w, a, _ in parts)
     if current <= 0 or area <= 0:
         return frame
-    centre = cast(FloatArray, sum(w * a * geometry.area_centroid(ring) for w, a, ring in parts if a != 0) / current)
+    centre = cast(FloatArray, sum(w * a * c for w, a, c in parts if a != 0) / current)
     return _scaled(frame, centre, _factor(frame, area / current, max_extent))
 
 
@@ -67,9 +84,12 @@ def _factor(frame: FloatArray, area_ratio: float, max_extent: float) -> float:
 
 
 def _scaled(frame: FloatArray, centre: FloatArray, factor: float) -> FloatArray:
-    """centre + (frame - centre) * factor, column by column (the same bits; numpy runs the
-    (n, 2) broadcast as inner loops of length 2, several times slower)."""
-    out = np.empty_like(frame)
-    for j in range(frame.shape[1]):
-        out[:, j] = centre[j] + (frame[:, j] - centre[j]) * factor
-    return out
+    """centre + (frame - centre) * factor, each (x, y) row as a complex number (the same
+    bits as column by column: a complex times a real scales both parts alone; numpy runs
+    the (n, 2) broadcast as inner loops of length 2, several times slower)."""
+    rows = np.ascontiguousarray(frame).view(np.complex128)
+    about = complex(centre[0], centre[1])
+    out = rows - about
+    out *= factor
+    out += about
+    return out.view(np.float64).reshape(frame.shape)

@@ -330,14 +330,17 @@ class PreparedShape:
         if untangle:  # smoothed by the repair, or rings closed by the last resort
             frame = self._contained(self.repair(frame, t))
         changed = frame is not raw
+        turns = None
         if area == "linear":
             a0, a1 = self._end_areas
             wanted = (1 - t) * a0 + t * a1
             limit = schedule.extent_limit(
                 raw, schedule.filled_area(raw, self.layout, self.weights), wanted, self.ends) if changed else np.inf
-            frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, wanted, limit)
+            measured = schedule.measure(frame, self.layout)
+            turns = schedule.turns(frame, self.layout, measured)
+            frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, wanted, limit, measured)
         if untangle:
-            frame = self.repair.check_made(frame, t, self._orientations, decimals, changed)
+            frame = self.repair.check_made(frame, t, self._orientations, decimals, changed, turns)
         return frame
 
     @functools.cached_property

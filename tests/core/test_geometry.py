@@ -12,6 +12,34 @@ def test_area_and_centroid_of_square():
     np.testing.assert_allclose(geometry.area_centroid(SQUARE), [0.5, 0.5])
 
 
+def test_moments_are_centred_and_agree_with_orientation():
+    # Far from the origin the plain shoelace sums cancel; the centred ones keep the area,
+    # and give `orientation` (and the area schedule, which scales by it) the same bits.
+    rng = np.random.default_rng(3)
+    ring = star_polygon(rng, 40) * 0.37 + [13040.26, 9471.77]
+    area, centre = geometry.moments(ring)
+    assert area == geometry.centred_area(ring)
+    assert geometry.turn_of(area, ring) == geometry.orientation(ring) == 1.0
+    np.testing.assert_array_equal(centre, geometry.area_centroid(ring))
+    far = SQUARE * 0.375 + [2.0**40, -(2.0**39)]  # every coordinate exact
+    assert geometry.moments(far)[0] == 0.375**2 == geometry.centred_area(far)
+    assert geometry.signed_area(far) != 0.375**2  # the plain sums' round-off
+    np.testing.assert_array_equal(geometry.moments(far)[1], [2.0**40 + 0.1875, 0.1875 - 2.0**39])
+    area, centre = geometry.moments(np.full((3, 2), 5.0))  # no area: the vertex mean
+    assert area == 0.0 and np.array_equal(centre, [5.0, 5.0])
+
+
+def test_scaling_about_a_centre_has_the_column_by_column_bits():
+    from polymorph_cli.core import schedule
+
+    rng = np.random.default_rng(4)
+    for scale in (1e-8, 1.0, 1e7):
+        frame = rng.normal(size=(1001, 2)) * scale + rng.normal(size=2) * 1e3
+        centre, factor = geometry.area_centroid(frame), float(rng.uniform(0.2, 3.0))
+        expected = np.stack([centre[j] + (frame[:, j] - centre[j]) * factor for j in range(2)], axis=1)
+        np.testing.assert_array_equal(schedule._scaled(frame, centre, factor), expected)
+
+
 def test_convexity_needs_strict_left_turns_and_one_winding():
     assert geometry.is_strictly_convex(SQUARE)
     assert not geometry.is_strictly_convex(SQUARE[::-1])

@@ -310,6 +310,37 @@ def test_frames_summed_in_parallel_parts_are_the_same_bits(monkeypatch):
     assert len(prepared.interpolator.grouped[4]) > 2 * 3
 
 
+def test_frames_summed_several_at_a_time_are_the_same_bits(monkeypatch):
+    # Evenly spaced frames are summed BATCH at a time, block by block; a batch never spans
+    # a re-anchoring of the turns. Each frame must be the bits of the frames made one at a
+    # time, and the direct frames (turns made block by block) those of whole-ring turns.
+    from polymorph_cli.core import interpolate, reconstruct
+
+    monkeypatch.setattr(interpolate, "BLOCK_RUNS", 64)
+    case = load_sample("hand-to-turned-comb")
+    prepared = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams(untangle=False))
+    it = prepared.interpolator
+    monkeypatch.setattr(reconstruct, "BATCH", 1)
+    alone = [f.copy() for f in reconstruct.reconstruct_even(it, 0.01, 0.0125, 79)]
+    for batch in (3, 8, 40):
+        monkeypatch.setattr(reconstruct, "BATCH", batch)
+        together = list(reconstruct.reconstruct_even(it, 0.01, 0.0125, 79))
+        assert len(together) == 79
+        for a, b in zip(alone, together, strict=True):
+            np.testing.assert_array_equal(a, b)
+    size = np.ptp(alone[0], axis=0).max()
+    for k, frame in enumerate(alone):  # and they are the frames at their times
+        np.testing.assert_allclose(frame, reconstruct.reconstruct(it, 0.01 + k * 0.0125), rtol=0, atol=1e-12 * size)
+    a, d, omega = it.grouped[:3]
+    for t in (0.0, 0.3, 0.9):
+        whole = np.add.reduceat((a + t * d) * np.exp(1j * t * omega), it.grouped[3]) + it.centroid(t)
+        np.testing.assert_allclose(reconstruct.reconstruct(it, t), whole.view(np.float64).reshape(-1, 2),
+                                   rtol=0, atol=1e-12 * np.abs(whole).max())
+        turned = reconstruct._turn(omega, t)
+        np.testing.assert_array_equal(reconstruct.reconstruct(it, t),
+                                      reconstruct._frame(it, t, reconstruct._sum_paths(it, [t], turned)[0]))
+
+
 def test_coefficients_made_in_parallel_parts_are_the_same_bits(monkeypatch):
     # The interpolator's elementwise work and its per-level averages are split between
     # threads for large pairs, and pieces that stay in cache: the coefficients must not
