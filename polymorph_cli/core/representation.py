@@ -14,7 +14,7 @@ import numpy as np
 
 from ..records import record
 from ..types import FloatArray, IntArray
-from . import geometry
+from . import geometry, parallel
 from .evolution import Evolution
 
 #: Noise floor of a representation, as a fraction of its input's mean edge length: an
@@ -67,24 +67,37 @@ class Representation:
         """
         if fraction is None or not np.any(fraction > 0):
             return Representation(self.centroid, self.vectors[index], self.along[index], self.noise, self.steps)
-        n = self.vectors.shape[0]
-        inside = np.flatnonzero(fraction > 0)
-        start, end = index[inside], (index[inside] + 1) % n
-        lam = fraction[inside, None]
-        at_start, at_end = self.vectors[start], self.vectors[end]
-        vectors = self.vectors[index]
-        vectors[inside] = (1.0 - lam) * at_start + lam * at_end
-        along = self.along[index]
-        if self.depth:
-            # Column j >= 1 is minus the motion from level d-j to level d-j+1; its in/out
-            # component is taken against the edge's normal at level d-j: the edge is the
-            # running sum of the difference of its two end paths (level-major, where the
-            # sums run along contiguous rows).
-            gap = (at_end - at_start).T
-            edge = np.cumsum(gap, axis=0)[1:].T
-            motion = -vectors[inside, 1:]
-            along[inside, 1:] = (motion * np.conj(edge)).imag / np.maximum(np.abs(edge), 1e-300)
-            along[inside, 0] = np.abs(vectors[inside, 0])
+        n, levels = self.vectors.shape
+        vectors = np.empty((len(index), levels), dtype=np.complex128)
+        along = np.empty((len(index), levels))
+
+        def part(lo: int, hi: int) -> None:  # points lo to hi, each row on its own
+            rows = vectors[lo:hi]
+            np.take(self.vectors, index[lo:hi], axis=0, out=rows)
+            np.take(self.along, index[lo:hi], axis=0, out=along[lo:hi])
+            inside = np.flatnonzero(fraction[lo:hi] > 0)
+            if not len(inside):
+                return
+            start = index[lo:hi][inside]
+            end = (start + 1) % n
+            lam = fraction[lo:hi][inside, None]
+            at_start, at_end = self.vectors[start], self.vectors[end]
+            rows[inside] = (1.0 - lam) * at_start + lam * at_end
+            if self.depth:
+                # Column j >= 1 is minus the motion from level d-j to level d-j+1; its in/out
+                # component is taken against the edge's normal at level d-j: the edge is the
+                # running sum of the difference of its two end paths (level-major, where the
+                # sums run along contiguous rows).
+                gap = (at_end - at_start).T
+                edge = np.cumsum(gap, axis=0)[1:].T
+                motion = -rows[inside, 1:]
+                # The product in this order always (see interpolate.make_interpolator's).
+                turned = np.multiply(motion, np.conj(edge), out=np.empty(motion.shape, dtype=np.complex128))
+                along[lo + inside, 1:] = turned.imag / np.maximum(np.abs(edge), 1e-300)
+                along[lo + inside, 0] = np.abs(rows[inside, 0])
+
+        # Piece by piece (the temporaries stay in cache), on every core for large rings.
+        parallel.in_parts(part, len(index), vectors.size, max(1, parallel.CHUNK // levels))
         return Representation(self.centroid, vectors, along, self.noise, self.steps)
 
 

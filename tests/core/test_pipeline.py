@@ -361,6 +361,34 @@ def test_coefficients_made_in_parallel_parts_are_the_same_bits(monkeypatch):
     parallel.pool.cache_clear()
 
 
+def test_paths_taken_in_parallel_pieces_are_the_same_bits(monkeypatch):
+    # Points inside edges (the default completion) get blended paths and in/out components,
+    # piece by piece and on every core for large rings: the same bits however split.
+    from polymorph_cli.core import correspondence, parallel
+    from polymorph_cli.core.pipeline import represent
+    from polymorph_cli.core.ring import make_ring
+
+    a = np.linspace(0, 2 * np.pi, 4000, endpoint=False)
+    flower = (1 + 0.3 * np.cos(7 * a))[:, None] * np.c_[np.cos(a), np.sin(a)]
+    blob = (1 + 0.25 * np.sin(3 * a + 0.1))[:, None] * np.c_[1.5 * np.cos(a), np.sin(a)]
+    source, target = make_ring(flower).points, make_ring(blob).points
+    rep = represent(target, MorphParams())
+    full = correspondence.complete(source, target, np.array([[0, 0]]), "insert")
+    # enough that numpy's temporaries are reused in whole-ring products (256 KB)
+    assert np.count_nonzero(full.target_fraction > 0) * rep.depth * 16 > 1 << 18
+    monkeypatch.setattr(parallel, "CHUNK", 1 << 30)
+    alone = rep.take(full.target, full.target_fraction)  # in one piece
+    monkeypatch.setattr(parallel, "PARALLEL_FROM", 1)
+    monkeypatch.setattr(parallel, "CHUNK", 100)
+    for workers in (1, 3):
+        monkeypatch.setattr(parallel, "workers", lambda workers=workers: workers)
+        parallel.pool.cache_clear()
+        split = rep.take(full.target, full.target_fraction)
+        np.testing.assert_array_equal(split.vectors, alone.vectors)
+        np.testing.assert_array_equal(split.along, alone.along)
+    parallel.pool.cache_clear()
+
+
 def test_rings_evolved_side_by_side_are_the_same(monkeypatch):
     # Two large rings are evolved in two threads; the representations, and so the frames,
     # must be those of one after the other.
