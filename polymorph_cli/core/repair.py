@@ -585,8 +585,12 @@ class FoldRepair:
         if kept is not None and total >= LOOK_UP_FIRST_FROM and self._restored_from(kept, total):
             return
         grid = np.arange(1, PROBES) / PROBES
-        frames = list(raw(grid))
-        crossing = [not geometry.is_simple(f, self._layout(f)) for f in frames]
+        folded: dict[float, FloatArray] = {}  # (only frames that fold are kept: a 200k pair's are 4 MB each)
+        crossing = []
+        for t, frame in zip(grid.tolist(), raw(grid), strict=True):
+            crossing.append(not geometry.is_simple(frame, self._layout(frame)))
+            if crossing[-1]:
+                folded[t] = frame
         # Smaller frames ask the store only when the probes fold (a repair's ladders cost
         # more than any probe), and keep findings only then.
         if kept is not None and total < LOOK_UP_FIRST_FROM:
@@ -595,9 +599,9 @@ class FoldRepair:
             elif self._restored_from(kept, total):
                 return
         found: dict[float, Need | None] = {0.0: None, 1.0: None}
-        for t, frame, folds in zip(grid.tolist(), frames, crossing, strict=True):
-            found[t] = self._need(t, frame) if folds else None
-        del frames
+        for t in grid.tolist():
+            found[t] = self._need(t, folded[t]) if t in folded else None
+        del folded
         # Small frames that fold somewhere are scanned at a finer grid too (`probe_count`): a
         # fold found there that the blend of the probes' needs leaves becomes a probe (below).
         count = probe_count(total) if layout is not None and any(crossing) else PROBES
