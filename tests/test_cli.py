@@ -319,8 +319,8 @@ def test_repaired_frames_that_cross_once_rounded_are_reported(tmp_path, monkeypa
     check = FoldRepair.check_made
     repaired = set()
 
-    def rounded_crossing(self, frame, t, orientation, decimals=None, repaired_frame=True, turns=None):
-        made = check(self, frame, t, orientation, decimals, repaired_frame, turns)
+    def rounded_crossing(self, frame, t, orientation, decimals=None, repaired_frame=True):
+        made = check(self, frame, t, orientation, decimals, repaired_frame)
         if repaired_frame and decimals == 6:
             self.left_rounded.add(t)
             repaired.add(t)

@@ -153,7 +153,10 @@ def orientation(p: FloatArray) -> float:
     """+1 for a counter-clockwise ring, -1 for a clockwise one, 0 for one whose area is
     round-off (at most 1e-12 of its squared extent). Centred first: far from the origin the
     shoelace sums cancel, and their rounding could decide the orientation of a thin ring."""
-    return turn_of(centred_area(p), p)
+    area = centred_area(p)
+    if not abs(area) > 1e-12 * diameter_bound(p) ** 2:
+        return 0.0
+    return 1.0 if area > 0 else -1.0
 
 
 def centred_area(p: FloatArray) -> float:
@@ -162,14 +165,6 @@ def centred_area(p: FloatArray) -> float:
     # Column by column (numpy runs (n, 2) reductions as inner loops of length 2: ten times
     # slower at 23,500 vertices).
     return _shoelace(p[:, 0] - p[:, 0].mean(), p[:, 1] - p[:, 1].mean())
-
-
-def turn_of(centred_area: float, p: FloatArray) -> float:
-    """`orientation` of the ring p from its signed area as `moments` gives it (the same
-    bits as orientation's own)."""
-    if not abs(centred_area) > 1e-12 * diameter_bound(p) ** 2:
-        return 0.0
-    return 1.0 if centred_area > 0 else -1.0
 
 
 def moments(p: FloatArray) -> tuple[float, FloatArray]:

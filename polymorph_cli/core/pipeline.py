@@ -154,7 +154,6 @@ class Prepared:
         cannot make a frame cross)."""
         area, untangle = self.params.corrections
         smoothed, raw = False, frame
-        turns = None
         if untangle:
             repaired = self.repair(frame, t)
             smoothed, frame = repaired is not frame, repaired
@@ -163,11 +162,9 @@ class Prepared:
             sign = 1.0 if a0 > 0 else -1.0
             wanted = sign * ((1 - t) * a0 + t * a1)
             limit = schedule.extent_limit(raw, sign * geometry.centred_area(raw), wanted, self.ends) if smoothed else np.inf
-            measured = geometry.moments(frame)
-            turns = np.array([geometry.turn_of(measured[0], frame)])
-            frame = schedule.scale_to_area(frame, wanted, sign, limit, measured)
+            frame = schedule.scale_to_area(frame, wanted, sign, limit)
         if untangle:
-            frame = self.repair.check_made(frame, t, self._orientation, decimals, smoothed, turns)
+            frame = self.repair.check_made(frame, t, self._orientation, decimals, smoothed)
         return frame
 
     @functools.cached_property

@@ -590,7 +590,7 @@ class FoldRepair:
         for t, frame in zip(grid.tolist(), raw(grid), strict=True):
             crossing.append(not geometry.is_simple(frame, self._layout(frame)))
             if crossing[-1]:
-                folded[t] = frame
+                folded[t] = frame.copy()  # (a view would keep its batch of frames)
         # Smaller frames ask the store only when the probes fold (a repair's ladders cost
         # more than any probe), and keep findings only then.
         if kept is not None and total < LOOK_UP_FIRST_FROM:
@@ -794,7 +794,7 @@ class FoldRepair:
         return repaired
 
     def check_made(self, frame: FloatArray, t: float, orientation: FloatArray, decimals: int | None = None,
-                   repaired: bool = True, turns: FloatArray | None = None) -> FloatArray:
+                   repaired: bool = True) -> FloatArray:
         """`frame`, finished at `t` (repaired by this repair if `repaired`, then scaled by
         the area schedule), is recorded in `left_crossing` if a ring runs the wrong way round
         (against `orientation`, each ring's turn at the ends) or, if repaired, it crosses.
@@ -808,14 +808,13 @@ class FoldRepair:
         further smoothing turns back (or such a frame is simple unrepaired); and the flow
         can draw a tight arc or a thin ring finer than the written decimals (its 1/length
         weights draw short edges together: a spike's tip into four vertices within 1e-7).
-        (An unrepaired frame was found simple already.) `turns`: each ring's orientation
-        if known (a uniform scaling keeps it)."""
+        (An unrepaired frame was found simple already.)"""
         if not 0.0 < t < 1.0:
             return frame
         repaired = repaired or t in self._unresolved_at  # (tested again, however it came back)
         layout = self._layout(frame)
-        if turns is None:
-            turns = np.array([geometry.orientation(layout.ring(frame, r)) for r in range(len(layout.sizes))])
+        # The frame as written: scaling a sliver far from the origin can turn it by round-off.
+        turns = np.array([geometry.orientation(layout.ring(frame, r)) for r in range(len(layout.sizes))])
         if np.any(turns * orientation < 0) or (repaired and not geometry.is_simple(frame, layout)):
             self.left_crossing.add(t)
         elif repaired and decimals is not None:

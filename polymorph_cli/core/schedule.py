@@ -16,27 +16,12 @@ from ..types import FloatArray
 from . import geometry
 from .geometry import Layout
 
-#: Each ring's (signed area, centroid), as `geometry.moments` gives them.
-Moments = list[tuple[float, FloatArray]]
 
-
-def measure(frame: FloatArray, layout: Layout) -> Moments:
-    """`geometry.moments` of each ring of the frame: what the schedule scales by, and, as
-    a uniform scaling keeps them, each ring's turn (`turns`)."""
-    return [geometry.moments(layout.ring(frame, r)) for r in range(len(layout.sizes))]
-
-
-def turns(frame: FloatArray, layout: Layout, measured: Moments) -> FloatArray:
-    """(R,) each ring's `geometry.orientation`, from its measured area."""
-    return np.array([geometry.turn_of(a, layout.ring(frame, r)) for r, (a, _) in enumerate(measured)])
-
-
-def scale_to_area(frame: FloatArray, area: float, orientation: float, max_extent: float = np.inf,
-                  measured: tuple[float, FloatArray] | None = None) -> FloatArray:
+def scale_to_area(frame: FloatArray, area: float, orientation: float, max_extent: float = np.inf) -> FloatArray:
     """`frame` scaled about its centroid so that its signed area (times `orientation`)
     equals `area`, or less where its bounding-box diagonal would pass `max_extent`;
-    unchanged if either area is not positive. `measured`: its `geometry.moments`."""
-    signed, centre = geometry.moments(frame) if measured is None else measured
+    unchanged if either area is not positive. (Area and centroid from one centred pass.)"""
+    signed, centre = geometry.moments(frame)
     current = orientation * signed
     if current <= 0 or area <= 0:
         return frame
@@ -50,15 +35,13 @@ def filled_area(frame: FloatArray, layout: Layout, weights: FloatArray) -> float
 
 
 def scale_shape_to_area(frame: FloatArray, layout: Layout, weights: FloatArray, area: float,
-                        max_extent: float = np.inf, measured: Moments | None = None) -> FloatArray:
+                        max_extent: float = np.inf) -> FloatArray:
     """The frame of several rings scaled about its centroid so that its `filled_area`
     equals `area` (one ring: `scale_to_area`), within `max_extent` as there; unchanged if
-    either area is not positive. `measured`: its rings' moments (`measure`)."""
-    if measured is None:
-        measured = measure(frame, layout)
+    either area is not positive."""
     if len(layout.sizes) == 1:
-        return scale_to_area(frame, area, float(weights[0]), max_extent, measured[0])
-    parts = [(w, a, c) for w, (a, c) in zip(weights.tolist(), measured, strict=True)]
+        return scale_to_area(frame, area, float(weights[0]), max_extent)
+    parts = [(w, *geometry.moments(layout.ring(frame, r))) for r, w in enumerate(weights.tolist())]
     current = sum(w * a for w, a, _ in parts)
     if current <= 0 or area <= 0:
         return frame

@@ -330,17 +330,14 @@ class PreparedShape:
         if untangle:  # smoothed by the repair, or rings closed by the last resort
             frame = self._contained(self.repair(frame, t))
         changed = frame is not raw
-        turns = None
         if area == "linear":
             a0, a1 = self._end_areas
             wanted = (1 - t) * a0 + t * a1
             limit = schedule.extent_limit(
                 raw, schedule.filled_area(raw, self.layout, self.weights), wanted, self.ends) if changed else np.inf
-            measured = schedule.measure(frame, self.layout)
-            turns = schedule.turns(frame, self.layout, measured)
-            frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, wanted, limit, measured)
+            frame = schedule.scale_shape_to_area(frame, self.layout, self.weights, wanted, limit)
         if untangle:
-            frame = self.repair.check_made(frame, t, self._orientations, decimals, changed, turns)
+            frame = self.repair.check_made(frame, t, self._orientations, decimals, changed)
         return frame
 
     @functools.cached_property

@@ -19,7 +19,7 @@ def test_moments_are_centred_and_agree_with_orientation():
     ring = star_polygon(rng, 40) * 0.37 + [13040.26, 9471.77]
     area, centre = geometry.moments(ring)
     assert area == geometry.centred_area(ring)
-    assert geometry.turn_of(area, ring) == geometry.orientation(ring) == 1.0
+    assert geometry.orientation(ring) == 1.0
     np.testing.assert_array_equal(centre, geometry.area_centroid(ring))
     far = SQUARE * 0.375 + [2.0**40, -(2.0**39)]  # every coordinate exact
     assert geometry.moments(far)[0] == 0.375**2 == geometry.centred_area(far)

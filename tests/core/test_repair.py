@@ -159,6 +159,22 @@ def test_a_smoothed_frame_that_crosses_or_runs_inside_out_is_reported(monkeypatc
     assert fix.left_rounded == {0.8} and fix.refit_rounded == {0.4}
 
 
+def test_a_finished_hole_that_runs_the_wrong_way_round_is_reported():
+    # Each ring of the frame as written is checked against its turn at the ends (not the
+    # frame before the area schedule: scaling a sliver far from the origin can turn it by
+    # round-off): a hole turned inside out, counter-clockwise like its outer ring, is recorded.
+    from polymorph_cli.core.repair import FoldRepair
+
+    outer = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]])
+    hole = np.array([[1.0, 1.0], [1.0, 2.0], [2.0, 2.0], [2.0, 1.0]])  # clockwise
+    layout = geometry.Layout((4, 4), (0, 0))
+    fix = FoldRepair(lambda times: (np.concatenate([outer, hole]) for _ in times), layout)
+    turns = np.array([1.0, -1.0])
+    fix.check_made(np.concatenate([outer, hole]), 0.25, turns, repaired=False)
+    fix.check_made(np.concatenate([outer, hole[::-1]]), 0.5, turns, repaired=False)
+    assert fix.left_crossing == {0.5}
+
+
 @pytest.mark.parametrize("name", ["spiral-to-comb", "coast-to-2"])
 def test_repaired_frames_are_the_same_bits_however_many_are_asked_for(name):
     # The repair's flow magnified the incremental reconstruction's round-off a thousandfold
