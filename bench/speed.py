@@ -46,6 +46,19 @@ def best(fn, repeat: int) -> float:
     return best_result(fn, repeat)[0]
 
 
+def best_interleaved(fns: dict, repeat: int) -> dict:
+    """name -> (best time, the last result) of `repeat` calls of each, taken in turns, so a
+    drift of the machine's speed reaches every variant alike (the ratios are the figures)."""
+    times: dict = {name: [] for name in fns}
+    results: dict = {}
+    for _ in range(repeat):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            results[name] = fn()
+            times[name].append(time.perf_counter() - t0)
+    return {name: (min(times[name]), results[name]) for name in fns}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
@@ -61,16 +74,17 @@ def main() -> None:
           + f" {'default/plain':>14s} {'plain/linear':>13s} {'M':>7s} {'fold probes':>12s}")
     for n in (150, 1000, 5000, 20000):
         p, q = flower(n), blob(n)
-        times = {}
-        for name, params in variants.items():
-            def run(params=params, p=p, q=q):
-                pr = prepare(p, q, [[0, 0]], params)
-                return pr, pr.frames(ts)
-            times[name], (pr, _) = best_result(run, args.repeat)
-            if name == "default":
-                folds = len(pr.repair.crossing_probes)
-                m = len(pr.source_index)
-        f0, f1 = pr.ends
+        def run(params, p=p, q=q):
+            pr = prepare(p, q, [[0, 0]], params)
+            return pr, pr.frames(ts)
+
+        measured = best_interleaved({name: (lambda params=params: run(params)) for name, params in variants.items()},
+                                    args.repeat)
+        times = {name: measured[name][0] for name in variants}
+        pr = measured["default"][1][0]
+        folds = len(pr.repair.crossing_probes)
+        m = len(pr.source_index)
+        f0, f1 = measured["plain"][1][0].ends
         t_linear = best(lambda f0=f0, f1=f1: [(1 - t) * f0 + t * f1 for t in ts], args.repeat)
         print(f"{n:6d} " + " ".join(f"{times[k] * 1e3:12.1f}" for k in variants)
               + f" {times['default'] / times['plain']:14.2f} {times['plain'] / t_linear:13.0f}"
@@ -109,14 +123,15 @@ def frames_alone(repeat: int) -> None:
     print("21 frames of a prepared pair (shape layer, as `polymorph morph`)")
     print(f"{'n':>6s} {'default ms':>12s} {'plain ms':>12s}")
     for n in (1000, 20000):
-        row = []
-        for params in (MorphParams(), MorphParams(method="gg-plain")):
+        prepared = {}
+        for name, params in (("default", MorphParams()), ("plain", MorphParams(method="gg-plain"))):
             pr = prepare_shape(from_parts([[flower(n)]]), from_parts([[blob(n)]]), [[0, 0]], params)
             if params.corrections[1]:
                 pr.repair  # noqa: B018 - probed before the timing
             pr.frames(ts)  # the interpolator's runs, grouped once
-            row.append(best(lambda pr=pr: pr.frames(ts), repeat))
-        print(f"{n:6d} " + " ".join(f"{x * 1e3:12.1f}" for x in row))
+            prepared[name] = pr
+        measured = best_interleaved({name: (lambda pr=pr: pr.frames(ts)) for name, pr in prepared.items()}, repeat)
+        print(f"{n:6d} " + " ".join(f"{measured[name][0] * 1e3:12.1f}" for name in prepared))
 
 
 if __name__ == "__main__":
