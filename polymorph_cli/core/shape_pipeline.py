@@ -56,6 +56,7 @@ from .shape import Shape
 #: is closed to a point (see `_closed_in`).
 TINY_RING = 1e-6
 LIFE_PROBES = 32  # a ring without a partner is checked against the others at t = k / LIFE_PROBES
+OPEN_EASE = 0.2  # a closed ring opens (and closes) over this much of t
 LIFE_ROUNDS = 8  # shortening its life can make it meet another (itself shortened) elsewhere
 VANISH_EASE = 0.5  # a ring without a partner eases out over this last part of its life
 
@@ -404,8 +405,9 @@ class PreparedShape:
                 continue
             around = shapely.Polygon(layout.ring(out, parent))
             if not around.contains(shapely.Polygon(layout.ring(out, k))):
-                close(k, shapely.get_coordinates(shapely.point_on_surface(around))[0] if real(parent)
-                      else layout.ring(out, parent)[0], parent)
+                # to its own mean (a point ring is no part of the frame): closed on the ring
+                # around it, a hole shrinking to its close outside popped 0.29 of the diagonal
+                close(k, layout.ring(out, k).mean(axis=0) if real(parent) else layout.ring(out, parent)[0], parent)
         # Parts that overlap (unless they may), and holes of one part that overlap: the
         # smaller closes.
         parts = [o for o in range(count) if not layout.holes[o] and real(o)]
@@ -558,12 +560,20 @@ def _span_times(lo: float, hi: float) -> list[float]:
 
 
 def _openness(t: float, spans: list[tuple[float, float]] | None) -> float:
-    """0 inside every span, rising linearly to 1 over one probe interval either side."""
+    """0 inside every span, rising to 1 over OPEN_EASE of t either side (less where t = 0
+    or 1 comes first), at a steady acceleration and then deceleration: the least bend a
+    ring can take to close and open again (over one probe interval, at-to-a's hole closed
+    and opened within a frame and popped 0.13 of the diagonal)."""
     if not spans:
         return 1.0
-    step = 1.0 / LIFE_PROBES
-    gap = min(max(lo - t, t - hi, 0.0) for lo, hi in spans)
-    return min(1.0, gap / step)
+    value = 1.0
+    for lo, hi in spans:
+        if lo <= t <= hi:
+            return 0.0
+        gap, width = (lo - t, min(OPEN_EASE, lo)) if t < lo else (t - hi, min(OPEN_EASE, 1.0 - hi))
+        x = min(1.0, gap / width)
+        value = min(value, 2.0 * x * x if x < 0.5 else 1.0 - 2.0 * (1.0 - x) ** 2)
+    return value
 
 
 def _overlap(a: Any, b: Any) -> bool:

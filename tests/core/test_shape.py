@@ -338,6 +338,29 @@ def test_a_ring_the_repair_would_leave_outside_closes_over_a_span_of_t():
     second = frames[:-2, hole] - 2 * frames[1:-1, hole] + frames[2:, hole]
     diag = float(np.hypot(*np.ptp(np.concatenate(pr.ends), axis=0)))
     assert np.hypot(second[..., 0], second[..., 1]).max() <= 0.05 * diag
+    # At 101 frames a few frames near the span still close the speck of a hole by the last
+    # resort: to its own point (to a point of the @, it jumped 0.29 of the diagonal).
+    frames = pr.frames(np.linspace(0, 1, 101))
+    second = frames[:-2, hole] - 2 * frames[1:-1, hole] + frames[2:, hole]
+    assert np.hypot(second[..., 0], second[..., 1]).max() <= 0.01 * diag
+
+
+def test_a_closed_ring_opens_with_bounded_bend_and_fully_by_the_ends():
+    """Openness over t: 0 in a span, 1 beyond OPEN_EASE of it, its second derivative at most
+    4 / OPEN_EASE^2 (the linear rise over one probe interval bent by 1 / step there), and
+    back to 1 at t = 0 and 1 even for a span close to them."""
+    from polymorph_cli.core.shape_pipeline import OPEN_EASE, _openness
+
+    spans = [(0.05, 0.1), (0.5, 0.5)]
+    t = np.linspace(0.0, 1.0, 20001)
+    dt = t[1] - t[0]
+    s = np.array([_openness(float(v), spans) for v in t])
+    assert s[0] == 1.0 and s[-1] == 1.0 and _openness(0.5, spans) == 0.0 and _openness(0.07, spans) == 0.0
+    assert _openness(0.5 + OPEN_EASE, spans) == 1.0 and 0.0 < _openness(0.5 - 0.5 * OPEN_EASE, spans) < 1.0
+    bend = np.abs(np.diff(s, 2)).max() / dt ** 2
+    assert bend <= 1.001 * 4.0 / 0.05 ** 2  # (the span at 0.05 opens towards t = 0 over 0.05)
+    far = (t > 0.1 + OPEN_EASE)
+    assert np.abs(np.diff(s[far], 2)).max() / dt ** 2 <= 1.001 * 4.0 / OPEN_EASE ** 2
 
 
 def test_a_ring_without_a_partner_eases_out_of_its_life():
@@ -443,7 +466,8 @@ def test_parts_that_swap_places_overlap_on_their_way_without_shrinking():
     swap = [(0, 1), (1, 0)]  # the square goes right, the circle left: they must cross
     apart, frames_apart = frames_of(left_right, right_left, ring_pairs=swap)
     assert_valid(apart, frames_apart)
-    assert min(shapely.Polygon(apart.layout.ring(f, 0)).area for f in frames_apart) < 0.1 * 16  # shrunk away
+    # one is shrunk away (the circle, closed over a span: it closes, the square stays whole)
+    assert min(shapely.Polygon(apart.layout.ring(f, r)).area for f in frames_apart for r in range(2)) < 0.1 * 12
     overlap, frames = frames_of(left_right, right_left, ring_pairs=swap, params=MorphParams(parts="overlap"))
     assert overlap.layout.overlap and not apart.layout.overlap
     assert_valid(overlap, frames)
