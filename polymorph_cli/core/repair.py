@@ -23,7 +23,8 @@ only, never on the frames asked for:
   and the blend between them wobbled); at a simple probe (and at t = 0 and 1) nothing;
 * each probe's per-vertex amounts fade in and out around it, smoothly and geometrically (at a
   steady rate in log-strength, eased over the first and last EASE of the way, from the need
-  down to FLOOR, then to nothing), over LOG_FADE of t per halving: a strong need comes and
+  down to FLOOR, then to nothing; that profile to the power 1 / FADE_POWER), over LOG_FADE
+  of t per halving: a strong need comes and
   goes over many frames, a weak one over a few (at least FADE_MIN). Only t = 0 and 1 cut a
   fade short (nothing reaches past them); a fade cut off at the first or last fold instead
   made the strong needs there come and go within two or three frames (spiral-to-comb popped
@@ -78,6 +79,13 @@ LOG_FADE = 0.08  # a need fades in and out over this much of t per halving of it
 FLOOR = 0.5  # ... down to this strength (in squared mean edges), then to nothing ...
 FADE_MIN = 1 / 32  # ... and over at least this much
 EASE = 0.1  # a fade's first and last this much (of its time) ease its rate in and out
+#: ... and its geometric profile is taken to the power 1 / FADE_POWER: a fade that t = 0 or 1
+#: cuts short falls that much slower in log-strength over most of its way, and steeply only
+#: near its end, where the strength left is small. Popping of spiral-to-comb (at-to-a) at
+#: powers 1 / 1.25 / 1.4 / 1.5 / 1.75 / 2: 0.052 (0.128) / 0.051 / 0.044 (0.101) / 0.040
+#: (0.100) / 0.052 / 0.069 (0.095); the others' within 0.002 of power 1. At 1.5 a fold of
+#: coast-to-2 between probes (t = 0.41) was left to the last resort.
+FADE_POWER = 1.4
 #: A frame that crosses once rounded to its written decimals is repaired again, rounded, by
 #: at most this strength (in squared mean edges, under an edge's diffusion length), else
 #: reported: a spike's tip drawn into four vertices within 1e-7 needs the first rung.
@@ -768,8 +776,9 @@ class FoldRepair:
         x = np.clip(np.abs(t - self._at) / np.where(t < self._at, self._fade_in, self._fade_out), 0.0, 1.0)
         x = _eased(x)
         top, floor = self._top, self._floor
-        # (P, 1): 1 at the probe, down geometrically to floor / top, then 0 where x = 1
-        scale = (top ** (1.0 - x) * floor ** x - floor) / (top - floor)
+        # (P, 1): 1 at the probe, down geometrically to floor / top, then 0 where x = 1 (to
+        # the power 1 / FADE_POWER)
+        scale = ((top ** (1.0 - x) * floor ** x - floor) / (top - floor)) ** (1.0 / FADE_POWER)
         out[self._support] = (scale * self._lengths ** 2).max(axis=0)
         b = int(np.searchsorted(self._bridge_from, t, side="right")) - 1
         if b >= 0 and t <= self._bridge_to[b]:

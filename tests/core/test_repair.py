@@ -237,12 +237,12 @@ def test_the_extent_cap_sets_in_continuously():
 
 
 @pytest.mark.parametrize(("name", "most"), [("hand-to-turned-comb", 0.05), ("coast-to-2", 0.05),
-                                            ("spiral-to-comb", 0.06)])
+                                            ("spiral-to-comb", 0.05)])
 def test_repaired_frames_do_not_pop(name, most):
     # The largest second difference of a vertex path over 21 frames, in diagonals: the
-    # target is 0.05, met except on spiral-to-comb, whose whole spiral tangles (0.052; 0.088
-    # when fades were cut off at its first and last folds, 0.14 with that and this code's
-    # other changes; 0.18 with its ends matched to the comb's corners, which swung it round).
+    # target is 0.05. spiral-to-comb, whose whole spiral tangles, pops 0.044 (0.052 with
+    # fades at FADE_POWER 1; 0.088 when fades were cut off at its first and last folds; 0.18
+    # with its ends matched to the comb's corners, which swung it round).
     from polymorph_cli.core.metrics import score
 
     pr = _prepared(name)
