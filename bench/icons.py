@@ -199,6 +199,18 @@ def turn_spread(rings: list[dict], first: list[np.ndarray]) -> float | None:
     return max(abs((turn - largest + 180.0) % 360.0 - 180.0) for _, turn in matched)
 
 
+def popping(frames: list[list[np.ndarray]]) -> float | None:
+    """The largest second difference of a vertex path over consecutive frames, relative to
+    the diagonal of all frames' box (as `polymorph score`), or None below three frames."""
+    if len(frames) < 3:
+        return None
+    points = np.vstack([np.vstack(f) for f in frames])
+    diagonal = float(np.hypot(*np.ptp(points, axis=0))) or 1.0
+    paths = np.stack([np.vstack(f) for f in frames])  # (F, N, 2): a ring keeps its vertices
+    second = paths[2:] - 2.0 * paths[1:-1] + paths[:-2]
+    return float(np.hypot(second[..., 0], second[..., 1]).max()) / diagonal
+
+
 def frame_parts(rings: list[dict], frame: list[np.ndarray]) -> tuple[list[Polygon], int]:
     """(the frame's parts, each a Polygon with its holes, how many rings exist in it)."""
     extent = float(np.ptp(np.vstack(frame), axis=0).max()) or 1.0
@@ -232,6 +244,7 @@ class Result:
     invalid_ends: int = 0  # of `invalid`, at t = 0 or 1: usually the input's own ring
     reasons: dict[str, int] = field(default_factory=dict)
     turn_spread: float | None = None  # degrees, see `turn_spread`
+    popping: float | None = None  # see `popping`
 
     @property
     def name(self) -> str:
@@ -327,6 +340,7 @@ def run_pair(exe: str, icon_set: str, k: int, a: Path, b: Path, work: Path) -> R
             res.reasons[reason] = res.reasons.get(reason, 0) + 1
     res.rings_out = (counts[0], counts[-1])
     res.turn_spread = turn_spread(rings, frames[0])
+    res.popping = popping(frames)
     out.unlink()
     return res
 
@@ -357,6 +371,9 @@ def report(results: list[Result], icon_set: str, args: argparse.Namespace, sheet
     extra = [r for r in ok if r.rings_out and any(o > i for i, o in zip(r.rings_in, r.rings_out, strict=True))]
     multi = sum(1 for r in results if max(r.rings_in) > 1)
     spreads = np.array([r.turn_spread for r in ok if r.turn_spread is not None])
+    pops = np.array([r.popping for r in ok if r.popping is not None])
+    pop = (f"{np.median(pops):.4f} / {np.percentile(pops, 90):.3f} / {pops.max():.3f}; over 0.05: "
+           f"{int((pops > 0.05).sum())} pairs, over 0.1: {int((pops > 0.1).sum())}" if len(pops) else "-")
     spread = (f"{np.median(spreads):.1f} / {np.percentile(spreads, 90):.1f} / {spreads.max():.1f} deg, "
               f"{len(spreads)} pairs" if len(spreads) else "-")
     package = SETS[icon_set][0]
@@ -381,6 +398,7 @@ def report(results: list[Result], icon_set: str, args: argparse.Namespace, sheet
         f"| ... of those, without a warning | {sum(1 for r in ok if r.silent_drop and not r.outer_only)} |",
         f"| pairs with more rings out than in | {len(extra)} |",
         f"| turn of the matched rings against the largest's, median / p90 / max | {spread} |",
+        f"| popping (largest second difference of a vertex path / diagonal), median / p90 / max | {pop} |",
         f"| wall time, median / p90, all pairs | {np.median(t_all):.2f} s / {np.percentile(t_all, 90):.2f} s |",
         f"| wall time, median / p90, succeeded | {np.median(t_ok):.2f} s / {np.percentile(t_ok, 90):.2f} s |",
         "",
