@@ -56,6 +56,7 @@ from .shape import Shape
 #: is closed to a point (see `_closed_in`).
 TINY_RING = 1e-6
 LIFE_PROBES = 32  # a ring without a partner is checked against the others at t = k / LIFE_PROBES
+KERNEL_UP_TO = 2000  # rings without a partner of more vertices shrink about their anchor as it is
 OPEN_EASE = 0.2  # a closed ring opens (and closes) over this much of t
 LIFE_ROUNDS = 8  # shortening its life can make it meet another (itself shortened) elsewhere
 VANISH_EASE = 0.5  # a ring without a partner eases out over this last part of its life
@@ -661,6 +662,31 @@ def mean_value_weights(point: FloatArray, ring: FloatArray) -> FloatArray:
     return w / w.sum()
 
 
+def _shrink_centre(ring: FloatArray, anchor: FloatArray) -> FloatArray:
+    """A point the ring shrinks to (or grows from) within itself: `anchor` if the ring is
+    star-shaped about it, else the centroid of its kernel (the points it is star-shaped
+    about) if that has area, else `anchor`."""
+    import shapely
+
+    nxt = np.roll(ring, -1, axis=0)
+    edge = nxt - ring
+    turn = np.sign(geometry.signed_area(ring))
+    side = turn * (edge[:, 0] * (anchor[1] - ring[:, 1]) - edge[:, 1] * (anchor[0] - ring[:, 0]))
+    if np.all(side >= 0) or len(ring) > KERNEL_UP_TO:
+        return anchor
+    lengths = np.hypot(edge[:, 0], edge[:, 1])
+    keep = lengths > 0
+    span = 4.0 * float(np.ptp(ring, axis=0).max())
+    u = edge[keep] / lengths[keep, None]
+    inward = turn * np.stack([-u[:, 1], u[:, 0]], axis=1)
+    a, b = ring[keep] - span * u, nxt[keep] + span * u
+    halves = shapely.polygons(np.stack([a, b, b + span * inward, a + span * inward], axis=1))
+    kernel = shapely.intersection_all(np.append(halves, shapely.Polygon(ring)))
+    if kernel.is_empty or kernel.area <= 1e-9 * span * span:
+        return anchor
+    return shapely.get_coordinates(kernel.centroid)[0]
+
+
 def _inside_point(ring: FloatArray) -> FloatArray:
     import shapely
 
@@ -734,11 +760,11 @@ def prepare_shape(
         if isinstance(held, _Grown):  # inside a ring that goes too: go with it
             built[k] = _Grown(points, held.anchor, vanishes, held.carrier, held.weights, held.gone, follows=c)
         elif isinstance(held, Prepared):  # carried by the matched ring around it
-            anchor = _inside_point(points)
+            anchor = _shrink_centre(points, _inside_point(points))
             weights = mean_value_weights(anchor, held.ends[0 if vanishes else 1])
             built[k] = _Grown(points, anchor, vanishes, c, weights, weights @ held.ends[1 if vanishes else 0])
         else:  # a part inside no hole: to its place in the other shape
-            anchor = geometry.area_centroid(points)
+            anchor = _shrink_centre(points, geometry.area_centroid(points))
             there = matching.vanishing_point(shape, other, anchor, forward=True)
             built[k] = _Grown(points, anchor, vanishes, None, None, there)
     done = [r for r in built if r is not None]

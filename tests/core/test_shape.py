@@ -386,6 +386,39 @@ def test_a_ring_without_a_partner_eases_out_of_its_life():
     assert score(times, frames, layout=pr.layout).popping <= 0.005
 
 
+def test_a_ring_without_a_partner_shrinks_within_itself_where_it_can():
+    """It shrank about its centroid (a point inside it for a hole): an L-shaped strip round
+    another part's corner then swept over that part at once, lived 0.094 of the morph and
+    popped 0.17 of the diagonal (Bootstrap's bookmarks, the back card of images: 0.47 and
+    0.57). Now it shrinks about a point of its kernel, so every smaller copy lies in it."""
+    from polymorph_cli.core.metrics import score
+    from polymorph_cli.core.shape_pipeline import _shrink_centre
+
+    card = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float)
+    strip = np.array([[2, -3], [13, -3], [13, 8], [12, 8], [12, -2], [2, -2]], float)  # round its corner
+    centroid = np.array(shapely.Polygon(strip).centroid.coords[0])
+    centre = _shrink_centre(strip, centroid)
+    assert not np.array_equal(centre, centroid)
+    poly = shapely.Polygon(strip)
+    for s in (0.9, 0.5, 0.1):
+        assert poly.buffer(1e-9).contains(shapely.Polygon(centre + s * (strip - centre)))
+        assert not poly.contains(shapely.Polygon(centroid + s * (strip - centroid)))
+    # a ring star-shaped about its anchor keeps it bit for bit; one with no kernel (a U) too
+    ring = circle(0, 0, 1, 16)
+    anchor = np.array([0.1, 0.2])
+    assert _shrink_centre(ring, anchor) is anchor
+    u = np.array([[0, 0], [5, 0], [5, 5], [4, 5], [4, 1], [1, 1], [1, 5], [0, 5]], float)
+    assert _shrink_centre(u, np.array([2.5, 0.5])).tolist() == [2.5, 0.5]
+
+    pr = prepare_shape(shape.from_parts([[card], [strip]]), shape.from_parts([[card * 1.1 + 1]]), None,
+                       MorphParams())
+    times = np.linspace(0, 1, 21)
+    frames = pr.frames(times)
+    assert pr.lifetimes[0] > 0.5 and pr.closed_rings == 0
+    assert all(frame_is_valid(f, pr.layout) for f in frames)
+    assert score(times, frames, layout=pr.layout).popping <= 0.02
+
+
 def test_a_ring_without_a_partner_that_the_repair_would_swallow_is_gone_before():
     """Lifetimes were decided on the raw frames alone; a ring the repair's smoothing then
     swallowed was closed by the last resort in single frames (13 of 27 such closures on
