@@ -179,7 +179,54 @@ def complete(p: FloatArray, q: FloatArray, pairs: IntArray, mode: str = "insert"
         keep = ~((pa == a) & (pb == b))  # the closing pair starts the next segment
         parts.append(((i0 + pa[keep]) % m, (j0 + pb[keep]) % n, fa[keep], fb[keep]))
     src, tgt, fs, ft = (np.concatenate(col) for col in zip(*parts, strict=True))
-    return Completion(src, tgt, fs, ft)
+    return Completion(src, tgt, _resolvable(p, src, fs), _resolvable(q, tgt, ft))
+
+
+#: An inserted point lies at least this many units in the last place of the ring's largest
+#: coordinate off the other edge at a sharp vertex of its edge (see `_resolvable`).
+RESOLVE_ULPS = 64.0
+
+
+def _resolvable(ring: FloatArray, edge: IntArray, fraction: FloatArray) -> FloatArray:
+    """`fraction`, with the points inserted on an edge squeezed (in order) away from an end
+    vertex where the edge and its neighbour there meet at an angle so sharp that a point
+    that near the vertex lies within rounding of the neighbour: there the frames at t = 0
+    and 1 folded by round-off (a sliver triangle with a point inserted 6e-19 from a tip
+    whose angle is 1e-5, in coordinates of 1e-7). Other edges keep their fractions bit for
+    bit."""
+    inside = fraction > 0
+    if not inside.any():
+        return fraction
+    m = len(ring)
+    nxt, prv = np.roll(ring, -1, axis=0), np.roll(ring, 1, axis=0)
+    out_edge, in_edge = nxt - ring, prv - ring  # from each vertex along its edge, and back along the last
+    lengths = np.hypot(out_edge[:, 0], out_edge[:, 1])
+    floor = RESOLVE_ULPS * float(np.spacing(np.abs(ring).max()))
+
+    def least(a: FloatArray, b: FloatArray, length: FloatArray) -> FloatArray:
+        """Least fraction of an edge of `length` from a vertex where it leaves along a and
+        the other edge along b: none unless they make an acute angle."""
+        ua, ub = (v / np.maximum(np.hypot(v[:, 0], v[:, 1]), 1e-300)[:, None] for v in (a, b))
+        dot = ua[:, 0] * ub[:, 0] + ua[:, 1] * ub[:, 1]
+        # distance off the other edge per unit fraction (0 for a tip that folds straight back)
+        off = np.abs(ua[:, 0] * ub[:, 1] - ua[:, 1] * ub[:, 0]) * length
+        need = np.divide(floor, off, out=np.full_like(off, 0.5), where=off > 2.0 * floor)
+        return np.where((dot > 0) & (length > 0), need, 0.0)
+
+    # at the start of edge k (vertex k: the last edge is in_edge[k]); at its end (vertex k+1:
+    # the next edge leaves it, seen from there the edge comes back along -out_edge[k])
+    lo = least(out_edge, in_edge, lengths)
+    hi = least(-out_edge, np.roll(out_edge, -1, axis=0), lengths)
+    first, last = lo[edge], 1.0 - hi[edge]
+    crowded = inside & ((fraction < first) | (fraction > last))
+    if not crowded.any():
+        return fraction
+    bad = np.zeros(m, dtype=bool)
+    bad[edge[crowded]] = True
+    squeeze = inside & bad[edge] & (first < last)
+    out = fraction.copy()
+    out[squeeze] = first[squeeze] + fraction[squeeze] * (last[squeeze] - first[squeeze])
+    return out
 
 
 def _segments(p: FloatArray, q: FloatArray,

@@ -245,3 +245,32 @@ def test_a_symmetric_pairs_start_is_not_decided_by_rounding(seed):
     nudged = source * (1 + 1e-12 * rng.uniform(-1, 1, source.shape))
     got = prepare(nudged, case["target"]).start
     assert (got.source_vertex, got.target_vertex) == (want.source_vertex, want.target_vertex)
+
+
+def test_points_inserted_near_a_sharp_tip_stay_off_its_other_edge():
+    """A sliver triangle 1e-10 long in coordinates of 1e-7 (a tip of 1e-5 radians), into a
+    ring whose vertices map to within 1e-8 of the tip: points inserted 1e-18 from the tip
+    lay within rounding of its other edge, and frame 0 folded (GEOS) for 15 of these 39
+    rings (a fuzz find: a triangle into a comb at 1e17). They are squeezed along their edge
+    away from such a tip; edges without one keep their fractions bit for bit."""
+    from polymorph_cli.core import geometry
+
+    tri = np.array([[-1.2959992908793292e-08, 1.230332562311708e-07], [-1.291732544791721e-08, 1.2308044013492274e-07],
+                    [-1.2907945607599174e-08, 1.2309081259952212e-07]])
+    for k in range(1, 40):
+        near = 0.5 + np.array([1, 2, 3, 5, 8]) * k * 1e-9
+        w = np.unique(np.concatenate([np.arange(0, 1, 0.1), near, 1.5 - near]) % 1.0)
+        q = np.stack([np.cos(2 * np.pi * w), np.sin(2 * np.pi * w)], 1)
+        if geometry.signed_area(q) * geometry.signed_area(tri) < 0:
+            q = q[::-1]
+        frames = prepare(tri, q, [[0, 0]]).frames(np.array([0.0, 1.0]))
+        assert geometry.is_simple(frames[0]) and geometry.is_simple(frames[1])
+    # near the tip (vertex 2, on edge 2 out of it) a point moves, and the others on that
+    # edge move with it, in order; on a square nothing moves
+    edge = np.array([0, 1, 2, 2, 2])
+    fraction = np.array([0.0, 0.5, 1e-8, 0.3, 0.0])
+    out = correspondence._resolvable(tri, edge, fraction)
+    assert out[2] > 1e-7 and out[0] == 0.0 == out[4] and out[1] == 0.5 and 0 < out[2] < out[3] < 1
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    tiny = np.array([1e-15, 0.5, 1 - 1e-15, 0.0])
+    assert correspondence._resolvable(square, np.arange(4), tiny) is tiny
