@@ -168,7 +168,8 @@ def complete(p: FloatArray, q: FloatArray, pairs: IntArray, mode: str = "insert"
         vertex is matched to a point inserted on the other ring's edge, at the normalised arc
         length that the matched vertices map it to (piecewise linearly). A segment with the
         same number of vertices on both sides whose arc lengths agree within one vertex
-        spacing is matched vertex by vertex.
+        spacing is matched vertex by vertex. Points inserted within rounding of a sharp
+        tip's other edge are squeezed along their edge clear of it (`_resolvable`).
     """
     if mode not in COMPLETIONS:
         raise ValueError(f"unknown completion {mode!r}")
@@ -226,7 +227,7 @@ def _resolvable(ring: FloatArray, edge: IntArray, fraction: FloatArray) -> Float
     squeeze = inside & bad[edge] & (first < last)
     out = fraction.copy()
     out[squeeze] = first[squeeze] + fraction[squeeze] * (last[squeeze] - first[squeeze])
-    return out
+    return np.minimum(out, np.nextafter(1.0, 0.0))  # (rounded up to 1, it would be the next vertex)
 
 
 def _segments(p: FloatArray, q: FloatArray,

@@ -84,7 +84,10 @@ EASE = 0.1  # a fade's first and last this much (of its time) ease its rate in a
 #: near its end, where the strength left is small. Popping of spiral-to-comb (at-to-a) at
 #: powers 1 / 1.25 / 1.4 / 1.5 / 1.75 / 2: 0.052 (0.128) / 0.051 / 0.044 (0.101) / 0.040
 #: (0.100) / 0.052 / 0.069 (0.095); the others' within 0.002 of power 1. At 1.5 a fold of
-#: coast-to-2 between probes (t = 0.41) was left to the last resort.
+#: coast-to-2 between probes (t = 0.41) was left to the last resort. (Near its end the
+#: profile goes as (1 - x)^1.43, so its bend there is unbounded, where little strength is
+#: left; fading top and floor to the power 1 / 1.4 instead keeps it bounded, and popped
+#: 0.051 / 0.106.)
 FADE_POWER = 1.4
 #: A frame that crosses once rounded to its written decimals is repaired again, rounded, by
 #: at most this strength (in squared mean edges, under an edge's diffusion length), else

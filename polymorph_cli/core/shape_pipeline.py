@@ -14,7 +14,8 @@ A ring without a partner shrinks (or grows) over its life (`_shrunk`: at a stead
 easing out as it vanishes) about a point that moves with the morph: inside a matched
 ring, a point of its own carried like the above; a part inside no hole, its centroid
 carried from one shape's frame into the other's (core.matching.vanishing_point); inside a
-ring that goes too, with that ring.
+ring that goes too, with that ring. Where the ring is not star-shaped about that point, it
+shrinks about its kernel's centroid instead (`_shrink_centre`).
 
 What a repair of crossings cannot see (a ring outside the ring around it, a part inside
 another, without any edges crossing) is decided at probe times k / LIFE_PROBES, which
@@ -174,7 +175,7 @@ class PreparedShape:
     @property
     def closures(self) -> dict[int, list[tuple[float, float]]]:
         """For each matched ring, the spans of probe times (k / LIFE_PROBES) at which it is
-        closed to its point, opening again over one probe interval either side:
+        closed to its point, opening again over OPEN_EASE of t either side (`_openness`):
         `_raw_closures`, and where the fold repair's blend of those frames would leave it
         to the last resort (`_settled`)."""
         return self._settled[1]
@@ -665,26 +666,27 @@ def mean_value_weights(point: FloatArray, ring: FloatArray) -> FloatArray:
 def _shrink_centre(ring: FloatArray, anchor: FloatArray) -> FloatArray:
     """A point the ring shrinks to (or grows from) within itself: `anchor` if the ring is
     star-shaped about it, else the centroid of its kernel (the points it is star-shaped
-    about) if that has area, else `anchor`."""
+    about) if that has area, else `anchor`. (Worked about `anchor`: far from the origin
+    the shoelace sums and GEOS's coordinates would lose the ring's orientation and shape.)"""
     import shapely
 
-    nxt = np.roll(ring, -1, axis=0)
-    edge = nxt - ring
-    turn = np.sign(geometry.signed_area(ring))
-    side = turn * (edge[:, 0] * (anchor[1] - ring[:, 1]) - edge[:, 1] * (anchor[0] - ring[:, 0]))
-    if np.all(side >= 0) or len(ring) > KERNEL_UP_TO:
+    local = ring - anchor
+    turn = geometry.orientation(local)
+    edge = np.roll(local, -1, axis=0) - local
+    side = turn * (edge[:, 1] * local[:, 0] - edge[:, 0] * local[:, 1])
+    if turn == 0 or np.all(side >= 0) or len(ring) > KERNEL_UP_TO:
         return anchor
     lengths = np.hypot(edge[:, 0], edge[:, 1])
     keep = lengths > 0
-    span = 4.0 * float(np.ptp(ring, axis=0).max())
+    span = 4.0 * float(np.ptp(local, axis=0).max())
     u = edge[keep] / lengths[keep, None]
     inward = turn * np.stack([-u[:, 1], u[:, 0]], axis=1)
-    a, b = ring[keep] - span * u, nxt[keep] + span * u
+    a, b = local[keep] - span * u, local[keep] + edge[keep] + span * u
     halves = shapely.polygons(np.stack([a, b, b + span * inward, a + span * inward], axis=1))
-    kernel = shapely.intersection_all(np.append(halves, shapely.Polygon(ring)))
+    kernel = shapely.intersection_all(np.append(halves, shapely.Polygon(local)))
     if kernel.is_empty or kernel.area <= 1e-9 * span * span:
         return anchor
-    return shapely.get_coordinates(kernel.centroid)[0]
+    return anchor + shapely.get_coordinates(kernel.centroid)[0]
 
 
 def _inside_point(ring: FloatArray) -> FloatArray:

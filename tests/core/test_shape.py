@@ -399,6 +399,8 @@ def test_a_ring_without_a_partner_shrinks_within_itself_where_it_can():
     centroid = np.array(shapely.Polygon(strip).centroid.coords[0])
     centre = _shrink_centre(strip, centroid)
     assert not np.array_equal(centre, centroid)
+    far = _shrink_centre(strip + 1e9, centroid + 1e9)  # (orientation and kernel taken about the anchor)
+    assert np.abs(far - 1e9 - centre).max() < 1e-6
     poly = shapely.Polygon(strip)
     for s in (0.9, 0.5, 0.1):
         assert poly.buffer(1e-9).contains(shapely.Polygon(centre + s * (strip - centre)))
@@ -499,8 +501,10 @@ def test_parts_that_swap_places_overlap_on_their_way_without_shrinking():
     swap = [(0, 1), (1, 0)]  # the square goes right, the circle left: they must cross
     apart, frames_apart = frames_of(left_right, right_left, ring_pairs=swap)
     assert_valid(apart, frames_apart)
-    # one is shrunk away (the circle, closed over a span: it closes, the square stays whole)
-    assert min(shapely.Polygon(apart.layout.ring(f, r)).area for f in frames_apart for r in range(2)) < 0.1 * 12
+    # the circle, the smaller, closes over a span of t and the square stays whole (the
+    # repair shrank the square to 0.11 of its area while the circle closed within a frame)
+    area = [[shapely.Polygon(apart.layout.ring(f, r)).area for f in frames_apart] for r in range(2)]
+    assert min(area[1]) < 0.1 * area[1][0] and min(area[0]) > 0.9 * 16
     overlap, frames = frames_of(left_right, right_left, ring_pairs=swap, params=MorphParams(parts="overlap"))
     assert overlap.layout.overlap and not apart.layout.overlap
     assert_valid(overlap, frames)
