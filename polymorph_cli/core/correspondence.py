@@ -199,25 +199,24 @@ def _resolvable(ring: FloatArray, edge: IntArray, fraction: FloatArray) -> Float
     if not inside.any():
         return fraction
     m = len(ring)
-    nxt, prv = np.roll(ring, -1, axis=0), np.roll(ring, 1, axis=0)
-    out_edge, in_edge = nxt - ring, prv - ring  # from each vertex along its edge, and back along the last
-    lengths = np.hypot(out_edge[:, 0], out_edge[:, 1])
+    z = np.ascontiguousarray(ring, dtype=np.float64).view(np.complex128)[:, 0]  # (1-D: fast)
+    out_edge = np.roll(z, -1) - z  # from each vertex along its edge
+    lengths = np.abs(out_edge)
+    unit = out_edge / np.maximum(lengths, 1e-300)
     floor = RESOLVE_ULPS * float(np.spacing(np.abs(ring).max()))
 
-    def least(a: FloatArray, b: FloatArray, length: FloatArray) -> FloatArray:
-        """Least fraction of an edge of `length` from a vertex where it leaves along a and
-        the other edge along b: none unless they make an acute angle."""
-        ua, ub = (v / np.maximum(np.hypot(v[:, 0], v[:, 1]), 1e-300)[:, None] for v in (a, b))
-        dot = ua[:, 0] * ub[:, 0] + ua[:, 1] * ub[:, 1]
-        # distance off the other edge per unit fraction (0 for a tip that folds straight back)
-        off = np.abs(ua[:, 0] * ub[:, 1] - ua[:, 1] * ub[:, 0]) * length
+    def least(a: np.ndarray, b: np.ndarray) -> FloatArray:
+        """Least fraction of an edge from a vertex where it leaves along unit a and the
+        other edge along unit b: none unless they make an acute angle."""
+        turn = np.conj(a) * b
+        off = np.abs(turn.imag) * lengths  # distance off the other edge per unit fraction
         need = np.divide(floor, off, out=np.full_like(off, 0.5), where=off > 2.0 * floor)
-        return np.where((dot > 0) & (length > 0), need, 0.0)
+        return np.where((turn.real > 0) & (lengths > 0), need, 0.0)
 
-    # at the start of edge k (vertex k: the last edge is in_edge[k]); at its end (vertex k+1:
-    # the next edge leaves it, seen from there the edge comes back along -out_edge[k])
-    lo = least(out_edge, in_edge, lengths)
-    hi = least(-out_edge, np.roll(out_edge, -1, axis=0), lengths)
+    # at the start of edge k (vertex k, where the last edge comes in: back along it is
+    # -unit[k-1]); at its end (vertex k+1: back along the edge is -unit[k], on along unit[k+1])
+    lo = least(unit, -np.roll(unit, 1))
+    hi = least(-unit, np.roll(unit, -1))
     first, last = lo[edge], 1.0 - hi[edge]
     crowded = inside & ((fraction < first) | (fraction > last))
     if not crowded.any():
