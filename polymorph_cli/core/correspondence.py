@@ -372,23 +372,30 @@ def features(p: FloatArray) -> tuple[IntArray, FloatArray]:
     total = np.concatenate([[0.0], np.cumsum(turns)])
     moment = np.concatenate([[0.0], np.cumsum(turns * laps)])
     lo = np.searchsorted(laps, u - FEATURE_WINDOW, side="left")
-    mid = np.searchsorted(laps, u, side="right")
+    n = len(p)
+    # (after each vertex's own place on the middle lap: laps runs below 0, from 0, from 1)
+    mid = n + 1 + np.arange(n) if np.all(u[1:] > u[:-1]) else np.searchsorted(laps, u, side="right")
     hi = np.searchsorted(laps, u + FEATURE_WINDOW, side="right")
     windowed = total[hi] - total[lo]
     before, after = total[mid] - total[lo], total[hi] - total[mid]
     size = np.abs(before + after - (u * (before - after) - (moment[mid] - moment[lo]) + (moment[hi] - moment[mid]))
                   / FEATURE_WINDOW)
-    n = len(p)
     candidates = np.flatnonzero(np.abs(windowed) > FEATURE_TURN)
+    order = candidates[np.argsort(-size[candidates], kind="stable")]  # the sharpest first
     taken: list[int] = []
     blocked = np.zeros(n, dtype=bool)
-    for k in candidates[np.argsort(-size[candidates], kind="stable")].tolist():  # the sharpest first
-        if blocked[k]:
-            continue
-        taken.append(k)
-        if len(taken) == FEATURE_COUNT:
+    at = 0
+    while len(taken) < FEATURE_COUNT:
+        # The next candidate not blocked, found by one pass (a winding outline has nearly
+        # every vertex a candidate: 19,000 of a 20,000-vertex flower, one by one 6 ms).
+        free = np.flatnonzero(~blocked[order[at:]])
+        if not len(free):
             break
+        at += int(free[0])
+        k = int(order[at])
+        taken.append(k)
         blocked[np.arange(lo[k], hi[k]) % n] = True  # nothing else within its window
+        at += 1
     chosen = np.sort(np.array(taken, dtype=np.int64))
     return chosen, windowed[chosen]
 
