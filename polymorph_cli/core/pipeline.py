@@ -146,8 +146,8 @@ class Prepared:
         """The frames one by one (for progress reporting); the ends are the input points bit
         for bit. `decimals`: the frames are to be written rounded so (see
         FoldRepair.check_made)."""
-        return _with_ends(functools.partial(self.raw_frames, direct=_folds(self)),
-                          functools.partial(self._finish, decimals=checked_decimals(decimals)), self.ends, times)
+        return _with_ends(raw_source(self), functools.partial(self._finish, decimals=checked_decimals(decimals)),
+                          self.ends, times)
 
     def _finish(self, frame: FloatArray, t: float, decimals: int | None = None) -> FloatArray:
         """The corrections: fold repair, then the area schedule (a uniform scaling, which
@@ -196,6 +196,19 @@ def _folds(pair: Prepared | PreparedShape) -> bool:
     (1e-14) a thousandfold, and the frame at a given t would differ in its last printed digits
     between 21 and 41 frames."""
     return bool(pair.params.corrections[1] and pair.repair.crossing_probes)
+
+
+def raw_source(pair: Prepared | PreparedShape) -> Callable[[FloatArray], Iterator[FloatArray]]:
+    """The pair's raw frames at given times: the repair's probe frames where they are those
+    times (a pair that folds nowhere, at the probe times: FoldRepair.take_frames), else
+    made (directly if the pair folds, see `_folds`)."""
+    direct = _folds(pair)
+
+    def raw(times: FloatArray) -> Iterator[FloatArray]:
+        made = pair.repair.take_frames(times) if pair.params.corrections[1] and not direct else None
+        return iter(made) if made is not None else pair.raw_frames(times, direct=direct)
+
+    return raw
 
 
 def checked_times(times: object) -> FloatArray:

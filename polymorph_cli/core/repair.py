@@ -57,9 +57,17 @@ from . import geometry
 from .evolution import PYTHON_SOLVE_UP_TO, implicit_step, solve_tridiagonal_spd
 from .geometry import Layout
 
-PROBES = 16  # probe times k / PROBES
+#: Probe times k / PROBES, as np.linspace(0, 1, PROBES + 1) makes them: the inner frames of
+#: a default morph (21 frames), so a pair that folds nowhere hands its probe frames on as
+#: those frames (`take_frames`) instead of making them twice. (Against 16 probes the samples
+#: keep their crossings, popping and detail, but hand-to-turned-comb pops 0.022 against 0.017
+#: and at-to-a 0.095 against 0.101.)
+PROBES = 20
+#: ... kept while they hold at most this many vertices in all (a 20k pair's 19 are 0.5
+#: million, 7.7 MB; a 200k pair's 77 MB)
+KEEP_FRAMES_UP_TO = 1 << 23
 #: Small frames that fold are scanned at up to eight times as many times, scans times
-#: vertices at most this: a fold that lives less than 1/16 of t slips between the probes
+#: vertices at most this: a fold that lives less than a probe interval slips between them
 #: (hand-to-turned-comb's at t = 0.17, with its features matched, which the last resort then
 #: repaired apart from its neighbours). Only folds the blend leaves become probes (each probe
 #: more sets the blend, and needs close together fade in steeply).
@@ -112,12 +120,18 @@ class Need:
 
 
 def probe_count(total: int) -> int:
-    """Scan times (a power of two) for frames of `total` vertices: PROBES, doubled while
+    """Scan times (PROBES times a power of two) for frames of `total` vertices: PROBES, doubled while
     twice as many cost at most SCAN_BUDGET vertex frames, at most 8 PROBES."""
     count = PROBES
     while count < 8 * PROBES and 2 * count * total <= SCAN_BUDGET:
         count *= 2
     return count
+
+
+def probe_times() -> FloatArray:
+    """The probe grid k / PROBES, 0 < k < PROBES, with the bits of the inner times of
+    np.linspace(0, 1, PROBES + 1)."""
+    return np.linspace(0.0, 1.0, PROBES + 1)[1:-1]
 
 
 def _bump(x: FloatArray) -> FloatArray:
@@ -591,17 +605,24 @@ class FoldRepair:
         self.left_rounded: set[float] = set()  # times of repaired frames that cross once rounded
         self.refit_rounded: set[float] = set()  # ... and of those repaired again, rounded, instead
         self._unresolved_at: set[float] = set()  # times of frames the last resort's ladder left crossing
+        self._made: list[FloatArray] | None = None  # the raw probe frames of a pair that folds nowhere
         kept = store if layout is not None else None
         total = layout.total if layout is not None else 0
         if kept is not None and total >= LOOK_UP_FIRST_FROM and self._restored_from(kept, total):
             return
-        grid = np.arange(1, PROBES) / PROBES
+        grid = probe_times()
         folded: dict[float, FloatArray] = {}  # (only frames that fold are kept: a 200k pair's are 4 MB each)
         crossing = []
+        made = []
+        keep = total * len(grid) <= KEEP_FRAMES_UP_TO
         for t, frame in zip(grid.tolist(), raw(grid), strict=True):
             crossing.append(not geometry.is_simple(frame, self._layout(frame)))
             if crossing[-1]:
                 folded[t] = frame.copy()  # (a view would keep its batch of frames)
+            elif keep and not any(crossing):
+                made.append(frame)
+        if not any(crossing) and keep:
+            self._made = made
         # Smaller frames ask the store only when the probes fold (a repair's ladders cost
         # more than any probe), and keep findings only then.
         if kept is not None and total < LOOK_UP_FIRST_FROM:
@@ -662,6 +683,16 @@ class FoldRepair:
             kept.save(self.state())
             self.kept = True
 
+    def take_frames(self, times: FloatArray) -> list[FloatArray] | None:
+        """The raw frames at `times` if they are the probe times, exactly, and the probes
+        kept their frames (the pair folds nowhere, so its frames are made incrementally,
+        the probes' bits); handed on once (None after, and for any other times)."""
+        grid = probe_times()
+        if self._made is None or not (times.shape == grid.shape and np.array_equal(times, grid)):
+            return None
+        made, self._made = self._made, None
+        return made
+
     def _restored_from(self, store: Store, total: int) -> bool:
         """Whether the store held this pair's findings (now this repair's)."""
         state = store.load()
@@ -714,6 +745,7 @@ class FoldRepair:
         self.left_rounded = set()
         self.refit_rounded = set()
         self._unresolved_at = set()
+        self._made = None
         found: dict[float, Need | None] = dict.fromkeys(times.tolist())
         for k, row in zip(crossing.tolist(), amounts, strict=True):
             amount = np.zeros(total)

@@ -40,13 +40,13 @@ from .matching import RingMatch
 from .pipeline import (
     Prepared,
     Represent,
-    _folds,
     _stack,
     _with_ends,
     checked_decimals,
     checked_times,
     one_time,
     prepare,
+    raw_source,
     represent,
 )
 from .repair import FoldRepair
@@ -322,8 +322,9 @@ class PreparedShape:
 
     def iter_frames(self, times: Sequence[float] | FloatArray, decimals: int | None = None) -> Iterator[FloatArray]:
         """See `Prepared.iter_frames`."""
-        return _with_ends(functools.partial(self.raw_frames, direct=_folds(self)),
-                          functools.partial(self._finish, decimals=checked_decimals(decimals)), self.ends, times)
+        # (A shape that folds nowhere has its raw lifetimes and closures, as the probes did.)
+        return _with_ends(raw_source(self), functools.partial(self._finish, decimals=checked_decimals(decimals)),
+                          self.ends, times)
 
     def _finish(self, frame: FloatArray, t: float, decimals: int | None = None) -> FloatArray:
         """Fold repair over all rings, then the area schedule for the whole shape (one

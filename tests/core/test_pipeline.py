@@ -290,6 +290,27 @@ def test_turns_switching_between_neighbours_do_not_shoot_spikes(n, frames):
     assert crossing == []
 
 
+@pytest.mark.parametrize("name", ["S-to-2", "star-to-cross"])
+def test_the_probes_frames_handed_on_are_the_frames_made_again(name):
+    # A pair that folds nowhere keeps its repair's probe frames (t = k / PROBES, the inner
+    # frames of np.linspace(0, 1, PROBES + 1)) and hands them on once as those frames: the
+    # same bits as made again, and made again for any other times.
+    from polymorph_cli.core.repair import PROBES, probe_times
+
+    case = load_sample(name)
+    prepared = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams())
+    times = np.linspace(0, 1, PROBES + 1)
+    assert not prepared.repair.crossing_probes
+    assert prepared.repair.take_frames(times[1:]) is None  # not the probe times: kept still
+    handed = prepared.frames(times)
+    assert prepared.repair.take_frames(probe_times()) is None  # handed on once
+    np.testing.assert_array_equal(prepared.frames(times), handed)
+    fresh = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams())
+    kept = fresh.repair.take_frames(probe_times())
+    assert kept is not None and len(kept) == PROBES - 1
+    np.testing.assert_array_equal(np.stack(kept), np.stack(list(fresh.raw_frames(probe_times()))))
+
+
 def test_frames_summed_in_parallel_parts_are_the_same_bits(monkeypatch):
     # Large frames are summed by several threads, each over blocks of whole paths: the
     # frames must not depend on how many there are (blocks of 64 runs: dozens here).
