@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import CorrespondenceError
 from ..records import fields, record
-from ..types import FloatArray, MorphParams
+from ..types import FloatArray, IntArray, MorphParams
 from . import correspondence, geometry, matching, schedule
 from .digest import digest
 from .geometry import Layout
@@ -74,6 +74,150 @@ def _shrunk(x: float) -> float:
     return 0.5 * rate * (1.0 - x) ** 2 / VANISH_EASE
 
 
+#: A ring without a partner and without a point inside it to shrink about goes by retracting
+#: into itself when it is a stroke: its perimeter squared at least this many times four times
+#: its area (a disc: pi; a stroke: about its length over its width) ...
+STROKE_THIN = 6.0
+#: ... with two ends, where the outline turns by at least this much within this many stroke
+#: widths either side of a vertex (an end cut at a slant turns by its two corners, a width
+#: or more apart) ...
+STROKE_END_TURN = 0.7 * np.pi
+STROKE_END_REACH = 1.5
+#: ... whose sides, paired by their arc length, stay within this many stroke widths apart.
+STROKE_APART = 3.0
+#: ... the vertices within this part of the stroke ahead of an end start to move (0.15 and
+#: 0.3, tried first where they checked out, popped no less on 600 icon pairs: vertices
+#: sliding round a bend of an outline of few vertices cut across it, the more the wider)
+STROKE_SOFT = 0.08
+#: ... when shrinking about a point would leave it less than this much of the morph
+STROKE_WHEN = 0.5
+STROKE_CHECKS = 16  # the retraction is checked simple and inside the ring at this many times
+STROKE_OUTSIDE = 0.25  # ... within this many stroke widths of it
+
+
+@record(frozen=True, eq=False)
+class _Stroke:
+    """A thin ring with two ends (a C, U, J or arc drawn as an outline) that goes by
+    retracting into itself: both ends close in on the stroke's middle, each vertex sliding
+    along its own side (`tracks`, from end 1 to end 2, at normalised arc length `knots`) as
+    an end reaches it, until a piece `piece` long is left; that shrinks to its `centre`.
+    `side` and `u` (n,): each vertex's side (0 or 1) and place along it; `split`: the part
+    of the way (by distance moved) at which the ends stop."""
+
+    points: FloatArray
+    side: IntArray
+    u: FloatArray
+    tracks: tuple[FloatArray, FloatArray]
+    knots: tuple[FloatArray, FloatArray]
+    centre: FloatArray
+    piece: float
+    split: float
+
+    def ring(self, q: float) -> FloatArray:
+        """The ring at q of the way (0: itself, 1: its centre)."""
+        if q <= self.split:
+            return self._retracted(q / self.split)
+        return self.centre + (1.0 - q) / (1.0 - self.split) * (self._retracted(1.0) - self.centre)
+
+    def _retracted(self, r: float) -> FloatArray:
+        # Both ends close in; a vertex moves once an end comes within STROKE_SOFT of it,
+        # picking up speed as it comes (softly clamped into [lo, hi]), and slides along its
+        # side. (Every vertex sliding from the start cut the stroke's bends: two vertices
+        # either side of a bend, on an outline of few vertices, cut across its inside.)
+        soft = STROKE_SOFT
+        lo = -soft * (1.0 - r) + (0.5 - 0.5 * self.piece) * r
+        hi = (1.0 + soft) * (1.0 - r) + (0.5 + 0.5 * self.piece) * r
+        out = self.points.copy()
+        moved = (hi - self.u < soft) | (self.u - lo < soft)
+        u = hi - _soft_ramp(hi - self.u[moved], soft)
+        u = lo + _soft_ramp(u - lo, soft)
+        side = self.side[moved]
+        rows = np.flatnonzero(moved)
+        for k in (0, 1):
+            at = side == k
+            track, knots = self.tracks[k], self.knots[k]
+            out[rows[at], 0] = np.interp(u[at], knots, track[:, 0])
+            out[rows[at], 1] = np.interp(u[at], knots, track[:, 1])
+        return out
+
+
+def _soft_ramp(x: FloatArray, soft: float) -> FloatArray:
+    """A smooth max(x, 0): x from `soft` on, 0 up to -soft, (x + soft)^2 / (4 soft) between."""
+    return np.where(x >= soft, x, np.where(x <= -soft, 0.0, (x + soft) ** 2 / (4.0 * soft)))
+
+
+def _stroke(points: FloatArray) -> _Stroke | None:
+    """The ring (input order) as a stroke that can retract into itself, or None: not thin,
+    not two ends, sides too far apart, or a retraction that would cross itself or leave the
+    ring (checked at STROKE_CHECKS times)."""
+    import shapely
+
+    n = len(points)
+    local = points - points.mean(axis=0)
+    area = abs(geometry.centred_area(local))
+    s, perimeter = geometry.arc_length_params(local)
+    if n < 8 or not area > 0 or perimeter * perimeter < 4.0 * STROKE_THIN * area:
+        return None
+    width = 2.0 * area / perimeter
+    edge = np.roll(local, -1, axis=0) - local
+    heading = np.arctan2(edge[:, 1], edge[:, 0])
+    turn = geometry.orientation(local) * geometry.wrap_angle(heading - np.roll(heading, 1))
+    # Turning within `reach` either side of each vertex (three laps: it wraps round).
+    laps = np.concatenate([s - perimeter, s, s + perimeter])
+    total = np.concatenate([[0.0], np.cumsum(np.tile(turn, 3))])
+    reach = STROKE_END_REACH * width
+    windowed = (total[np.searchsorted(laps, s + reach, side="right")]
+                - total[np.searchsorted(laps, s - reach, side="left")])
+
+    def far(k: int) -> np.ndarray:  # the vertices more than 3 widths along the outline from k
+        gap = np.abs(s - s[k])
+        return np.minimum(gap, perimeter - gap) > 2.0 * reach
+
+    first = int(np.argmax(windowed))
+    others = np.where(far(first), windowed, -np.inf)
+    second = int(np.argmax(others))
+    rest = np.where(far(first) & far(second), windowed, -np.inf)
+    if min(windowed[first], others[second]) < STROKE_END_TURN or rest.max() >= STROKE_END_TURN:
+        return None
+    a, b = sorted((first, second))
+    # Side 0 runs from end 1 (vertex a) to end 2 (vertex b), side 1 back from b round to a,
+    # taken from end 1 to end 2 too.
+    own = [np.arange(a, b), np.concatenate([np.arange(b, n), np.arange(0, a)])]
+    tracks = (points[np.arange(a, b + 1)], points[np.concatenate([np.arange(b, n), np.arange(0, a + 1)])][::-1])
+    knots = []
+    for track in tracks:
+        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(track, axis=0).T))])
+        if not along[-1] > 0:
+            return None
+        knots.append(along / along[-1])
+    lengths = [float(np.hypot(*np.diff(t, axis=0).T).sum()) for t in tracks]
+    if max(lengths) > 2.0 * min(lengths):
+        return None
+    side = np.zeros(n, dtype=np.int64)
+    side[own[1]] = 1
+    u = np.empty(n)
+    u[own[0]] = knots[0][:-1]
+    u[own[1]] = knots[1][::-1][:-1]
+    probe = np.linspace(0.0, 1.0, 33)
+    across = [np.stack([np.interp(probe, knots[k], tracks[k][:, 0]), np.interp(probe, knots[k], tracks[k][:, 1])], 1)
+              for k in (0, 1)]
+    if np.hypot(*(across[0] - across[1]).T).max() > STROKE_APART * width:
+        return None
+    centre = 0.5 * (across[0][16] + across[1][16])
+    length = 0.5 * sum(lengths)
+    piece = float(np.clip(width / length, 0.02, 0.3))
+    # (An end's cross-cut, between the sides' points at one arc length, cuts the outer side
+    # of a bend a little: the outer side is the longer there.)
+    region = shapely.Polygon(points).buffer(STROKE_OUTSIDE * width)
+    travel = (0.5 + STROKE_SOFT - 0.5 * piece) * length
+    stroke = _Stroke(points, side, u, tracks, (knots[0], knots[1]), centre, piece,
+                     travel / (travel + 0.5 * (piece * length + width)))
+    if all(geometry.is_simple(ring) and shapely.covered_by(shapely.Polygon(ring), region)
+           for ring in map(stroke.ring, np.linspace(0.0, 1.0, STROKE_CHECKS + 2)[1:-1].tolist())):
+        return stroke
+    return None
+
+
 @record(frozen=True, eq=False)
 class _Grown:
     """A ring without a partner: `points` (its own ring, input order) is drawn at
@@ -86,18 +230,21 @@ class _Grown:
     weights: FloatArray | None
     gone: FloatArray  # the point it is at the end where it does not exist
     follows: int | None = None  # the ring without a partner around it, whose life it shares
+    stroke: _Stroke | None = None  # it retracts into itself (then `anchor` is its centre)
 
     def at(self, t: float, carried: FloatArray | None, life: float = 1.0, opened: float = 1.0) -> FloatArray:
         """The ring at time t, if it lives for `life` of the morph (next to the end where it
         exists): it is a point beyond that; `opened` scales it too (its carrier's closing)."""
         age = t if self.vanishes else 1.0 - t
-        scale = _shrunk(age / life) * opened
+        scale = _shrunk(age / life)
         if carried is not None and self.weights is not None:
             centre = self.weights @ carried
         else:
             lam = t if self.vanishes else 1.0 - t
             centre = (1.0 - lam) * self.anchor + lam * self.gone
-        return centre + scale * (self.points - self.anchor)
+        if self.stroke is not None:
+            return centre + opened * (self.stroke.ring(1.0 - scale) - self.anchor)
+        return centre + scale * opened * (self.points - self.anchor)
 
     def end(self, at_source: bool) -> FloatArray:
         """The ring at t = 0 or 1: its own points bit for bit, or a point."""
@@ -664,10 +811,11 @@ def mean_value_weights(point: FloatArray, ring: FloatArray) -> FloatArray:
     return w / w.sum()
 
 
-def _shrink_centre(ring: FloatArray, anchor: FloatArray) -> FloatArray:
+def _shrink_centre(ring: FloatArray, anchor: FloatArray) -> FloatArray | None:
     """A point the ring shrinks to (or grows from) within itself: `anchor` if the ring is
     star-shaped about it, else the centroid of its kernel (the points it is star-shaped
-    about) if that has area, else `anchor`. (Worked about `anchor`: far from the origin
+    about) if that has area, else None (so too for a ring of more than KERNEL_UP_TO
+    vertices not star-shaped about `anchor`). (Worked about `anchor`: far from the origin
     the shoelace sums and GEOS's coordinates would lose the ring's orientation and shape.)"""
     import shapely
 
@@ -675,8 +823,10 @@ def _shrink_centre(ring: FloatArray, anchor: FloatArray) -> FloatArray:
     turn = geometry.orientation(local)
     edge = np.roll(local, -1, axis=0) - local
     side = turn * (edge[:, 1] * local[:, 0] - edge[:, 0] * local[:, 1])
-    if turn == 0 or np.all(side >= 0) or len(ring) > KERNEL_UP_TO:
+    if turn == 0 or np.all(side >= 0):
         return anchor
+    if len(ring) > KERNEL_UP_TO:
+        return None
     lengths = np.hypot(edge[:, 0], edge[:, 1])
     keep = lengths > 0
     span = 4.0 * float(np.ptp(local, axis=0).max())
@@ -686,7 +836,7 @@ def _shrink_centre(ring: FloatArray, anchor: FloatArray) -> FloatArray:
     halves = shapely.polygons(np.stack([a, b, b + span * inward, a + span * inward], axis=1))
     kernel = shapely.intersection_all(np.append(halves, shapely.Polygon(local)))
     if kernel.is_empty or kernel.area <= 1e-9 * span * span:
-        return anchor
+        return None
     return anchor + shapely.get_coordinates(kernel.centroid)[0]
 
 
@@ -750,6 +900,7 @@ def prepare_shape(
         return 0 if c is None else 1 + depth(c)
 
     unmatched = [k for k, m in enumerate(matches) if m.source is None or m.target is None]
+    strokes: dict[int, tuple[_Stroke, Shape, Shape]] = {}
     for k in sorted(unmatched, key=depth):  # a ring's container before the ring
         m = matches[k]
         vanishes = m.target is None
@@ -762,22 +913,60 @@ def prepare_shape(
         held = built[c] if c is not None else None
         if isinstance(held, _Grown):  # inside a ring that goes too: go with it
             built[k] = _Grown(points, held.anchor, vanishes, held.carrier, held.weights, held.gone, follows=c)
-        elif isinstance(held, Prepared):  # carried by the matched ring around it
-            anchor = _shrink_centre(points, _inside_point(points))
-            weights = mean_value_weights(anchor, held.ends[0 if vanishes else 1])
-            built[k] = _Grown(points, anchor, vanishes, c, weights, weights @ held.ends[1 if vanishes else 0])
-        else:  # a part inside no hole: to its place in the other shape
-            anchor = _shrink_centre(points, geometry.area_centroid(points))
-            there = matching.vanishing_point(shape, other, anchor, forward=True)
-            built[k] = _Grown(points, anchor, vanishes, None, None, there)
-    done = [r for r in built if r is not None]
-    assert len(done) == len(built)
-    layout = Layout(tuple(len(_end(r, True)) for r in done), _parents(matches, source, target),
-                    overlap=params.parts == "overlap")
-    ends = (np.concatenate([_end(r, True) for r in done]), np.concatenate([_end(r, False) for r in done]))
-    return PreparedShape(params=params, source=source, target=target, matches=tuple(matches),
-                         layout=layout, rings=tuple(done), ends=ends,
-                         weights=_weights(done, layout), carries=_carries(done, layout), repairs=repairs)
+            continue
+        # carried by the matched ring around it, or a part inside no hole (to its place in
+        # the other shape)
+        start = _inside_point(points) if isinstance(held, Prepared) else geometry.area_centroid(points)
+        anchor = _shrink_centre(points, start)
+        if anchor is None:
+            anchor = start
+            if k not in around and (stroke := _stroke(points)) is not None:
+                strokes[k] = (stroke, shape, other)
+        built[k] = _placed(points, anchor, vanishes, c, held, shape, other)
+
+    def made() -> PreparedShape:
+        done = [r for r in built if r is not None]
+        assert len(done) == len(built)
+        layout = Layout(tuple(len(_end(r, True)) for r in done), _parents(matches, source, target),
+                        overlap=params.parts == "overlap")
+        ends = (np.concatenate([_end(r, True) for r in done]), np.concatenate([_end(r, False) for r in done]))
+        return PreparedShape(params=params, source=source, target=target, matches=tuple(matches),
+                             layout=layout, rings=tuple(done), ends=ends,
+                             weights=_weights(done, layout), carries=_carries(done, layout), repairs=repairs)
+
+    prepared = made()
+    # A stroke that shrinking about a point would sweep over another ring, and so would
+    # live less than STROKE_WHEN of the morph, retracts into itself instead, if that lets it
+    # live longer (in as short a life, retracting moves it further: it popped more).
+    if strokes:
+        grown = [k for k, r in enumerate(built) if isinstance(r, _Grown)]
+        lives = dict(zip(grown, prepared._raw_lifetimes, strict=True))
+        shrinking = {k: built[k] for k in strokes if lives[k] < STROKE_WHEN}
+        for k in shrinking:
+            stroke, shape, other = strokes[k]
+            c = around[k]
+            built[k] = _placed(stroke.points, stroke.centre, shrinking[k].vanishes,  # type: ignore[union-attr]
+                               c, built[c] if c is not None else None, shape, other, stroke)
+        if shrinking:
+            prepared = made()
+            retracting = dict(zip(grown, prepared._raw_lifetimes, strict=True))
+            back = [k for k in shrinking if retracting[k] <= lives[k]]
+            for k in back:
+                built[k] = shrinking[k]
+            if back:
+                prepared = made()
+    return prepared
+
+
+def _placed(points: FloatArray, anchor: FloatArray, vanishes: bool, c: int | None, held: Prepared | _Grown | None,
+            shape: Shape, other: Shape, stroke: _Stroke | None = None) -> _Grown:
+    """A ring without a partner (not inside another such) about `anchor`: carried by the
+    matched ring `c` around it (`held`), else going to its place in the other shape."""
+    if isinstance(held, Prepared):
+        weights = mean_value_weights(anchor, held.ends[0 if vanishes else 1])
+        return _Grown(points, anchor, vanishes, c, weights, weights @ held.ends[1 if vanishes else 0], stroke=stroke)
+    there = matching.vanishing_point(shape, other, anchor, forward=True)
+    return _Grown(points, anchor, vanishes, None, None, there, stroke=stroke)
 
 
 @record(frozen=True, eq=False)
@@ -801,10 +990,12 @@ def _identity(prepared: PreparedShape) -> str:
     or read from .rep files, count by their values) and each unmatched ring and carry."""
     import json
 
-    def plain(ring: Prepared | _Grown | _Carry | None) -> object:
+    def plain(ring: Prepared | _Grown | _Carry | _Stroke | None) -> object:
         if isinstance(ring, Prepared):
             return ring.digest
-        return None if ring is None else [getattr(ring, f.name) for f in fields(ring)]
+        if ring is None:
+            return None
+        return [plain(v) if isinstance(v, _Stroke) else v for v in (getattr(ring, f.name) for f in fields(ring))]
 
     return digest(json.dumps(prepared.params.as_dict(), sort_keys=True), list(prepared.layout.sizes),
                   list(prepared.layout.parents), [plain(r) for r in prepared.rings],

@@ -410,7 +410,7 @@ def test_a_ring_without_a_partner_shrinks_within_itself_where_it_can():
     anchor = np.array([0.1, 0.2])
     assert _shrink_centre(ring, anchor) is anchor
     u = np.array([[0, 0], [5, 0], [5, 5], [4, 5], [4, 1], [1, 1], [1, 5], [0, 5]], float)
-    assert _shrink_centre(u, np.array([2.5, 0.5])).tolist() == [2.5, 0.5]
+    assert _shrink_centre(u, np.array([2.5, 0.5])) is None
 
     pr = prepare_shape(shape.from_parts([[card], [strip]]), shape.from_parts([[card * 1.1 + 1]]), None,
                        MorphParams())
@@ -419,6 +419,41 @@ def test_a_ring_without_a_partner_shrinks_within_itself_where_it_can():
     assert pr.lifetimes[0] > 0.5 and pr.closed_rings == 0
     assert all(frame_is_valid(f, pr.layout) for f in frames)
     assert score(times, frames, layout=pr.layout).popping <= 0.02
+
+
+def test_a_stroke_without_a_partner_retracts_into_itself(monkeypatch):
+    """A C bracket round a square has no point to shrink about: its smaller copies swept
+    over the square, so it lived 1/16 of the morph and vanished within a frame, popping 0.63
+    of the diagonal (Bootstrap's box-arrow-in-left: 0.51). Now both its ends close in along
+    the stroke, which stays within itself: it lives nearly all of the morph."""
+    from polymorph_cli.core import shape_pipeline
+    from polymorph_cli.core.metrics import score
+    from polymorph_cli.core.shape_pipeline import _Grown
+
+    path = shapely.LineString([(9.5, 3), (9.5, 0.5), (0.5, 0.5), (0.5, 9.5), (9.5, 9.5), (9.5, 7)])
+    bracket = np.array(path.buffer(0.5, quad_segs=4).exterior.coords)[:-1]  # drawn as icons are
+    two = shape.from_parts([[bracket], [square(4, 4, 2)]])
+    one = shape.from_parts([[square(4.5, 4, 2)]])
+    times = np.linspace(0, 1, 21)
+
+    def made():
+        pr = prepare_shape(two, one, ring_pairs=[(1, 0)])
+        k = next(k for k, r in enumerate(pr.rings) if isinstance(r, _Grown))
+        return pr, k, pr.frames(times)
+
+    pr, k, frames = made()
+    assert pr.rings[k].stroke is not None and pr.lifetimes[0] >= 0.5
+    assert all(frame_is_valid(f, pr.layout) for f in frames) and pr.closed_rings == 0
+    region = shapely.Polygon(bracket).buffer(0.3)  # (a quarter of its width: an end cuts a bend)
+    stroke = pr.rings[k].stroke
+    assert all(region.covers(shapely.Polygon(stroke.ring(q))) for q in np.linspace(0, 0.99, 50))
+    assert np.array_equal(stroke.ring(0.0), bracket)
+    retracting = score(times, frames, layout=pr.layout).popping
+    monkeypatch.setattr(shape_pipeline, "STROKE_WHEN", 0.0)  # never: it shrinks about a point
+    pr, k, frames = made()
+    assert pr.rings[k].stroke is None and pr.lifetimes[0] <= 1 / 16
+    # (The ends slide round the bracket's corners at speed: 0.10 at 21 frames, 0.05 at 41.)
+    assert retracting <= 0.12 and score(times, frames, layout=pr.layout).popping >= 0.4
 
 
 def test_a_ring_without_a_partner_that_the_repair_would_swallow_is_gone_before():
