@@ -373,8 +373,9 @@ def features(p: FloatArray) -> tuple[IntArray, FloatArray]:
     moment = np.concatenate([[0.0], np.cumsum(turns * laps)])
     lo = np.searchsorted(laps, u - FEATURE_WINDOW, side="left")
     n = len(p)
-    # (after each vertex's own place on the middle lap: laps runs below 0, from 0, from 1)
-    mid = n + 1 + np.arange(n) if np.all(u[1:] > u[:-1]) else np.searchsorted(laps, u, side="right")
+    # (after each vertex's own place on the middle lap: laps runs below 0, from 0, from 1;
+    # a closing edge below rounding of the perimeter puts the last u at 1.0, on the next lap)
+    mid = n + 1 + np.arange(n) if np.all(u[1:] > u[:-1]) and u[-1] < 1.0 else np.searchsorted(laps, u, side="right")
     hi = np.searchsorted(laps, u + FEATURE_WINDOW, side="right")
     windowed = total[hi] - total[lo]
     before, after = total[mid] - total[lo], total[hi] - total[mid]

@@ -206,7 +206,7 @@ def raw_source(pair: Prepared | PreparedShape) -> Callable[[FloatArray], Iterato
 
     def raw(times: FloatArray) -> Iterator[FloatArray]:
         made = pair.repair.take_frames(times) if pair.params.corrections[1] and not direct else None
-        return iter(made) if made is not None else pair.raw_frames(times, direct=direct)
+        return made if made is not None else pair.raw_frames(times, direct=direct)
 
     return raw
 

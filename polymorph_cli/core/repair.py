@@ -46,7 +46,7 @@ counted in `FoldRepair.fallbacks`, and not continuous with its neighbours.
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from typing import Protocol
 
 import numpy as np
@@ -64,7 +64,7 @@ from .geometry import Layout
 #: and at-to-a 0.095 against 0.101.)
 PROBES = 20
 #: ... kept while they hold at most this many vertices in all (a 20k pair's 19 are 0.5
-#: million, 7.7 MB; a 200k pair's 77 MB)
+#: million, 7.7 MB; a 200k pair's 77 MB), until the first frames are asked for
 KEEP_FRAMES_UP_TO = 1 << 23
 #: Small frames that fold are scanned at up to eight times as many times, scans times
 #: vertices at most this: a fold that lives less than a probe interval slips between them
@@ -126,6 +126,13 @@ def probe_count(total: int) -> int:
     while count < 8 * PROBES and 2 * count * total <= SCAN_BUDGET:
         count *= 2
     return count
+
+
+def _handed(frames: list[FloatArray]) -> Iterator[FloatArray]:
+    """The frames in order, each dropped from the list as it goes."""
+    frames.reverse()
+    while frames:
+        yield frames.pop()
 
 
 def probe_times() -> FloatArray:
@@ -613,16 +620,17 @@ class FoldRepair:
         grid = probe_times()
         folded: dict[float, FloatArray] = {}  # (only frames that fold are kept: a 200k pair's are 4 MB each)
         crossing = []
-        made = []
-        keep = total * len(grid) <= KEEP_FRAMES_UP_TO
+        made: list[FloatArray] | None = []
         for t, frame in zip(grid.tolist(), raw(grid), strict=True):
             crossing.append(not geometry.is_simple(frame, self._layout(frame)))
             if crossing[-1]:
                 folded[t] = frame.copy()  # (a view would keep its batch of frames)
-            elif keep and not any(crossing):
+                made = None
+            elif made is not None and len(frame) * len(grid) <= KEEP_FRAMES_UP_TO:
                 made.append(frame)
-        if not any(crossing) and keep:
-            self._made = made
+            else:
+                made = None
+        self._made = made
         # Smaller frames ask the store only when the probes fold (a repair's ladders cost
         # more than any probe), and keep findings only then.
         if kept is not None and total < LOOK_UP_FIRST_FROM:
@@ -683,15 +691,17 @@ class FoldRepair:
             kept.save(self.state())
             self.kept = True
 
-    def take_frames(self, times: FloatArray) -> list[FloatArray] | None:
+    def take_frames(self, times: FloatArray) -> Iterator[FloatArray] | None:
         """The raw frames at `times` if they are the probe times, exactly, and the probes
         kept their frames (the pair folds nowhere, so its frames are made incrementally,
-        the probes' bits); handed on once (None after, and for any other times)."""
-        grid = probe_times()
-        if self._made is None or not (times.shape == grid.shape and np.array_equal(times, grid)):
-            return None
+        the probes' bits), each let go as it is handed on. Asked once: None after, and the
+        kept frames are dropped if `times` are any others (a request of other times does
+        not come back for them)."""
         made, self._made = self._made, None
-        return made
+        grid = probe_times()
+        if made is None or not (times.shape == grid.shape and np.array_equal(times, grid)):
+            return None
+        return _handed(made)
 
     def _restored_from(self, store: Store, total: int) -> bool:
         """Whether the store held this pair's findings (now this repair's)."""

@@ -15,7 +15,8 @@ easing out as it vanishes) about a point that moves with the morph: inside a mat
 ring, a point of its own carried like the above; a part inside no hole, its centroid
 carried from one shape's frame into the other's (core.matching.vanishing_point); inside a
 ring that goes too, with that ring. Where the ring is not star-shaped about that point, it
-shrinks about its kernel's centroid instead (`_shrink_centre`).
+shrinks about its kernel's centroid instead (`_shrink_centre`); a stroke with no kernel (a
+C, a U) whose shrinking would sweep over another ring retracts into itself (`_Stroke`).
 
 What a repair of crossings cannot see (a ring outside the ring around it, a part inside
 another, without any edges crossing) is decided at probe times k / LIFE_PROBES, which
@@ -57,7 +58,9 @@ from .shape import Shape
 #: is closed to a point (see `_closed_in`).
 TINY_RING = 1e-6
 LIFE_PROBES = 32  # a ring without a partner is checked against the others at t = k / LIFE_PROBES
-KERNEL_UP_TO = 2000  # rings without a partner of more vertices shrink about their anchor as it is
+#: Rings without a partner of more vertices, not star-shaped about their anchor, shrink about it
+#: as it is (no kernel is looked for, nor a stroke)
+KERNEL_UP_TO = 2000
 OPEN_EASE = 0.2  # a closed ring opens (and closes) over this much of t
 LIFE_ROUNDS = 8  # shortening its life can make it meet another (itself shortened) elsewhere
 VANISH_EASE = 0.5  # a ring without a partner eases out over this last part of its life
@@ -90,8 +93,10 @@ STROKE_APART = 3.0
 #: sliding round a bend of an outline of few vertices cut across it, the more the wider)
 STROKE_SOFT = 0.08
 #: ... when shrinking about a point would leave it less than this much of the morph
-STROKE_WHEN = 0.5
-STROKE_CHECKS = 16  # the retraction is checked simple and inside the ring at this many times
+STROKE_WHEN = 0.25
+#: The retraction is checked simple and inside the ring at this many times (at 16, a tight
+#: bend's crossing lived between two checks, t = 0.317-0.326 of a bracket's)
+STROKE_CHECKS = 128
 STROKE_OUTSIDE = 0.25  # ... within this many stroke widths of it
 
 
@@ -156,7 +161,7 @@ def _stroke(points: FloatArray) -> _Stroke | None:
     local = points - points.mean(axis=0)
     area = abs(geometry.centred_area(local))
     s, perimeter = geometry.arc_length_params(local)
-    if n < 8 or not area > 0 or perimeter * perimeter < 4.0 * STROKE_THIN * area:
+    if not 8 <= n <= KERNEL_UP_TO or not area > 0 or perimeter * perimeter < 4.0 * STROKE_THIN * area:
         return None
     width = 2.0 * area / perimeter
     edge = np.roll(local, -1, axis=0) - local
@@ -193,24 +198,41 @@ def _stroke(points: FloatArray) -> _Stroke | None:
     lengths = [float(np.hypot(*np.diff(t, axis=0).T).sum()) for t in tracks]
     if max(lengths) > 2.0 * min(lengths):
         return None
+    # Both sides on one parameter v, each side's vertices paired with their nearest points
+    # on the other side (by arc length alone a bend's long outer side ran out of step with
+    # its short inner one, and an end's cross-cut then lay along the inner side).
+    # (Side 1's places of side 0's vertices, made to run forward; side 1's own vertices
+    # placed on side 0 by that map's inverse, so every vertex keeps its own place.)
+    onto = np.maximum.accumulate(np.clip(
+        shapely.line_locate_point(shapely.LineString(tracks[1]), shapely.points(tracks[0]), normalized=True), 0.0, 1.0))
+    onto[0], onto[-1] = 0.0, 1.0
+    at0 = np.concatenate([knots[0], np.interp(knots[1], onto, knots[0])])
+    at1 = np.concatenate([onto, knots[1]])
+    order = np.lexsort((at1, at0))
+    at0, at1 = at0[order], at1[order]
+    v = 0.5 * (at0 + at1)
+    distinct = np.concatenate([[True], np.diff(v) > 0])
+    at0, at1, v = at0[distinct], at1[distinct], v[distinct]
+    if len(v) < 3:
+        return None
     side = np.zeros(n, dtype=np.int64)
     side[own[1]] = 1
     u = np.empty(n)
-    u[own[0]] = knots[0][:-1]
-    u[own[1]] = knots[1][::-1][:-1]
-    probe = np.linspace(0.0, 1.0, 33)
-    across = [np.stack([np.interp(probe, knots[k], tracks[k][:, 0]), np.interp(probe, knots[k], tracks[k][:, 1])], 1)
-              for k in (0, 1)]
-    if np.hypot(*(across[0] - across[1]).T).max() > STROKE_APART * width:
+    u[own[0]] = v[np.minimum(np.searchsorted(at0, knots[0][:-1]), len(v) - 1)]
+    u[own[1]] = v[np.minimum(np.searchsorted(at1, knots[1][::-1][:-1]), len(v) - 1)]
+    sampled = [np.stack([np.interp(at, knots[k], tracks[k][:, 0]), np.interp(at, knots[k], tracks[k][:, 1])], 1)
+               for k, at in ((0, at0), (1, at1))]
+    if np.hypot(*(sampled[0] - sampled[1]).T).max() > STROKE_APART * width:
         return None
-    centre = 0.5 * (across[0][16] + across[1][16])
+    across = [np.stack([np.interp(0.5, v, t[:, 0]), np.interp(0.5, v, t[:, 1])]) for t in sampled]
+    centre = 0.5 * (across[0] + across[1])
     length = 0.5 * sum(lengths)
     piece = float(np.clip(width / length, 0.02, 0.3))
-    # (An end's cross-cut, between the sides' points at one arc length, cuts the outer side
-    # of a bend a little: the outer side is the longer there.)
+    # (An end's cross-cut, between the sides' points at one v, can cut the outer side of a
+    # bend a little.)
     region = shapely.Polygon(points).buffer(STROKE_OUTSIDE * width)
     travel = (0.5 + STROKE_SOFT - 0.5 * piece) * length
-    stroke = _Stroke(points, side, u, tracks, (knots[0], knots[1]), centre, piece,
+    stroke = _Stroke(points, side, u, (sampled[0], sampled[1]), (v, v), centre, piece,
                      travel / (travel + 0.5 * (piece * length + width)))
     if all(geometry.is_simple(ring) and shapely.covered_by(shapely.Polygon(ring), region)
            for ring in map(stroke.ring, np.linspace(0.0, 1.0, STROKE_CHECKS + 2)[1:-1].tolist())):
@@ -920,6 +942,7 @@ def prepare_shape(
         anchor = _shrink_centre(points, start)
         if anchor is None:
             anchor = start
+            # (Not one that holds rings: they would shrink about its old anchor.)
             if k not in around and (stroke := _stroke(points)) is not None:
                 strokes[k] = (stroke, shape, other)
         built[k] = _placed(points, anchor, vanishes, c, held, shape, other)
@@ -948,11 +971,13 @@ def prepare_shape(
             built[k] = _placed(stroke.points, stroke.centre, shrinking[k].vanishes,  # type: ignore[union-attr]
                                c, built[c] if c is not None else None, shape, other, stroke)
         if shrinking:
-            prepared = made()
+            first, prepared = prepared, made()
             retracting = dict(zip(grown, prepared._raw_lifetimes, strict=True))
             back = [k for k in shrinking if retracting[k] <= lives[k]]
             for k in back:
                 built[k] = shrinking[k]
+            if len(back) == len(shrinking):
+                return first
             if back:
                 prepared = made()
     return prepared

@@ -301,14 +301,33 @@ def test_the_probes_frames_handed_on_are_the_frames_made_again(name):
     prepared = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams())
     times = np.linspace(0, 1, PROBES + 1)
     assert not prepared.repair.crossing_probes
-    assert prepared.repair.take_frames(times[1:]) is None  # not the probe times: kept still
     handed = prepared.frames(times)
     assert prepared.repair.take_frames(probe_times()) is None  # handed on once
     np.testing.assert_array_equal(prepared.frames(times), handed)
     fresh = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams())
     kept = fresh.repair.take_frames(probe_times())
-    assert kept is not None and len(kept) == PROBES - 1
-    np.testing.assert_array_equal(np.stack(kept), np.stack(list(fresh.raw_frames(probe_times()))))
+    assert kept is not None
+    np.testing.assert_array_equal(np.stack(list(kept)), np.stack(list(fresh.raw_frames(probe_times()))))
+    other = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams())
+    assert other.repair.take_frames(probe_times()[1:]) is None  # other times: dropped
+    assert other.repair.take_frames(probe_times()) is None
+
+
+def test_a_shapes_probe_frames_handed_on_are_the_frames_made_again():
+    # The same through the shape layer (rings side by side, a hole carried by its part).
+    from polymorph_cli.core import shape
+    from polymorph_cli.core.repair import PROBES
+    from polymorph_cli.core.shape_pipeline import prepare_shape
+
+    ring = star_polygon(np.random.default_rng(5), 40, 0.3)
+    source = shape.from_parts([[ring * 3, ring[::-1]]])
+    target = shape.from_parts([[ring * 3.3 + 1, ring[::-1] * 1.2 + 1]])
+    times = np.linspace(0, 1, PROBES + 1)
+    prepared = prepare_shape(source, target)
+    assert not prepared.repair.crossing_probes and prepared.repair._made is not None
+    handed = prepared.frames(times)
+    assert prepared.repair._made is None
+    np.testing.assert_array_equal(prepared.frames(times), handed)
 
 
 def test_frames_summed_in_parallel_parts_are_the_same_bits(monkeypatch):

@@ -426,7 +426,7 @@ def test_a_stroke_without_a_partner_retracts_into_itself(monkeypatch):
     over the square, so it lived 1/16 of the morph and vanished within a frame, popping 0.63
     of the diagonal (Bootstrap's box-arrow-in-left: 0.51). Now both its ends close in along
     the stroke, which stays within itself: it lives nearly all of the morph."""
-    from polymorph_cli.core import shape_pipeline
+    from polymorph_cli.core import geometry, shape_pipeline
     from polymorph_cli.core.metrics import score
     from polymorph_cli.core.shape_pipeline import _Grown
 
@@ -448,12 +448,13 @@ def test_a_stroke_without_a_partner_retracts_into_itself(monkeypatch):
     stroke = pr.rings[k].stroke
     assert all(region.covers(shapely.Polygon(stroke.ring(q))) for q in np.linspace(0, 0.99, 50))
     assert np.array_equal(stroke.ring(0.0), bracket)
+    assert all(geometry.is_simple(stroke.ring(q)) for q in np.linspace(0, 1, 1001)[1:-1])  # between its checks too
     retracting = score(times, frames, layout=pr.layout).popping
     monkeypatch.setattr(shape_pipeline, "STROKE_WHEN", 0.0)  # never: it shrinks about a point
     pr, k, frames = made()
     assert pr.rings[k].stroke is None and pr.lifetimes[0] <= 1 / 16
-    # (The ends slide round the bracket's corners at speed: 0.10 at 21 frames, 0.05 at 41.)
-    assert retracting <= 0.12 and score(times, frames, layout=pr.layout).popping >= 0.4
+    # (The ends slide round the bracket's corners at speed: 0.126 at 21 frames, 0.059 at 41.)
+    assert retracting <= 0.15 and score(times, frames, layout=pr.layout).popping >= 0.4
 
 
 def test_a_ring_without_a_partner_that_the_repair_would_swallow_is_gone_before():
