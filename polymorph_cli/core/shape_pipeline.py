@@ -86,7 +86,7 @@ STROKE_THIN = 6.0
 #: or more apart) ...
 STROKE_END_TURN = 0.7 * np.pi
 STROKE_END_REACH = 1.5
-#: ... whose sides, paired by their arc length, stay within this many stroke widths apart.
+#: ... whose two sides, paired (see `_stroke`), stay within this many stroke widths apart.
 STROKE_APART = 3.0
 #: ... the vertices within this part of the stroke ahead of an end start to move (0.15 and
 #: 0.3, tried first where they checked out, popped no less on 600 icon pairs: vertices
@@ -174,7 +174,7 @@ def _stroke(points: FloatArray) -> _Stroke | None:
     windowed = (total[np.searchsorted(laps, s + reach, side="right")]
                 - total[np.searchsorted(laps, s - reach, side="left")])
 
-    def far(k: int) -> np.ndarray:  # the vertices more than 3 widths along the outline from k
+    def far(k: int) -> np.ndarray:  # the vertices more than two reaches along the outline from k
         gap = np.abs(s - s[k])
         return np.minimum(gap, perimeter - gap) > 2.0 * reach
 
