@@ -922,7 +922,7 @@ def prepare_shape(
         return 0 if c is None else 1 + depth(c)
 
     unmatched = [k for k, m in enumerate(matches) if m.source is None or m.target is None]
-    strokes: dict[int, tuple[_Stroke, Shape, Shape]] = {}
+    strokes: dict[int, _Stroke] = {}
     for k in sorted(unmatched, key=depth):  # a ring's container before the ring
         m = matches[k]
         vanishes = m.target is None
@@ -944,7 +944,7 @@ def prepare_shape(
             anchor = start
             # (Not one that holds rings: they would shrink about its old anchor.)
             if k not in around and (stroke := _stroke(points)) is not None:
-                strokes[k] = (stroke, shape, other)
+                strokes[k] = stroke
         built[k] = _placed(points, anchor, vanishes, c, held, shape, other)
 
     def made() -> PreparedShape:
@@ -964,12 +964,12 @@ def prepare_shape(
     if strokes:
         grown = [k for k, r in enumerate(built) if isinstance(r, _Grown)]
         lives = dict(zip(grown, prepared._raw_lifetimes, strict=True))
-        shrinking = {k: built[k] for k in strokes if lives[k] < STROKE_WHEN}
-        for k in shrinking:
-            stroke, shape, other = strokes[k]
+        shrinking = {k: r for k, r in enumerate(built) if k in strokes and isinstance(r, _Grown) and lives[k] < STROKE_WHEN}
+        for k, before in shrinking.items():
+            shape, other = (source, target) if before.vanishes else (target, source)
             c = around[k]
-            built[k] = _placed(stroke.points, stroke.centre, shrinking[k].vanishes,  # type: ignore[union-attr]
-                               c, built[c] if c is not None else None, shape, other, stroke)
+            built[k] = _placed(before.points, strokes[k].centre, before.vanishes, c, built[c] if c is not None else None,
+                               shape, other, strokes[k])
         if shrinking:
             first, prepared = prepared, made()
             retracting = dict(zip(grown, prepared._raw_lifetimes, strict=True))
