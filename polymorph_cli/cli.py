@@ -928,11 +928,10 @@ def _metadata(prepared: Prepared, pairs: list[list[int]] | None) -> dict:
 def _positions(corr: np.ndarray) -> list[list[int | float]]:
     """(M, 2) input vertex indices, or vertex + fraction for points inserted on edges, as
     JSON-ready pairs: whole numbers as ints, fractions rounded to 12 decimals."""
-    flat = corr.reshape(-1)
-    out: list[int | float] = flat.astype(np.int64).tolist()
-    for k in np.flatnonzero(flat != np.trunc(flat)).tolist():
-        out[k] = round(float(flat[k]), 12)
-    return [out[k:k + 2] for k in range(0, len(out), 2)]
+    out: list[list[int | float]] = corr.astype(np.int64).tolist()
+    for i, j in np.argwhere(corr != np.trunc(corr)).tolist():
+        out[i][j] = round(float(corr[i, j]), 12)
+    return out
 
 
 def _frame_vertex(corr: np.ndarray, prepared: Prepared, i: int, j: int) -> int:
