@@ -37,6 +37,17 @@ only, never on the frames asked for:
   frame of a finer scan of small folding frames (`probe_count`) that folds where the blend
   leaves it; these checks are repeated while they add probes (VERIFY_ROUNDS).
 
+Where t = 0 (or 1) cuts the fades of strong needs short, the needs come in steeply from
+the end, and a smoothing that grows turns each vertex's path as well (a weak one moves a
+vertex across its outline, a strong one along it): at-to-a popped 0.095 of its diagonal.
+So the repair has two levels. The first, as above, is held before the strongest such need
+at or before t = 1/2 (`ends`; likewise after the strongest at or after 1/2): there the
+frame is smoothed as at that need's time and moved u (2 - u) of the way, u rising from 0 at
+t = 0 to 1 there, so each vertex moves steadily along one path. What still folds there (a
+part of the way is no repair), or between the first level's probes, is the second level's:
+a repair of its own, probed the same way on the first level's frames, at its probes and at
+the first level's folds (`refine`; at-to-a 0.064, spiral-to-comb 0.026, from 0.044).
+
 So the correction is a continuous function of t, zero at both ends, and the frame at a
 given t is the same however many frames are asked for. A frame that still crosses (a fold
 that lives between probes) gets a repair of its own by the same ladder: the last resort,
@@ -586,6 +597,21 @@ class Store(Protocol):
     def save(self, state: dict[str, np.ndarray]) -> None: ...
 
 
+#: Key prefix of the second level's findings in a repair's `state`.
+FINE = "fine_"
+
+
+def _held_ends(at: FloatArray, top: FloatArray, fade: FloatArray) -> tuple[float, float]:
+    """Where the first level is held, (first, last): the time of the strongest need at or
+    before t = 1/2 whose fade t = 0 cuts short (0 if none), and of the strongest at or after
+    1/2 whose fade t = 1 cuts short (1 if none)."""
+    early = np.flatnonzero((fade > at) & (at <= 0.5))
+    late = np.flatnonzero((fade > 1.0 - at) & (at >= 0.5))
+    first = float(at[early[np.argmax(top[early])]]) if len(early) else 0.0
+    last = float(at[late[np.argmax(top[late])]]) if len(late) else 1.0
+    return first, last
+
+
 def _differ(a: Need | None, b: Need | None) -> bool:
     if a is None or b is None:
         return (a is None) != (b is None)
@@ -599,11 +625,16 @@ class FoldRepair:
     layout : the rings of a frame (one ring by default).
     store : where the findings are kept between runs (used with a `layout`, which gives
         the frames' size before any is made).
+    levels : 2 for a second level (`refine`) made at once, on `raw`; 1 for none yet.
+    also : times probed besides the grid (the second level probes the first's folds).
     """
 
     def __init__(self, raw: Callable[[FloatArray], Iterable[FloatArray]], layout: Layout | None = None,
-                 store: Store | None = None) -> None:
+                 store: Store | None = None, levels: int = 2, also: Iterable[float] = ()) -> None:
         self.layout = layout
+        self.fine: FoldRepair | None = None  # the second level (see `refine`)
+        self.refined = False  # whether `refine` has run (or the restored findings had run it)
+        self.held = True  # whether the first level is held at its `ends` (see `refine`)
         self.unresolved = 0  # probes no rung could untangle
         self.fallbacks = 0  # frames that needed a repair of their own
         self.restored = False  # made by `restore`, not by probing
@@ -642,12 +673,16 @@ class FoldRepair:
         for t in grid.tolist():
             found[t] = self._need(t, folded[t]) if t in folded else None
         del folded
+        extra = sorted(set(also) - set(found))
+        for t, frame in zip(extra, raw(np.array(extra)) if extra else (), strict=True):
+            found[t] = self._need(t, frame)
         # Small frames that fold somewhere are scanned at a finer grid too (`probe_count`): a
         # fold found there that the blend of the probes' needs leaves becomes a probe (below).
-        count = probe_count(total) if layout is not None and any(crossing) else PROBES
-        fine = np.arange(1, count) / count
-        fine = fine[np.arange(1, count) % (count // PROBES) != 0]
-        scanned = [t for t, frame in zip(fine.tolist(), raw(fine) if len(fine) else (), strict=True)
+        folds = any(crossing) or any(found[t] is not None for t in extra)
+        count = probe_count(total) if layout is not None and folds else PROBES
+        finer = np.arange(1, count) / count
+        finer = finer[np.arange(1, count) % (count // PROBES) != 0]
+        scanned = [t for t, frame in zip(finer.tolist(), raw(finer) if len(finer) else (), strict=True)
                    if not geometry.is_simple(frame, self._layout(frame))]
         # Where a fold begins or ends between two probes, or its need changes more than
         # JUMP-fold, bisect towards the change.
@@ -687,7 +722,9 @@ class FoldRepair:
             todo_checks = [t for t in sorted(checks) if any(lo < t < hi for lo, hi in spans)]
             if not todo_checks:
                 break
-        if kept is not None:
+        if levels > 1 or self._lengths is None:  # (nothing to refine where nothing is held)
+            self.refine(raw)
+        if kept is not None and self.refined:  # (else kept once refined: see `refine`)
             kept.save(self.state())
             self.kept = True
 
@@ -720,9 +757,12 @@ class FoldRepair:
         crossing = [k for k, need in enumerate(self.needs) if need is not None]
         support = self._support if self._lengths is not None else np.zeros(0, dtype=np.int64)
         amounts = np.array([self.needs[k].amount[support] for k in crossing])  # type: ignore[union-attr]
+        fine = {} if self.fine is None else {f"{FINE}{k}": v for k, v in self.fine.state().items()}
         return {"times": self.times, "crossing": np.array(crossing, dtype=np.int64),
                 "support": support.astype(np.int64), "amounts": amounts.reshape(len(crossing), len(support)),
-                "unresolved": np.array(self.unresolved, dtype=np.int64)}
+                "unresolved": np.array(self.unresolved, dtype=np.int64),
+                "refined": np.array(int(self.refined), dtype=np.int64),
+                "held": np.array(int(self.held), dtype=np.int64), **fine}
 
     @classmethod
     def restore(cls, state: dict[str, np.ndarray], total: int, layout: Layout | None = None) -> FoldRepair:
@@ -756,6 +796,12 @@ class FoldRepair:
         self.refit_rounded = set()
         self._unresolved_at = set()
         self._made = None
+        refined, held = np.asarray(state.get("refined", 0)), np.asarray(state.get("held", 1))
+        if not all(f.shape == () and f.dtype.kind == "i" and int(f) in (0, 1) for f in (refined, held)):
+            raise ValueError("not a fold repair of this pair")
+        self.refined, self.held = bool(refined), bool(held)
+        fine = {k[len(FINE):]: v for k, v in state.items() if k.startswith(FINE)}
+        self.fine = cls.restore(fine, total, layout) if fine and self.refined else None
         found: dict[float, Need | None] = dict.fromkeys(times.tolist())
         for k, row in zip(crossing.tolist(), amounts, strict=True):
             amount = np.zeros(total)
@@ -773,6 +819,7 @@ class FoldRepair:
         # square root of its strength: how far it smooths), so a strong repair comes and goes
         # over several frames; it never reaches t = 0 or 1.
         self._lengths = None
+        self._ends = (0.0, 1.0)
         lengths = np.sqrt(np.stack([need.amount for _, need in crossing])) if crossing else np.zeros((0, 0))
         if lengths.any():  # (needs of nothing at all move nothing)
             self._support = np.flatnonzero(lengths.any(axis=0))
@@ -782,6 +829,7 @@ class FoldRepair:
             fade = np.maximum(LOG_FADE * np.log2(top / self._floor), FADE_MIN)
             self._fade_in = np.minimum(fade, self._at)
             self._fade_out = np.minimum(fade, 1.0 - self._at)
+            self._ends = _held_ends(self._at[:, 0], top[:, 0], fade[:, 0])
             # Between two neighbouring probes that both fold, each vertex keeps at least the
             # lesser of their needs: the fades of similar needs dip between them, and the fold
             # in between (which needs about as much) crossed in the dip.
@@ -831,8 +879,66 @@ class FoldRepair:
         return out
 
     def blend(self, frame: FloatArray, t: float) -> FloatArray:
-        """The frame smoothed by the probes' blend at t (no last resort)."""
+        """The frame repaired at t by both levels (no last resort)."""
+        coarse = self._coarse(frame, t)
+        return coarse if self.fine is None else self.fine.blend(coarse, t)
+
+    @property
+    def ends(self) -> tuple[float, float]:
+        """Where the first level is held: before the first, after the second ((0, 1): nowhere)."""
+        return self._ends if self.held else (0.0, 1.0)
+
+    def unheld(self, frame: FloatArray, t: float) -> FloatArray:
+        """The first level's blend at t as if it were held nowhere: what a shape settles the
+        lives of its rings on (held, its part-way smoothing of strong needs early on met
+        other rings, in frames the second level then repairs, and the rings closed for that
+        popped: Bootstrap's bookmarks-fill -> cloud-rain 0.10 -> 0.42)."""
         return smooth(frame, self.amount(t, len(frame)), self._layout(frame))
+
+    def _coarse(self, frame: FloatArray, t: float) -> FloatArray:
+        """The first level at t: the frame smoothed by the probes' blend; before the first
+        of `ends` (after the second), the frame smoothed as at that end, moved that far
+        only in part: u (2 - u) of the way, u rising from 0 at t = 0 (1) to 1 there."""
+        layout = self._layout(frame)
+        first, last = self.ends
+        if first <= t <= last:
+            return self.unheld(frame, t)
+        u = t / first if t < first else (1.0 - t) / (1.0 - last)
+        part = u * (2.0 - u)
+        if not part > 0.0:
+            return frame
+        held = smooth(frame, self.amount(first if t < first else last, len(frame)), layout)
+        return frame + part * (held - frame)
+
+    def refine(self, raw: Callable[[FloatArray], Iterable[FloatArray]]) -> None:
+        """Makes the second level (`fine`): a repair of its own, probed on the first
+        level's frames of `raw` (the raw frames the repair is for, which for a shape are
+        settled only once the first level is known), for what folds where the first level
+        is held (before and after its `ends`) or between its probes. None where the first
+        level is not held or nothing folds. The caller of a repair made with levels = 1
+        keeps its findings in the store once this has run."""
+        self.refined = True
+        if self.ends == (0.0, 1.0):
+            return
+
+        def coarse(times: FloatArray) -> Iterator[FloatArray]:
+            for t, frame in zip(times.tolist(), raw(times), strict=True):
+                yield self._coarse(frame, t)
+
+        fine = FoldRepair(coarse, self.layout, levels=1, also=[n.t for n in self.crossing_probes])
+        fine._made = None  # (its frames are no raw frames)
+        folds = [need.t for need in self.crossing_probes]
+        strongest = max(need.strength for need in self.crossing_probes)
+        if fine.unresolved or any(need.strength > strongest or not min(folds) <= need.t <= max(folds)
+                                  for need in fine.crossing_probes):
+            # Held, the frames fold worse than raw, or where raw frames do not (a ring
+            # smoothed part of the way early on runs into others: Bootstrap's building-check
+            # -> file-check-fill needed 2,048 mean edge² where its raw frames needed 16, MDI's
+            # emoticon-remove-outline -> car-light-alert folded from t = 0.04, raw from
+            # 0.19): not held, one level.
+            self.held = False
+            return
+        self.fine = fine if fine.crossing_probes else None
 
     def __call__(self, frame: FloatArray, t: float) -> FloatArray:
         layout = self._layout(frame)

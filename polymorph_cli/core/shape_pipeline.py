@@ -359,20 +359,29 @@ class PreparedShape:
         frames is tested at k / LIFE_PROBES too: a ring without a partner is gone by the
         first such probe, and so is one a matched ring would be closed against; else the
         matched ring is closed there. (Both only shrink rings, which seldom makes a crossing
-        the repair's needs did not see; a frame that still crosses gets the last resort.)"""
+        the repair's needs did not see; a frame that still crosses gets the last resort.)
+        Settled on the first level's blend unheld (`FoldRepair.unheld`); the repair's
+        second level is then probed on the frames as settled."""
         lifetimes, closures = self._raw_lifetimes, self._raw_closures
-        if not self.params.corrections[1] or len(self.layout.sizes) < 2 or not self.repair.crossing_probes:
+        if not self.params.corrections[1] or not self.repair.crossing_probes:
             return lifetimes, closures
         # Kept with the repair's findings (the probing here costs a rerun as much as its
         # frames); only findings read from the store can have them.
         store = self.repairs
-        if store is not None and self.repair.restored and (state := store.load(self.identity)) is not None:
-            kept = _settled_from(state, lifetimes, {k for k, c in enumerate(self.carries) if c is not None})
-            if kept is not None:
-                return kept
-        settled = self._settle(lifetimes, closures)
-        if store is not None:
+        settled = (lifetimes, closures) if len(self.layout.sizes) < 2 else None
+        if settled is None and store is not None and self.repair.restored and (
+                state := store.load(self.identity)) is not None:
+            settled = _settled_from(state, lifetimes, {k for k, c in enumerate(self.carries) if c is not None})
+        known = settled is not None and self.repair.restored
+        if settled is None:
+            settled = self._settle(lifetimes, closures)
+        if not self.repair.refined:  # its second level, on the frames as settled
+            lives, shut = settled
+            self.repair.refine(lambda times: self._raw(times, lives, shut))
+            known = False
+        if store is not None and not known:
             store.save(self.identity, {**self.repair.state(), **_settled_state(*settled)})
+            self.repair.kept = True
         return settled
 
     def _settle(self, lifetimes: tuple[float, ...], closures: dict[int, list[tuple[float, float]]],
@@ -398,7 +407,7 @@ class PreparedShape:
         # again with the frames that makes, until none goes; then matched rings close.
         for _ in range(LIFE_ROUNDS):
             frames = self._raw(probes, tuple(life[k] for k in grown), closures)
-            found = [(t, self._closed_in(self.repair.blend(frame, t))[1])
+            found = [(t, self._closed_in(self.repair.unheld(frame, t))[1])
                      for t, frame in zip(probes.tolist(), frames, strict=True)]
             went = False
             for t, closed in found:
@@ -474,7 +483,7 @@ class PreparedShape:
         """The fold repair; a folding pair's findings (most of its cost) are kept in
         `repairs`, by `identity`."""
         return FoldRepair(lambda times: self._raw(times, self._raw_lifetimes, self._raw_closures), self.layout,
-                          None if self.repairs is None else _Kept(self))
+                          None if self.repairs is None else _Kept(self), levels=1)
 
     @functools.cached_property
     def identity(self) -> str:

@@ -114,7 +114,10 @@ def test_a_restored_repair_makes_the_same_frames_and_bad_states_are_refused():
         {"amounts": state["amounts"][:, :-1]},
         {"crossing": np.append(state["crossing"], len(state["times"]) - 1)},
         {"unresolved": np.array([1, 2])},
+        {"refined": np.array(2)},
+        {"fine_amounts": -state["fine_amounts"]},
     ]
+    assert pr.repair.fine is not None and again.fine is not None
     for change in bad:
         with pytest.raises(ValueError):
             repair.FoldRepair.restore({**state, **change}, m)
@@ -240,9 +243,9 @@ def test_the_extent_cap_sets_in_continuously():
                                             ("spiral-to-comb", 0.05)])
 def test_repaired_frames_do_not_pop(name, most):
     # The largest second difference of a vertex path over 21 frames, in diagonals: the
-    # target is 0.05. spiral-to-comb, whose whole spiral tangles, pops 0.044 (0.052 with
-    # fades at FADE_POWER 1; 0.088 when fades were cut off at its first and last folds; 0.18
-    # with its ends matched to the comb's corners, which swung it round).
+    # target is 0.05. spiral-to-comb, whose whole spiral tangles, pops 0.026 (0.044 before
+    # its first level was held at the ends; 0.088 when fades were cut off at its first and
+    # last folds; 0.18 with its ends matched to the comb's corners, which swung it round).
     from polymorph_cli.core.metrics import score
 
     pr = _prepared(name)
@@ -364,3 +367,73 @@ def test_rings_that_are_points_are_no_part_of_a_frames_crossings():
     assert frame_is_valid(frame, layout) and geometry.is_simple(frame, layout)
     assert len(repair._fold_sites(frame, layout)) == 0
     assert not geometry.is_simple(np.concatenate([square, _bow_tie([5.0, 5.0], 1.0) + [4.5, 0]]), Layout((4, 4), (0, 1)))
+
+
+def test_held_ends_are_the_strongest_needs_whose_fades_an_end_cuts_short():
+    at = np.array([0.1, 0.25, 0.4, 0.6, 0.9])
+    top = np.array([1.0, 300.0, 50.0, 80.0, 2.0])
+    fade = np.array([0.08, 0.7, 0.5, 0.05, 0.08])  # 0.25 and 0.4 reach past t = 0; none past 1
+    assert repair._held_ends(at, top, fade) == (0.25, 1.0)
+    assert repair._held_ends(at, top, np.full(5, 0.05)) == (0.0, 1.0)
+    assert repair._held_ends(at, top, np.full(5, 2.0)) == (0.25, 0.6)
+
+
+def test_a_held_first_level_ramps_in_and_a_second_level_repairs_what_it_leaves():
+    # spiral-to-comb folds from t = 0.19 to 0.91, and its strongest needs' fades reach past
+    # both ends: faded in from t = 0 they turned each vertex's path (a weak smoothing moves
+    # a vertex across its outline, a strong one along it). Held, the strong smoothing's
+    # frame is moved a growing part of the way; what still folds is the second level's.
+    from polymorph_cli.core.geometry import Layout
+    from polymorph_cli.core.metrics import score
+
+    pr = _prepared("spiral-to-comb")
+    fix = pr.repair
+    first, last = fix.ends
+    folds = [need.t for need in fix.crossing_probes]
+    assert min(folds) < first <= last < max(folds)
+    assert fix.refined and fix.fine is not None and fix.fine.fine is None
+    diag = geometry.diameter_bound(np.concatenate(pr.ends))
+    for t in (0.0, 1.0):
+        raw = _raw(pr, t)
+        np.testing.assert_array_equal(fix.blend(raw, t), raw)
+    for t in (first, last):  # continuous where the hold begins
+        for near in (t - 1e-9, t + 1e-9):
+            assert np.abs(fix._coarse(_raw(pr, near), near) - fix._coarse(_raw(pr, t), t)).max() < 1e-6 * diag
+    times = np.linspace(0, 1, 21)
+    raws = [r.copy() for r in pr.raw_frames(times)]
+    one = repair.FoldRepair(pr.raw_frames, Layout.single(len(pr.source_index)), levels=1)
+    assert one.fine is None
+    two_frames = np.array([fix(r, float(t)) for r, t in zip(raws, times, strict=True)])
+    one_frames = np.array([one(r, float(t)) for r, t in zip(raws, times, strict=True)])
+    assert all(geometry.is_simple(f) for f in two_frames) and fix.fallbacks == 0
+    assert score(times, two_frames).popping <= 0.6 * score(times, one_frames).popping
+
+
+def test_a_hold_whose_frames_fold_where_the_raw_frames_do_not_is_dropped():
+    # Held, a ring smoothed part of the way early on can run into others (MDI's
+    # emoticon-remove-outline -> car-light-alert folded from t = 0.04, its raw frames from
+    # 0.19): then the first level is held nowhere and there is no second.
+    from polymorph_cli.core.geometry import Layout
+
+    pr = _prepared("spiral-to-comb")
+    m = len(pr.source_index)
+    fix = repair.FoldRepair(pr.raw_frames, Layout.single(m), levels=1)
+    assert not fix.refined and fix.ends != (0.0, 1.0)
+    first = min(need.t for need in fix.crossing_probes)
+
+    def tangled(times):  # two vertices swapped around t = 0.05, long before the first fold
+        for t, frame in zip(times.tolist(), pr.raw_frames(times), strict=True):
+            frame = frame.copy()
+            if 0.03 <= t <= 0.07:
+                frame[[40, 41]] = frame[[41, 40]]
+            yield frame
+
+    assert not geometry.is_simple(next(tangled(np.array([0.05])))) and first > 0.07
+    fix.refine(tangled)
+    assert fix.refined and not fix.held and fix.fine is None and fix.ends == (0.0, 1.0)
+    raw = _raw(pr, 0.1)
+    np.testing.assert_array_equal(fix.blend(raw, 0.1), fix.unheld(raw, 0.1))
+    again = repair.FoldRepair.restore(fix.state(), m)
+    assert again.ends == (0.0, 1.0) and again.fine is None
+    held = _prepared("spiral-to-comb").repair  # refined on its own frames: held
+    assert held.held and held.ends != (0.0, 1.0)

@@ -473,13 +473,14 @@ def test_a_ring_without_a_partner_that_the_repair_would_swallow_is_gone_before()
 
     class Shove:
         crossing_probes = [object()]
+        refined = True  # (no second level to make)
 
         def blend(self, frame, t):
             out = frame.copy()
             out[big] += [5.0 * (t >= 0.25), 0.0]
             return out
 
-        __call__ = blend
+        __call__ = unheld = blend
 
         def check_made(self, frame, *args, **kwargs):
             return frame
