@@ -1010,6 +1010,15 @@ def _report(prepared: Prepared, prep_s: float, frames_s: float, whole: PreparedS
                      f"frames repaired on their own (last resort) {fix.fallbacks}; "
                      f"frames repaired again once rounded {len(fix.refit_rounded)}; "
                      f"probes left unresolved {fix.unresolved}")
+        if fix.refined and fix.crossing_probes:
+            first, last = fix.ends
+            held = ("held nowhere" if (first, last) == (0.0, 1.0) else
+                    f"held before t = {first:.4g}" + (f", after t = {last:.4g}" if last < 1.0 else "")
+                    if first > 0.0 else f"held after t = {last:.4g}")
+            fine = fix.fine
+            lines.append(f"fold repair, first level {held}; second level: "
+                         + ("none" if fine is None else f"probe frames folding {len(fine.crossing_probes)}, "
+                            f"probes left unresolved {fine.unresolved}"))
         if len(whole.layout.sizes) > 1:
             lines.append(f"rings closed in a frame (last resort): {whole.closed_rings}")
     for line in lines:

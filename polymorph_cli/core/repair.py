@@ -603,10 +603,11 @@ FINE = "fine_"
 
 def _held_ends(at: FloatArray, top: FloatArray, fade: FloatArray) -> tuple[float, float]:
     """Where the first level is held, (first, last): the time of the strongest need at or
-    before t = 1/2 whose fade t = 0 cuts short (0 if none), and of the strongest at or after
-    1/2 whose fade t = 1 cuts short (1 if none)."""
+    before t = 1/2 whose fade t = 0 cuts short (0 if none; of equal needs, the one nearest
+    t = 0), and of the strongest at or after 1/2 whose fade t = 1 cuts short (1 if none; the
+    one nearest t = 1), so a morph run backwards is held where it is run forwards."""
     early = np.flatnonzero((fade > at) & (at <= 0.5))
-    late = np.flatnonzero((fade > 1.0 - at) & (at >= 0.5))
+    late = np.flatnonzero((fade > 1.0 - at) & (at >= 0.5))[::-1]
     first = float(at[early[np.argmax(top[early])]]) if len(early) else 0.0
     last = float(at[late[np.argmax(top[late])]]) if len(late) else 1.0
     return first, last
@@ -722,7 +723,7 @@ class FoldRepair:
             todo_checks = [t for t in sorted(checks) if any(lo < t < hi for lo, hi in spans)]
             if not todo_checks:
                 break
-        if levels > 1 or self._lengths is None:  # (nothing to refine where nothing is held)
+        if levels > 1 or not self.crossing_probes:  # (nothing to refine where nothing folds)
             self.refine(raw)
         if kept is not None and self.refined:  # (else kept once refined: see `refine`)
             kept.save(self.state())
@@ -801,7 +802,10 @@ class FoldRepair:
             raise ValueError("not a fold repair of this pair")
         self.refined, self.held = bool(refined), bool(held)
         fine = {k[len(FINE):]: v for k, v in state.items() if k.startswith(FINE)}
-        self.fine = cls.restore(fine, total, layout) if fine and self.refined else None
+        try:
+            self.fine = cls.restore(fine, total, layout) if fine and self.refined else None
+        except KeyError:
+            raise ValueError("not a fold repair of this pair") from None
         found: dict[float, Need | None] = dict.fromkeys(times.tolist())
         for k, row in zip(crossing.tolist(), amounts, strict=True):
             amount = np.zeros(total)
@@ -899,10 +903,12 @@ class FoldRepair:
         """The first level at t: the frame smoothed by the probes' blend; before the first
         of `ends` (after the second), the frame smoothed as at that end, moved that far
         only in part: u (2 - u) of the way, u rising from 0 at t = 0 (1) to 1 there."""
-        layout = self._layout(frame)
         first, last = self.ends
         if first <= t <= last:
             return self.unheld(frame, t)
+        if not 0.0 < t < 1.0:  # (nothing at or beyond the ends)
+            return frame
+        layout = self._layout(frame)
         u = t / first if t < first else (1.0 - t) / (1.0 - last)
         part = u * (2.0 - u)
         if not part > 0.0:
@@ -927,6 +933,7 @@ class FoldRepair:
 
         fine = FoldRepair(coarse, self.layout, levels=1, also=[n.t for n in self.crossing_probes])
         fine._made = None  # (its frames are no raw frames)
+        fine.refined, fine.held = True, False  # (the second level is the last: never held)
         folds = [need.t for need in self.crossing_probes]
         strongest = max(need.strength for need in self.crossing_probes)
         if fine.unresolved or any(need.strength > strongest or not min(folds) <= need.t <= max(folds)

@@ -338,14 +338,14 @@ class PreparedShape:
     def lifetimes(self) -> tuple[float, ...]:
         """For each frame ring without a partner, the part of the morph over which it
         shrinks to (or grows from) its point: `_raw_lifetimes`, cut short where the fold
-        repair's blend of those frames would leave it to the last resort (`_settled`)."""
+        repair's first level (unheld) would leave it to the last resort (`_settled`)."""
         return self._settled[0]
 
     @property
     def closures(self) -> dict[int, list[tuple[float, float]]]:
         """For each matched ring, the spans of probe times (k / LIFE_PROBES) at which it is
         closed to its point, opening again over OPEN_EASE of t either side (`_openness`):
-        `_raw_closures`, and where the fold repair's blend of those frames would leave it
+        `_raw_closures`, and where the fold repair's first level (unheld) would leave it
         to the last resort (`_settled`)."""
         return self._settled[1]
 
@@ -355,7 +355,7 @@ class PreparedShape:
         a ring that the repair's smoothing leaves outside its container, or that a
         smoothed ring swallows, was closed by the last resort in single frames (at-to-a's
         hole, once the @ around it was smoothed hard, popped 0.32 of the diagonal; most
-        such rings of icons were rings without a partner). Now the blend of the probes'
+        such rings of icons were rings without a partner). Now the repair of the probes'
         frames is tested at k / LIFE_PROBES too: a ring without a partner is gone by the
         first such probe, and so is one a matched ring would be closed against; else the
         matched ring is closed there. (Both only shrink rings, which seldom makes a crossing

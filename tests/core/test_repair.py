@@ -115,9 +115,8 @@ def test_a_restored_repair_makes_the_same_frames_and_bad_states_are_refused():
         {"crossing": np.append(state["crossing"], len(state["times"]) - 1)},
         {"unresolved": np.array([1, 2])},
         {"refined": np.array(2)},
-        {"fine_amounts": -state["fine_amounts"]},
+        {"held": np.array(3)},
     ]
-    assert pr.repair.fine is not None and again.fine is not None
     for change in bad:
         with pytest.raises(ValueError):
             repair.FoldRepair.restore({**state, **change}, m)
@@ -402,11 +401,24 @@ def test_a_held_first_level_ramps_in_and_a_second_level_repairs_what_it_leaves()
     times = np.linspace(0, 1, 21)
     raws = [r.copy() for r in pr.raw_frames(times)]
     one = repair.FoldRepair(pr.raw_frames, Layout.single(len(pr.source_index)), levels=1)
-    assert one.fine is None
+    one.held = False  # the first level alone, as it was before it was held
+    assert one.fine is None and one.ends == (0.0, 1.0)
     two_frames = np.array([fix(r, float(t)) for r, t in zip(raws, times, strict=True)])
     one_frames = np.array([one(r, float(t)) for r, t in zip(raws, times, strict=True)])
     assert all(geometry.is_simple(f) for f in two_frames) and fix.fallbacks == 0
     assert score(times, two_frames).popping <= 0.6 * score(times, one_frames).popping
+    # Both levels' findings are kept and restored: the same frames, bit for bit.
+    m = len(pr.source_index)
+    state = fix.state()
+    again = repair.FoldRepair.restore(state, m)
+    assert again.fine is not None and again.ends == fix.ends
+    for r, t in zip(raws, times, strict=True):
+        np.testing.assert_array_equal(again(r, float(t)), two_frames[int(round(t * 20))])
+    assert state["fine_held"] == 0  # (a second level is never held)
+    with pytest.raises(ValueError):
+        repair.FoldRepair.restore({**state, "fine_amounts": -state["fine_amounts"]}, m)
+    with pytest.raises(ValueError):  # a second level's findings in part
+        repair.FoldRepair.restore({k: v for k, v in state.items() if k != "fine_crossing"}, m)
 
 
 def test_a_hold_whose_frames_fold_where_the_raw_frames_do_not_is_dropped():
