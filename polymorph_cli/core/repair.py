@@ -46,7 +46,7 @@ frame is smoothed as at that need's time and moved u (2 - u) of the way, u risin
 t = 0 to 1 there, so each vertex moves steadily along one path. What still folds there (a
 part of the way is no repair), or between the first level's probes, is the second level's:
 a repair of its own, probed the same way on the first level's frames, at its probes and at
-the first level's folds (`refine`; at-to-a 0.064, spiral-to-comb 0.026, from 0.044).
+the first level's folds (`refine`; at-to-a 0.064, spiral-to-comb 0.021, from 0.044).
 
 So the correction is a continuous function of t, zero at both ends, and the frame at a
 given t is the same however many frames are asked for. A frame that still crosses (a fold

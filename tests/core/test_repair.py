@@ -242,7 +242,7 @@ def test_the_extent_cap_sets_in_continuously():
                                             ("spiral-to-comb", 0.05)])
 def test_repaired_frames_do_not_pop(name, most):
     # The largest second difference of a vertex path over 21 frames, in diagonals: the
-    # target is 0.05. spiral-to-comb, whose whole spiral tangles, pops 0.026 (0.044 before
+    # target is 0.05. spiral-to-comb, whose whole spiral tangles, pops 0.021 (0.044 before
     # its first level was held at the ends; 0.088 when fades were cut off at its first and
     # last folds; 0.18 with its ends matched to the comb's corners, which swung it round).
     from polymorph_cli.core.metrics import score
