@@ -524,11 +524,11 @@ def _merged(runs: _Runs, strength: FloatArray, layout: Layout) -> tuple[_Runs, F
     return _Runs(ring.astype(np.int64), first.astype(np.int64), length.astype(np.int64)), merged.astype(np.float64)
 
 
-def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, bool]:
+def _ladder(frame: FloatArray, layout: Layout, most: float = np.inf) -> tuple[FloatArray, FloatArray, bool]:
     """The least repair found that makes `frame` simple: (repaired frame, per-vertex
     amounts, success). Each run of fold vertices climbs its own ladder, and
     only while crossings remain within its reach, so an easy fold is not smoothed as hard as
-    the hardest one."""
+    the hardest one; no run climbs past `most`."""
     n = layout.total
     sites = _fold_sites(frame, layout)
     if len(sites) == 0:  # GEOS saw a touch our candidate test did not: repair everywhere
@@ -536,7 +536,7 @@ def _ladder(frame: FloatArray, layout: Layout) -> tuple[FloatArray, FloatArray, 
     runs = _clusters(sites, layout)
     strength = np.full(len(runs), FIRST_STRENGTH)
     crossings = _Crossings(frame, layout)
-    top = FIRST_STRENGTH * GROWTH ** (RUNGS - 1)
+    top = min(FIRST_STRENGTH * GROWTH ** (RUNGS - 1), most)
     amount = np.zeros(n)
     repaired = frame
     for _ in range(2 * RUNGS):
@@ -601,6 +601,10 @@ class Store(Protocol):
 FINE = "fine_"
 
 
+class _HeldWorse(Exception):
+    """A second level's probe found the held frames folding worse than the raw ones."""
+
+
 def _held_ends(at: FloatArray, top: FloatArray, fade: FloatArray) -> tuple[float, float]:
     """Where the first level is held, (first, last): the time of the strongest need at or
     before t = 1/2 whose fade t = 0 cuts short (0 if none; of equal needs, the one nearest
@@ -628,11 +632,15 @@ class FoldRepair:
         the frames' size before any is made).
     levels : 2 for a second level (`refine`) made at once, on `raw`; 1 for none yet.
     also : times probed besides the grid (the second level probes the first's folds).
+    bounds : (from, to, most) for a second level: a fold outside [from, to], or one needing
+        more than `most` or not untangled, raises _HeldWorse (see `refine`).
     """
 
     def __init__(self, raw: Callable[[FloatArray], Iterable[FloatArray]], layout: Layout | None = None,
-                 store: Store | None = None, levels: int = 2, also: Iterable[float] = ()) -> None:
+                 store: Store | None = None, levels: int = 2, also: Iterable[float] = (),
+                 bounds: tuple[float, float, float] | None = None) -> None:
         self.layout = layout
+        self._bounds = bounds
         self.fine: FoldRepair | None = None  # the second level (see `refine`)
         self.refined = False  # whether `refine` has run (or the restored findings had run it)
         self.held = True  # whether the first level is held at its `ends` (see `refine`)
@@ -797,6 +805,7 @@ class FoldRepair:
         self.refit_rounded = set()
         self._unresolved_at = set()
         self._made = None
+        self._bounds = None
         refined, held = np.asarray(state.get("refined", 0)), np.asarray(state.get("held", 1))
         if not all(f.shape == () and f.dtype.kind == "i" and int(f) in (0, 1) for f in (refined, held)):
             raise ValueError("not a fold repair of this pair")
@@ -854,10 +863,18 @@ class FoldRepair:
         layout = self._layout(frame)
         if geometry.is_simple(frame, layout):
             return None
-        _, amount, resolved = _ladder(frame, layout)
+        bounds = self._bounds
+        if bounds is not None and not bounds[0] <= t <= bounds[1]:
+            raise _HeldWorse
+        # (a second level's runs climb no further than past its bound: a need above it
+        # ends the probing, and ladders of blobs cost a fuzzed needle a minute)
+        _, amount, resolved = _ladder(frame, layout, np.inf if bounds is None else 2.0 * bounds[2])
+        need = Need(float(t), SAFETY * amount)
+        if bounds is not None and (not resolved or need.strength > bounds[2]):
+            raise _HeldWorse
         if not resolved:
             self.unresolved += 1
-        return Need(float(t), SAFETY * amount)
+        return need
 
     @property
     def crossing_probes(self) -> list[Need]:
@@ -931,13 +948,12 @@ class FoldRepair:
             for t, frame in zip(times.tolist(), raw(times), strict=True):
                 yield self._coarse(frame, t)
 
-        fine = FoldRepair(coarse, self.layout, levels=1, also=[n.t for n in self.crossing_probes])
-        fine._made = None  # (its frames are no raw frames)
-        fine.refined, fine.held = True, False  # (the second level is the last: never held)
         folds = [need.t for need in self.crossing_probes]
         strongest = max(need.strength for need in self.crossing_probes)
-        if fine.unresolved or any(need.strength > strongest or not min(folds) <= need.t <= max(folds)
-                                  for need in fine.crossing_probes):
+        try:
+            fine = FoldRepair(coarse, self.layout, levels=1, also=folds,
+                              bounds=(min(folds), max(folds), strongest))
+        except _HeldWorse:
             # Held, the frames fold worse than raw, or where raw frames do not (a ring
             # smoothed part of the way early on runs into others: Bootstrap's building-check
             # -> file-check-fill needed 2,048 mean edge² where its raw frames needed 16, MDI's
@@ -945,6 +961,8 @@ class FoldRepair:
             # 0.19): not held, one level.
             self.held = False
             return
+        fine._made = None  # (its frames are no raw frames)
+        fine.refined, fine.held, fine._bounds = True, False, None  # (the second level is the last: never held)
         self.fine = fine if fine.crossing_probes else None
 
     def __call__(self, frame: FloatArray, t: float) -> FloatArray:
