@@ -1012,11 +1012,9 @@ def _report(prepared: Prepared, prep_s: float, frames_s: float, whole: PreparedS
                      f"probes left unresolved {fix.unresolved}")
         if fix.refined and fix.crossing_probes:
             first, last = fix.ends
-            held = ("held nowhere" if (first, last) == (0.0, 1.0) else
-                    f"held before t = {first:.4g}" + (f", after t = {last:.4g}" if last < 1.0 else "")
-                    if first > 0.0 else f"held after t = {last:.4g}")
+            spans = [f"before t = {first:.4g}"] * (first > 0.0) + [f"after t = {last:.4g}"] * (last < 1.0)
             fine = fix.fine
-            lines.append(f"fold repair, first level {held}; second level: "
+            lines.append(f"fold repair, first level held {', '.join(spans) or 'nowhere'}; second level: "
                          + ("none" if fine is None else f"probe frames folding {len(fine.crossing_probes)}, "
                             f"probes left unresolved {fine.unresolved}"))
         if len(whole.layout.sizes) > 1:

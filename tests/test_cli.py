@@ -456,3 +456,13 @@ def test_a_group_run_bare_shows_its_help_as_lines():
     result = CliRunner().invoke(main, ["cache"])
     text = result.output + (result.stderr if result.stderr_bytes is not None else "")
     assert "Commands:" in text and "\\n" not in text and len(text.splitlines()) > 3
+
+
+def test_verbose_says_where_the_fold_repair_is_held_and_what_its_second_level_found(tmp_path):
+    res = run("morph", str(SAMPLES / "spiral-to-comb.json"), "--no-cache", "-v", "-o", str(tmp_path / "a.json"))
+    assert res.exit_code == 0
+    said = [line for line in res.output.splitlines() if line.startswith("fold repair, first level")]
+    assert len(said) == 1 and "held before t = 0.5, after t = 0.65" in said[0]
+    assert "second level: probe frames folding" in said[0] and "probes left unresolved 0" in said[0]
+    res = run("morph", str(SAMPLES / "star-to-cross.json"), "--no-cache", "-v", "-o", str(tmp_path / "b.json"))
+    assert res.exit_code == 0 and "first level" not in res.output  # (nothing folds: nothing to say)
