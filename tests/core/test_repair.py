@@ -395,9 +395,13 @@ def test_a_held_first_level_ramps_in_and_a_second_level_repairs_what_it_leaves()
     for t in (0.0, 1.0):
         raw = _raw(pr, t)
         np.testing.assert_array_equal(fix.blend(raw, t), raw)
-    for t in (first, last):  # continuous where the hold begins
+    for t in (first, last):  # continuous where the hold begins, each level and both
         for near in (t - 1e-9, t + 1e-9):
             assert np.abs(fix._coarse(_raw(pr, near), near) - fix._coarse(_raw(pr, t), t)).max() < 1e-6 * diag
+            assert np.abs(fix.blend(_raw(pr, near), near) - fix.blend(_raw(pr, t), t)).max() < 1e-6 * diag
+    for t in np.linspace(0.01, 0.99, 25):  # and everywhere else
+        t = float(t)
+        assert np.abs(fix.blend(_raw(pr, t + 1e-7), t + 1e-7) - fix.blend(_raw(pr, t), t)).max() < 1e-3 * diag
     times = np.linspace(0, 1, 21)
     raws = [r.copy() for r in pr.raw_frames(times)]
     one = repair.FoldRepair(pr.raw_frames, Layout.single(len(pr.source_index)), levels=1)
