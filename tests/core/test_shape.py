@@ -320,6 +320,22 @@ def test_the_rings_of_a_shape_turn_together():
     assert abs(np.degrees(np.angle(np.exp(1j * (turns[0] - turns[1]))))) < 10.0
 
 
+def test_a_shapes_repair_has_both_levels_whenever_it_is_asked_for():
+    # The second level is probed on the frames as settled: asked for before any frame, the
+    # repair settles the rings' lives first, and is the one the frames are made with.
+    from polymorph_cli.io import inputs
+    from tests.conftest import SAMPLES
+
+    loaded = inputs.load((SAMPLES / "at-to-a.json",))
+    pr = prepare_shape(loaded.source, loaded.target, loaded.pairs, MorphParams(), names=loaded.names)
+    fix = pr.repair
+    assert fix.refined and fix.held and fix.fine is not None and fix.ends[0] > 0.0
+    again = prepare_shape(loaded.source, loaded.target, loaded.pairs, MorphParams(), names=loaded.names)
+    times = np.linspace(0, 1, 11)
+    np.testing.assert_array_equal(pr.frames(times), again.frames(times))
+    assert again.repair.fine is not None and pr.repair is fix
+
+
 def test_a_ring_the_repair_would_leave_outside_closes_over_a_span_of_t():
     """at-to-a's @ is smoothed hard where it folds, and its hole fell outside it: the last
     resort closed the hole in single frames (popping 0.32 of the diagonal). Now the repair's
@@ -485,7 +501,7 @@ def test_a_ring_without_a_partner_that_the_repair_would_swallow_is_gone_before()
         def check_made(self, frame, *args, **kwargs):
             return frame
 
-    pr.__dict__["repair"] = Shove()
+    pr.__dict__["_first_level"] = Shove()
     assert pr.lifetimes[0] <= 0.25
     frames = pr.frames(np.linspace(0, 1, 21))
     assert pr.closed_rings == 0 and np.isfinite(frames).all()
@@ -497,7 +513,7 @@ def test_a_ring_without_a_partner_that_the_repair_would_swallow_is_gone_before()
     grown = [k for k, r in enumerate(pr.rings) if isinstance(r, _Grown)]
     assert len(grown) == 1 and pr.layout.sizes[grown[0]] == 4
     big = slice(int(pr.layout.starts[grown[0]]), int(pr.layout.starts[grown[0]]) + 4)
-    pr.__dict__["repair"] = Shove()
+    pr.__dict__["_first_level"] = Shove()
     assert pr.lifetimes[0] <= 0.25 and pr.closures == {}
     frames = pr.frames(np.linspace(0, 1, 21))
     assert pr.closed_rings == 0 and all(frame_is_valid(f, pr.layout) for f in frames)
