@@ -363,25 +363,26 @@ class PreparedShape:
         Settled on the first level's blend unheld (`FoldRepair.unheld`); the repair's
         second level is then probed on the frames as settled."""
         lifetimes, closures = self._raw_lifetimes, self._raw_closures
-        if not self.params.corrections[1] or not self._first_level.crossing_probes:
+        repair = self._repair
+        if not self.params.corrections[1] or not repair.crossing_probes:
             return lifetimes, closures
         # Kept with the repair's findings (the probing here costs a rerun as much as its
         # frames); only findings read from the store can have them.
         store = self.repairs
         settled = (lifetimes, closures) if len(self.layout.sizes) < 2 else None
-        if settled is None and store is not None and self._first_level.restored and (
+        if settled is None and store is not None and repair.restored and (
                 state := store.load(self.identity)) is not None:
             settled = _settled_from(state, lifetimes, {k for k, c in enumerate(self.carries) if c is not None})
-        known = settled is not None and self._first_level.restored
+        known = settled is not None and repair.restored
         if settled is None:
             settled = self._settle(lifetimes, closures)
-        if not self._first_level.refined:  # its second level, on the frames as settled
+        if not repair.refined:  # its second level, on the frames as settled
             lives, shut = settled
-            self._first_level.refine(lambda times: self._raw(times, lives, shut))
+            repair.refine(lambda times: self._raw(times, lives, shut))
             known = False
         if store is not None and not known:
-            store.save(self.identity, {**self._first_level.state(), **_settled_state(*settled)})
-            self._first_level.kept = True
+            store.save(self.identity, {**repair.state(), **_settled_state(*settled)})
+            repair.kept = True
         return settled
 
     def _settle(self, lifetimes: tuple[float, ...], closures: dict[int, list[tuple[float, float]]],
@@ -407,7 +408,7 @@ class PreparedShape:
         # again with the frames that makes, until none goes; then matched rings close.
         for _ in range(LIFE_ROUNDS):
             frames = self._raw(probes, tuple(life[k] for k in grown), closures)
-            found = [(t, self._closed_in(self._first_level.unheld(frame, t))[1])
+            found = [(t, self._closed_in(self._repair.unheld(frame, t))[1])
                      for t, frame in zip(probes.tolist(), frames, strict=True)]
             went = False
             for t, closed in found:
@@ -484,11 +485,12 @@ class PreparedShape:
         settled); a folding pair's findings (most of its cost) are kept in `repairs`, by
         `identity`."""
         self._settled  # noqa: B018 (settles the rings' lives, and refines the repair)
-        return self._first_level
+        return self._repair
 
     @functools.cached_property
-    def _first_level(self) -> FoldRepair:
-        """The fold repair as probed on the raw frames, before `_settled` refines it."""
+    def _repair(self) -> FoldRepair:
+        """The fold repair as probed on the raw frames, which `_settled` refines (`repair`
+        without settling first)."""
         return FoldRepair(lambda times: self._raw(times, self._raw_lifetimes, self._raw_closures), self.layout,
                           None if self.repairs is None else _Kept(self), levels=1)
 

@@ -501,7 +501,7 @@ def test_a_ring_without_a_partner_that_the_repair_would_swallow_is_gone_before()
         def check_made(self, frame, *args, **kwargs):
             return frame
 
-    pr.__dict__["_first_level"] = Shove()
+    pr.__dict__["_repair"] = Shove()
     assert pr.lifetimes[0] <= 0.25
     frames = pr.frames(np.linspace(0, 1, 21))
     assert pr.closed_rings == 0 and np.isfinite(frames).all()
@@ -513,7 +513,7 @@ def test_a_ring_without_a_partner_that_the_repair_would_swallow_is_gone_before()
     grown = [k for k, r in enumerate(pr.rings) if isinstance(r, _Grown)]
     assert len(grown) == 1 and pr.layout.sizes[grown[0]] == 4
     big = slice(int(pr.layout.starts[grown[0]]), int(pr.layout.starts[grown[0]]) + 4)
-    pr.__dict__["_first_level"] = Shove()
+    pr.__dict__["_repair"] = Shove()
     assert pr.lifetimes[0] <= 0.25 and pr.closures == {}
     frames = pr.frames(np.linspace(0, 1, 21))
     assert pr.closed_rings == 0 and all(frame_is_valid(f, pr.layout) for f in frames)
