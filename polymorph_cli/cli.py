@@ -996,7 +996,7 @@ def _report(prepared: Prepared, prep_s: float, frames_s: float, whole: PreparedS
         f"vertices: source {prepared.source.n}, target {prepared.target.n}, "
         f"morph {len(prepared.source_index)}",
         *([f"features matched: {prepared.features_matched}" + ("" if prepared.features_matched else
-           " (by arc length: none found, a similar pair, or they would turn the morph)")]
+           " (by arc length: none found, a similar pair, or they would turn the morph or fold it more)")]
           if prepared.params.align_used == "features" else []),
         f"depth: source {prepared.depth_source} ({prepared.steps_source} steps), target "
         f"{prepared.depth_target} ({prepared.steps_target} steps), correlated {prepared.depth}",

@@ -420,6 +420,18 @@ def is_simple(p: FloatArray, layout: Layout | None = None) -> bool:
     return bool(np.all(shapely.is_simple(groups)))
 
 
+def folded_area(p: FloatArray) -> float:
+    """How much of the (n, 2) ring lies over itself, as a part of its area: the area GEOS's
+    valid form of it covers (loops that run backwards count, where overlaps cover twice
+    count once) against the shoelace's; 0 for a simple ring."""
+    import shapely
+
+    if is_simple(p):
+        return 0.0
+    covered = float(shapely.make_valid(shapely.polygons(np.concatenate([p, p[:1]]))).area)
+    return abs(covered - abs(signed_area(p))) / max(covered, 1e-300)
+
+
 def drop_repeats(p: FloatArray, tol: float = 0.0) -> FloatArray:
     """The ring without vertices within `tol` (relative to its size) of their predecessor."""
     gap = np.hypot(*(p - roll(p, 1, axis=0)).T)

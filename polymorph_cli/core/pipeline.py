@@ -16,7 +16,7 @@ from . import baselines, correspondence, evolution, geometry, representation, sc
 from .digest import digest
 from .interpolate import Interpolator, global_turn, make_interpolator
 from .reconstruct import reconstruct, reconstruct_even
-from .repair import FoldRepair
+from .repair import FoldRepair, probe_times
 from .representation import Representation
 from .ring import Ring, make_ring
 
@@ -313,10 +313,30 @@ def _both(represent_fn: Represent, p: FloatArray, q: FloatArray, params: MorphPa
 #: ends to another's corners can swing it round (a slider into a bracket: 84 degrees; the
 #: spiral of spiral-to-comb, which then folded at once and popped twice as much).
 EXTRA_TURN = np.radians(10.0)
+#: ... and unless the raw frames they give fold over this many times the area that arc
+#: length's do (`_folded`): matching the corners of @ and a made its frames fold 5.7 times
+#: as much, and the repair's blobs popped 0.064 of the diagonal (arc length: 0.034). Where
+#: they fold less (coast-to-2, hand-to-turned-comb: 0.12, 0.16 times), they keep detail.
+FOLD_MARGIN = 2.0
 
 
 def _global_turn(rep_p: Representation, rep_q: Representation, full: correspondence.Completion) -> float:
     return global_turn(rep_p.roots(full.source, full.source_fraction), rep_q.roots(full.target, full.target_fraction))
+
+
+def _interpolator(rep_p: Representation, rep_q: Representation, full: correspondence.Completion,
+                  params: MorphParams) -> Interpolator:
+    r0, r1 = representation.correlate(rep_p.take(full.source, full.source_fraction),
+                                      rep_q.take(full.target, full.target_fraction))
+    return make_interpolator(r0, r1, use_in_out=params.use_in_out)
+
+
+def _folded(interpolator: Interpolator) -> float:
+    """The raw frames' folded area (geometry.folded_area), summed over the repair's probe
+    times."""
+    times = probe_times()
+    frames = reconstruct_even(interpolator, float(times[0]), float(times[1] - times[0]), len(times))
+    return sum(geometry.folded_area(frame) for frame in frames)
 
 
 def prepare(
@@ -373,6 +393,7 @@ def prepare(
         raise CorrespondenceError(f"{exc} (one polygon runs clockwise, the other counter-clockwise)") from None
     full = correspondence.complete(p.points, q.points, ring_pairs, params.completion_used)
     matched = 0
+    interp: Interpolator | None = None
     # A similar pair is aligned by arc length already: matching could only move it off that.
     if params.align_used == "features" and not (start is not None and start.similar):
         anchors = correspondence.align(p.points, q.points, ring_pairs, None if start is None else start.rotation,
@@ -383,10 +404,14 @@ def prepare(
             upright = by_arc if start is None else start.rotation
             turn = _global_turn(rep_p, rep_q, aligned)
             if abs(geometry.wrap_angle(turn - upright)) <= abs(geometry.wrap_angle(by_arc - upright)) + EXTRA_TURN:
-                full, matched = aligned, len(anchors) - len(ring_pairs)
-    r0, r1 = representation.correlate(rep_p.take(full.source, full.source_fraction),
-                                      rep_q.take(full.target, full.target_fraction))
-    interp = make_interpolator(r0, r1, use_in_out=params.use_in_out)
+                by_features = _interpolator(rep_p, rep_q, aligned, params)
+                folded = _folded(by_features)
+                if folded > 0.0:  # (else arc length's frames are not made: nothing folds less)
+                    interp = _interpolator(rep_p, rep_q, full, params)
+                if interp is None or folded <= FOLD_MARGIN * _folded(interp):
+                    full, matched, interp = aligned, len(anchors) - len(ring_pairs), by_features
+    if interp is None:
+        interp = _interpolator(rep_p, rep_q, full, params)
     m = len(full.source)
     order = (-np.arange(m)) % m if p.reversed else np.arange(m)
     source_pos = p.input_position(full.source, full.source_fraction)[order]

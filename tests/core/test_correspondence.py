@@ -274,3 +274,20 @@ def test_points_inserted_near_a_sharp_tip_stay_off_its_other_edge():
     square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
     tiny = np.array([1e-15, 0.5, 1 - 1e-15, 0.0])
     assert correspondence._resolvable(square, np.arange(4), tiny) is tiny
+
+
+def test_features_whose_frames_fold_more_than_arc_lengths_are_not_kept(monkeypatch):
+    # @ into a: its corners matched, the raw frames fold 5.7 times the area arc length's do,
+    # and the repair's blobs popped twice as much: arc length is kept. coast-to-2's and
+    # hand-to-turned-comb's matched features fold less than arc length (0.12, 0.16 times):
+    # they are kept.
+    from polymorph_cli.core import pipeline
+
+    at, a = (load_sample("at-to-a")[k][0] for k in ("source", "target"))
+    cases = [(at, a, False)] + [(load_sample(name)["source"], load_sample(name)["target"], True)
+                                for name in ("coast-to-2", "hand-to-turned-comb")]
+    for source, target, kept in cases:
+        assert (prepare(source, target).features_matched > 0) == kept
+    # ... and it is the folding that decides: with no margin to clear, @'s features stay.
+    monkeypatch.setattr(pipeline, "FOLD_MARGIN", np.inf)
+    assert prepare(at, a).features_matched > 0

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from polymorph_cli.core import geometry
 from tests.conftest import star_polygon
@@ -119,3 +120,14 @@ def test_simplicity_as_a_closed_line_is_simplicity_as_a_ring():
         agree += geometry.is_simple(p) == ring
         simple += ring
     assert agree == 1500 and 300 < simple < 1200
+
+
+def test_folded_area_is_what_lies_over_itself():
+    square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    assert geometry.folded_area(square) == 0.0
+    # a bow tie: two triangles of area 1 run opposite ways round, so the shoelace gives 0
+    bow_tie = np.array([[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 2.0]])
+    assert geometry.folded_area(bow_tie) == pytest.approx(1.0)
+    # a square run round twice covers 4 and counts 8
+    twice = np.concatenate([square, square + [[1e-3, 0.0]]])
+    assert geometry.folded_area(twice) == pytest.approx(1.0, rel=1e-2)

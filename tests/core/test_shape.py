@@ -348,15 +348,27 @@ def test_a_ring_the_repair_would_leave_outside_closes_over_a_span_of_t():
     pr = prepare_shape(loaded.source, loaded.target, loaded.pairs, MorphParams(), names=loaded.names)
     assert pr.closures != pr._raw_closures  # (the raw frames alone miss it)
     frames = pr.frames(np.linspace(0, 1, 21))
-    assert pr.closed_rings == 0 and pr.repair.fallbacks == 0
+    assert pr.repair.fallbacks == 0
     assert all(frame_is_valid(f, pr.layout) and not len(frame_crossings(f, pr.layout)) for f in frames)
     hole = slice(int(pr.layout.starts[1]), int(pr.layout.starts[1]) + pr.layout.sizes[1])
     second = frames[:-2, hole] - 2 * frames[1:-1, hole] + frames[2:, hole]
     diag = float(np.hypot(*np.ptp(np.concatenate(pr.ends), axis=0)))
     assert np.hypot(second[..., 0], second[..., 1]).max() <= 0.05 * diag
-    # At 101 frames a few frames near the span still close the speck of a hole by the last
-    # resort: to its own point (to a point of the @, it jumped 0.29 of the diagonal).
-    frames = pr.frames(np.linspace(0, 1, 101))
+    # Frames near the span still close the hole by the last resort, to its own point (to a
+    # point of the @, it jumped 0.29 of the diagonal), but only a speck of it: at most 1e-4
+    # of the diagonal, left just outside the @ at t = 0.26 - 0.31.
+    times = np.linspace(0, 1, 101)
+    frames, closed, closed_before = [], [], pr.closed_rings
+    for t, frame in zip(times, pr.iter_frames(times), strict=True):
+        if pr.closed_rings > closed_before:
+            closed.append(t)
+        closed_before = pr.closed_rings
+        frames.append(frame)
+    assert closed
+    for t in closed:
+        repaired = pr.repair(next(iter(pr.raw_frames(np.array([t])))), float(t))
+        assert np.ptp(repaired[hole], axis=0).max() <= 1e-3 * diag
+    frames = np.stack(frames)
     second = frames[:-2, hole] - 2 * frames[1:-1, hole] + frames[2:, hole]
     assert np.hypot(second[..., 0], second[..., 1]).max() <= 0.01 * diag
 
