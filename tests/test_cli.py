@@ -382,7 +382,7 @@ def test_verbose_says_how_many_features_were_matched(tmp_path):
     assert said["star-to-cross"] == ["features matched: 8"]  # the star's ten corners, the cross's twelve
     # the spiral's matched ends would swing it round: arc length is kept, and -v says so
     assert said["spiral-to-comb"] == ["features matched: 0 (by arc length: none found, a similar pair, or they "
-                                      "would turn the morph)"]
+                                      "would turn the morph or fold it more)"]
     res = run("morph", CASE, "--no-cache", "-v", "--align", "arc", "-o", str(tmp_path / "arc.json"))
     assert "features matched" not in res.output
 
