@@ -4,19 +4,19 @@ per batch of times (stages 4-5)."""
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ConvergenceError, CorrespondenceError, InputError
-from ..records import astuple, record
+from ..records import astuple, field, record
 from ..types import MAX_FRAMES, FloatArray, IntArray, MorphParams
 from . import baselines, correspondence, evolution, geometry, representation, schedule
 from .digest import digest
 from .interpolate import Interpolator, global_turn, make_interpolator
 from .reconstruct import reconstruct, reconstruct_even
-from .repair import FoldRepair, probe_times
+from .repair import KEEP_FRAMES_UP_TO, FoldRepair, probe_times
 from .representation import Representation
 from .ring import Ring, make_ring
 
@@ -59,6 +59,9 @@ class Prepared:
     _end_areas: tuple[float, float]  # signed areas of the ends, in output order
     _intrinsic: baselines.Intrinsic | None = None
     features_matched: int = 0  # feature pairs stage 1 added to the given (or start) pairs
+    #: Raw frames at the repair's probe times that stage 1 made to compare alignments (in
+    #: the interpolator's order), handed on once to the first that asks for those times.
+    _made_ahead: list[FloatArray] = field(default_factory=list, compare=False)
 
     #: The values (see `values`) that follow from the input and the others.
     DERIVED = ("source_end", "target_end", "order")
@@ -183,7 +186,11 @@ class Prepared:
             yield from (self._intrinsic(float(t)) for t in times)
         else:
             steps = np.diff(times)
-            if not direct and len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
+            if self._made_ahead and not direct and np.array_equal(times, probe_times()):
+                # (the same bits as reconstruct_even's below)
+                polys: Iterable[FloatArray] = self._made_ahead[:]
+                self._made_ahead.clear()
+            elif not direct and len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
                 polys = reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times))
             else:
                 polys = (reconstruct(self.interpolator, float(t)) for t in times)
@@ -331,11 +338,14 @@ def _interpolator(rep_p: Representation, rep_q: Representation, full: correspond
     return make_interpolator(r0, r1, use_in_out=params.use_in_out)
 
 
-def _folded(interpolator: Interpolator) -> float:
-    """The raw frames' folded area (geometry.folded_area), summed over the repair's probe
-    times."""
+def _probe_frames(interpolator: Interpolator) -> list[FloatArray]:
+    """The raw frames at the repair's probe times, as `Prepared.raw_frames` makes them."""
     times = probe_times()
-    frames = reconstruct_even(interpolator, float(times[0]), float(times[1] - times[0]), len(times))
+    return list(reconstruct_even(interpolator, float(times[0]), float(times[1] - times[0]), len(times)))
+
+
+def _folded(frames: list[FloatArray]) -> float:
+    """The frames' folded area (geometry.folded_area), summed."""
     return sum(geometry.folded_area(frame) for frame in frames)
 
 
@@ -394,6 +404,7 @@ def prepare(
     full = correspondence.complete(p.points, q.points, ring_pairs, params.completion_used)
     matched = 0
     interp: Interpolator | None = None
+    made: list[FloatArray] = []  # raw frames at the probe times, if stage 1 made them
     # A similar pair is aligned by arc length already: matching could only move it off that.
     if params.align_used == "features" and not (start is not None and start.similar):
         anchors = correspondence.align(p.points, q.points, ring_pairs, None if start is None else start.rotation,
@@ -405,10 +416,14 @@ def prepare(
             turn = _global_turn(rep_p, rep_q, aligned)
             if abs(geometry.wrap_angle(turn - upright)) <= abs(geometry.wrap_angle(by_arc - upright)) + EXTRA_TURN:
                 by_features = _interpolator(rep_p, rep_q, aligned, params)
-                folded = _folded(by_features)
-                if folded > 0.0:  # (else arc length's frames are not made: nothing folds less)
-                    interp = _interpolator(rep_p, rep_q, full, params)
-                if interp is None or folded <= FOLD_MARGIN * _folded(interp):
+                made = _probe_frames(by_features)
+                folded = _folded(made)
+                # (arc length's frames are made only where these fold: else none fold less)
+                arc = _interpolator(rep_p, rep_q, full, params) if folded > 0.0 else None
+                arc_made = [] if arc is None else _probe_frames(arc)
+                if arc is not None and folded > FOLD_MARGIN * _folded(arc_made):
+                    interp, made = arc, arc_made
+                else:
                     full, matched, interp = aligned, len(anchors) - len(ring_pairs), by_features
     if interp is None:
         interp = _interpolator(rep_p, rep_q, full, params)
@@ -435,6 +450,7 @@ def prepare(
         _end_areas=(geometry.centred_area(source_pts), geometry.centred_area(target_pts)),
         _intrinsic=baselines.Intrinsic(source_pts, target_pts) if params.method == "intrinsic" else None,
         features_matched=matched,
+        _made_ahead=made if params.method in ("gg", "gg-plain") and len(made) * m <= KEEP_FRAMES_UP_TO else [],
     )
 
 
