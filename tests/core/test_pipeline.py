@@ -659,3 +659,24 @@ def test_crossing_pairs_are_named_as_given_whatever_the_orientation():
     for source, target in ((_SQ, _STAR), (_SQ[::-1], _STAR[::-1])):
         with pytest.raises(CorrespondenceError, match=r"pairs (1:1 and 3:3|3:3 and 1:1) cross"):
             prepare(source, target, pairs)
+
+
+@pytest.mark.parametrize("name", ["coast-to-2", "hand-to-turned-comb"])
+def test_stage_ones_probe_frames_are_handed_on_once_with_the_same_bits(name):
+    # Stage 1 makes the raw frames at the probe times to see how much matched features fold
+    # (`pipeline._folded`); the repair's first probing takes them instead of making them again.
+    from polymorph_cli.core.reconstruct import reconstruct_even
+    from polymorph_cli.core.repair import probe_times
+
+    case = load_sample(name)
+    prepared = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams())
+    assert prepared.features_matched > 0 and len(prepared._made_ahead) == len(probe_times())
+    handed = np.stack(list(prepared.raw_frames(probe_times())))
+    assert not prepared._made_ahead  # handed on once
+    times = probe_times()
+    made = np.stack(list(reconstruct_even(prepared.interpolator, float(times[0]), float(times[1] - times[0]),
+                                          len(times))))
+    np.testing.assert_array_equal(handed, made[:, prepared._output_order] if prepared.source.reversed else made)
+    np.testing.assert_array_equal(np.stack(list(prepared.raw_frames(probe_times()))), handed)
+    again = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams())
+    np.testing.assert_array_equal(again.frames(np.linspace(0, 1, 21)), prepared.frames(np.linspace(0, 1, 21)))
