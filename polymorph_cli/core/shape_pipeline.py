@@ -363,8 +363,10 @@ class PreparedShape:
         Settled on the first level's blend unheld (`FoldRepair.unheld`); the repair's
         second level is then probed on the frames as settled."""
         lifetimes, closures = self._raw_lifetimes, self._raw_closures
+        if not self.params.corrections[1]:  # (no repair to probe)
+            return lifetimes, closures
         repair = self._repair
-        if not self.params.corrections[1] or not repair.crossing_probes:
+        if not repair.crossing_probes:
             return lifetimes, closures
         # Kept with the repair's findings (the probing here costs a rerun as much as its
         # frames); only findings read from the store can have them.

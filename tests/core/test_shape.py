@@ -639,3 +639,16 @@ def test_a_repeated_vertex_in_the_pairs_is_named_in_the_shapes_numbers():
     hole = np.array([[3, 3], [3, 5], [5, 5], [5, 3]], float)
     with pytest.raises(CorrespondenceError, match="source vertex 4 appears in more than one pair"):
         prepare_shape(shape.from_parts([[outer, hole]]), shape.from_parts([[outer * 2, hole * 2]]), [[4, 4], [4, 5]])
+
+
+@pytest.mark.parametrize("params", [MorphParams(method="gg-plain"), MorphParams(untangle=False)])
+def test_a_morph_without_the_fold_repair_never_probes_it(params):
+    # Settling the rings' lives asked for the repair before asking whether there is one: a
+    # 20k gg-plain run probed it for 7 s and used nothing of it.
+    from tests.conftest import load_sample
+
+    case = load_sample("spiral-to-comb")
+    prepared = prepare_shape(shape.single(case["source"]), shape.single(case["target"]), None, params)
+    prepared.frames(np.linspace(0, 1, 5))
+    assert "_repair" not in vars(prepared)
+    assert prepare_shape(shape.single(case["source"]), shape.single(case["target"])).repair.crossing_probes
