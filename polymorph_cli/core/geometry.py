@@ -422,8 +422,8 @@ def is_simple(p: FloatArray, layout: Layout | None = None) -> bool:
 
 def folded_area(p: FloatArray) -> float:
     """How much of the (n, 2) ring lies over itself, as a part of its area: the area GEOS's
-    valid form of it covers (loops that run backwards count, where overlaps cover twice
-    count once) against the shoelace's; 0 for a simple ring."""
+    valid form of it covers against the shoelace's (which takes loops that run backwards
+    off, and counts what is covered twice twice); 0 for a simple ring."""
     import shapely
 
     if is_simple(p):

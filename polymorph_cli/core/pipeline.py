@@ -178,7 +178,8 @@ class Prepared:
     def raw_frames(self, times: FloatArray, direct: bool = False) -> Iterator[FloatArray]:
         """The method's frames before the corrections, in output order; evenly spaced times
         take the cheaper incremental reconstruction unless `direct` (whose frames are the
-        same bits however many are asked for)."""
+        same bits however many are asked for), and the probe times the frames stage 1 made
+        (`_made_ahead`), once."""
         method = self.params.method
         if method == "linear":
             yield from (baselines.linear(*self.ends, float(t)) for t in times)
