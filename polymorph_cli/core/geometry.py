@@ -421,15 +421,17 @@ def is_simple(p: FloatArray, layout: Layout | None = None) -> bool:
 
 
 def folded_area(p: FloatArray) -> float:
-    """How much of the (n, 2) ring lies over itself, as a part of its area: the area GEOS's
-    valid form of it covers against the shoelace's (which takes loops that run backwards
-    off, and counts what is covered twice twice); 0 for a simple ring."""
+    """How much of the (n, 2) ring lies over itself, as a part of its area (0 to 1; 0 for a
+    simple ring): GEOS's valid form of it covers what it winds round an odd number of times,
+    and against the shoelace area a loop that runs backwards, or a part wound round twice,
+    each differ by twice their area."""
     import shapely
 
     if is_simple(p):
         return 0.0
     covered = float(shapely.make_valid(shapely.polygons(np.concatenate([p, p[:1]]))).area)
-    return abs(covered - abs(signed_area(p))) / max(covered, 1e-300)
+    shoelace = abs(signed_area(p))
+    return abs(covered - shoelace) / max(covered, shoelace, 1e-300)
 
 
 def drop_repeats(p: FloatArray, tol: float = 0.0) -> FloatArray:

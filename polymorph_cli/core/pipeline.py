@@ -78,7 +78,9 @@ class Prepared:
     @functools.cached_property
     def repair(self) -> FoldRepair:
         """The pair's fold repair (probes its raw frames on first use)."""
-        return FoldRepair(self.raw_frames, geometry.Layout.single(len(self.source_index)))
+        repair = FoldRepair(self.raw_frames, geometry.Layout.single(len(self.source_index)))
+        self._made_ahead.clear()  # (unused where its findings were restored)
+        return repair
 
     @functools.cached_property
     def digest(self) -> str:
@@ -192,7 +194,7 @@ class Prepared:
                 polys: Iterable[FloatArray] = self._made_ahead[:]
                 self._made_ahead.clear()
             elif not direct and len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
-                polys = reconstruct_even(self.interpolator, float(times[0]), float(steps[0]), len(times))
+                polys = _evenly(self.interpolator, times)
             else:
                 polys = (reconstruct(self.interpolator, float(t)) for t in times)
             yield from (poly[self._output_order] for poly in polys) if self.source.reversed else polys
@@ -321,10 +323,11 @@ def _both(represent_fn: Represent, p: FloatArray, q: FloatArray, params: MorphPa
 #: ends to another's corners can swing it round (a slider into a bracket: 84 degrees; the
 #: spiral of spiral-to-comb, which then folded at once and popped twice as much).
 EXTRA_TURN = np.radians(10.0)
-#: ... and unless the raw frames they give fold over this many times the area that arc
-#: length's do (`_folded`): matching the corners of @ and a made its frames fold 5.7 times
-#: as much, and the repair's blobs popped 0.064 of the diagonal (arc length: 0.034). Where
-#: they fold less (coast-to-2, hand-to-turned-comb: 0.12, 0.16 times), they keep detail.
+#: ... and unless the raw frames they give fold over this many times as much as arc
+#: length's do (the folded parts of their areas, geometry.folded_area, summed over the
+#: probe times): matching the corners of @ and a made its frames fold 5.7 times as much,
+#: and the repair's blobs popped 0.064 of the diagonal (arc length: 0.034). Where they fold
+#: less (coast-to-2, hand-to-turned-comb: 0.12, 0.16 times), they keep detail.
 FOLD_MARGIN = 2.0
 
 
@@ -339,15 +342,20 @@ def _interpolator(rep_p: Representation, rep_q: Representation, full: correspond
     return make_interpolator(r0, r1, use_in_out=params.use_in_out)
 
 
-def _probe_frames(interpolator: Interpolator) -> list[FloatArray]:
-    """The raw frames at the repair's probe times, as `Prepared.raw_frames` makes them."""
-    times = probe_times()
-    return list(reconstruct_even(interpolator, float(times[0]), float(times[1] - times[0]), len(times)))
+def _evenly(interpolator: Interpolator, times: FloatArray) -> Iterator[FloatArray]:
+    """Raw frames at evenly spaced `times`, by the incremental reconstruction."""
+    return reconstruct_even(interpolator, float(times[0]), float(times[1] - times[0]), len(times))
 
 
-def _folded(frames: list[FloatArray]) -> float:
-    """The frames' folded area (geometry.folded_area), summed."""
-    return sum(geometry.folded_area(frame) for frame in frames)
+def _folded(interpolator: Interpolator, keep: bool) -> tuple[float, list[FloatArray]]:
+    """The raw frames at the repair's probe times: their folded parts (geometry.folded_area)
+    summed, and the frames themselves if `keep` (as `Prepared.raw_frames` makes them)."""
+    total, kept = 0.0, []
+    for frame in _evenly(interpolator, probe_times()):
+        total += geometry.folded_area(frame)
+        if keep:
+            kept.append(frame)
+    return total, kept
 
 
 def prepare(
@@ -406,6 +414,11 @@ def prepare(
     matched = 0
     interp: Interpolator | None = None
     made: list[FloatArray] = []  # raw frames at the probe times, if stage 1 made them
+
+    def keep(completion: correspondence.Completion) -> bool:
+        """Whether stage 1 keeps the probe frames it makes for the repair (within its budget)."""
+        return (params.method == "gg" and params.corrections[1]
+                and len(probe_times()) * len(completion.source) <= KEEP_FRAMES_UP_TO)
     # A similar pair is aligned by arc length already: matching could only move it off that.
     if params.align_used == "features" and not (start is not None and start.similar):
         anchors = correspondence.align(p.points, q.points, ring_pairs, None if start is None else start.rotation,
@@ -417,12 +430,11 @@ def prepare(
             turn = _global_turn(rep_p, rep_q, aligned)
             if abs(geometry.wrap_angle(turn - upright)) <= abs(geometry.wrap_angle(by_arc - upright)) + EXTRA_TURN:
                 by_features = _interpolator(rep_p, rep_q, aligned, params)
-                made = _probe_frames(by_features)
-                folded = _folded(made)
+                folded, made = _folded(by_features, keep(aligned))
                 # (arc length's frames are made only where these fold: else none fold less)
                 arc = _interpolator(rep_p, rep_q, full, params) if folded > 0.0 else None
-                arc_made = [] if arc is None else _probe_frames(arc)
-                if arc is not None and folded > FOLD_MARGIN * _folded(arc_made):
+                arc_folded, arc_made = (0.0, []) if arc is None else _folded(arc, keep(full))
+                if arc is not None and folded > FOLD_MARGIN * arc_folded:
                     interp, made = arc, arc_made
                 else:
                     full, matched, interp = aligned, len(anchors) - len(ring_pairs), by_features
@@ -451,7 +463,7 @@ def prepare(
         _end_areas=(geometry.centred_area(source_pts), geometry.centred_area(target_pts)),
         _intrinsic=baselines.Intrinsic(source_pts, target_pts) if params.method == "intrinsic" else None,
         features_matched=matched,
-        _made_ahead=made if params.method in ("gg", "gg-plain") and len(made) * m <= KEEP_FRAMES_UP_TO else [],
+        _made_ahead=made,
     )
 
 

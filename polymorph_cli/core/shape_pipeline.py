@@ -493,8 +493,12 @@ class PreparedShape:
     def _repair(self) -> FoldRepair:
         """The fold repair as probed on the raw frames, which `_settled` refines (`repair`
         without settling first)."""
-        return FoldRepair(lambda times: self._raw(times, self._raw_lifetimes, self._raw_closures), self.layout,
-                          None if self.repairs is None else _Kept(self), levels=1)
+        repair = FoldRepair(lambda times: self._raw(times, self._raw_lifetimes, self._raw_closures), self.layout,
+                            None if self.repairs is None else _Kept(self), levels=1)
+        for ring in self.rings:  # (their stage 1 probe frames, unused where the findings were restored)
+            if isinstance(ring, Prepared):
+                ring._made_ahead.clear()
+        return repair
 
     @functools.cached_property
     def identity(self) -> str:

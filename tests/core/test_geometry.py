@@ -128,6 +128,11 @@ def test_folded_area_is_what_lies_over_itself():
     # a bow tie: two triangles of area 1 run opposite ways round, so the shoelace gives 0
     bow_tie = np.array([[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 2.0]])
     assert geometry.folded_area(bow_tie) == pytest.approx(1.0)
-    # a square run round twice covers 4 and counts 8
-    twice = np.concatenate([square, square + [[1e-3, 0.0]]])
+    # a square run round twice: GEOS keeps what is wound round once (a sliver), the
+    # shoelace counts the square twice; all of it lies over itself
+    twice = np.concatenate([square, 1.0 + 0.999 * (square - 1.0)])
     assert geometry.folded_area(twice) == pytest.approx(1.0, rel=1e-2)
+    # a triangle of 3.2 and one of 0.2 that runs backwards (crossing at (0.8, 1.6)): the
+    # shoelace gives 3.0, GEOS covers 3.4
+    looped = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 2.0], [1.0, 2.0]])
+    assert geometry.folded_area(looped) == pytest.approx(0.4 / 3.4)

@@ -679,4 +679,7 @@ def test_stage_ones_probe_frames_are_handed_on_once_with_the_same_bits(name):
     np.testing.assert_array_equal(handed, made[:, prepared._output_order] if prepared.source.reversed else made)
     np.testing.assert_array_equal(np.stack(list(prepared.raw_frames(probe_times()))), handed)
     again = prepare(case["source"], case["target"], case.get("correspondence"), MorphParams())
-    np.testing.assert_array_equal(again.frames(np.linspace(0, 1, 21)), prepared.frames(np.linspace(0, 1, 21)))
+    np.testing.assert_array_equal(again.frames(np.linspace(0, 1, 41)), prepared.frames(np.linspace(0, 1, 41)))
+    assert not again._made_ahead  # (dropped once the repair is made, whatever it asked for)
+    for params in (MorphParams(untangle=False), MorphParams(method="linear")):  # (no repair to hand them to)
+        assert not prepare(case["source"], case["target"], case.get("correspondence"), params)._made_ahead

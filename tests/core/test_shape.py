@@ -355,8 +355,8 @@ def test_a_ring_the_repair_would_leave_outside_closes_over_a_span_of_t():
     diag = float(np.hypot(*np.ptp(np.concatenate(pr.ends), axis=0)))
     assert np.hypot(second[..., 0], second[..., 1]).max() <= 0.05 * diag
     # Frames near the span still close the hole by the last resort, to its own point (to a
-    # point of the @, it jumped 0.29 of the diagonal), but only a speck of it: at most 1e-4
-    # of the diagonal, left just outside the @ at t = 0.26 - 0.31.
+    # point of the @, it jumped 0.29 of the diagonal), but only a speck of it, left just
+    # outside the @ at t = 0.26 - 0.31 (measured: at most 1e-4 of the diagonal).
     times = np.linspace(0, 1, 101)
     frames, closed, closed_before = [], [], pr.closed_rings
     for t, frame in zip(times, pr.iter_frames(times), strict=True):
