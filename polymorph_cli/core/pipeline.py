@@ -190,7 +190,7 @@ class Prepared:
         else:
             steps = np.diff(times)
             if self._made_ahead and not direct and np.array_equal(times, probe_times()):
-                # (the same bits as reconstruct_even's below)
+                # (the same bits as _evenly's below)
                 polys: Iterable[FloatArray] = self._made_ahead[:]
                 self._made_ahead.clear()
             elif not direct and len(times) > 2 and np.all(np.abs(steps - steps[0]) <= 1e-15):
