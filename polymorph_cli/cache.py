@@ -385,7 +385,7 @@ class RepresentationCache:
 
 #: A pair entry holds the interpolator, 40 bytes per vector (a 20k-vertex pair: 31 MB,
 #: read in 60 ms where preparing takes 300). Larger pairs are prepared from their
-#: representations' entries: a 200k pair's would be 400 MB.
+#: representations' entries (a 200k pair's would be 400 MB); theirs keeps stage 1's choice.
 PAIR_VECTORS_UP_TO = 2_500_000
 
 
@@ -435,6 +435,14 @@ class PairCache:
             return prepare(source, target, pairs, params, names=names, represent_fn=represent_fn, rotation=rotation)
         path = self.path_for(key)
         stored = self._load(path, key)
+        features = None  # stage 1's choice, kept for a pair too large to store
+        if stored is not None and set(stored) == _CHOICE_MEMBERS:
+            choice = stored["features"]
+            if choice.dtype == np.bool_ and choice.shape == (1,):
+                features = bool(choice[0])
+            else:
+                self.warn(f"cache entry {path} is corrupt (a choice of the wrong shape); recomputing")
+            stored = None
         if stored is not None:
             try:
                 pair = Prepared.restore(p, q, params, stored, names)
@@ -444,9 +452,14 @@ class PairCache:
                 self.warn(f"cache entry {path} is corrupt (checksum mismatch); recomputing")
             except (ValueError, TypeError, IndexError) as exc:
                 self.warn(f"cache entry {path} is corrupt ({exc}); recomputing")
-        pair = prepare(p, q, pairs, params, names=names, represent_fn=represent_fn, rotation=rotation)
+        pair = prepare(p, q, pairs, params, names=names, represent_fn=represent_fn, rotation=rotation,
+                       features=features)
         if pair.interpolator.A.size > PAIR_VECTORS_UP_TO:
             self.outcomes.append("not stored")
+            if features is None:
+                kept = {"key": np.frombuffer(key.encode(), dtype=np.uint8),
+                        "features": np.array([pair.features_matched > 0])}
+                _write_entry(path, functools.partial(_saver, kept), self.warn)
             return pair
         self.outcomes.append("miss")
         arrays = {k: np.asarray(v) for k, v in pair.values().items() if k not in Prepared.DERIVED}
@@ -467,6 +480,8 @@ class PairCache:
         if "key" not in stored or stored["key"].tobytes() != key.encode():
             self.warn(f"cache entry {path} does not match its key; recomputing")
             return None
+        if set(stored) == _CHOICE_MEMBERS:
+            return stored
         missing = _PAIR_MEMBERS - set(stored)
         if missing:
             self.warn(f"cache entry {path} is corrupt (no {', '.join(sorted(missing))}); recomputing")
@@ -477,6 +492,10 @@ class PairCache:
 # What a pair entry holds: its key, its digest and the pair's values less those the input gives.
 _PAIR_MEMBERS = {"key", "digest", "A", "B", "omega", "centroids", "global_rotation", "source_index",
                  "target_index", "levels", "start"}
+#: ... and that of a pair too large to store (PAIR_VECTORS_UP_TO): its key and whether
+#: stage 1 kept the matched features, so a rerun does not test their folding again (a 200k
+#: pair's 19 probe frames: 0.3-0.7 s of a 5 s rerun).
+_CHOICE_MEMBERS = {"key", "features"}
 _REPAIR_FIELDS = ("times", "crossing", "support", "amounts", "unresolved")
 
 

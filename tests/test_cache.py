@@ -1,3 +1,4 @@
+import io
 import json
 
 import numpy as np
@@ -399,8 +400,45 @@ def test_large_pairs_are_not_stored(tmp_path, monkeypatch):
     monkeypatch.setattr(cache, "PAIR_VECTORS_UP_TO", 1000)
     output = _pair_run(tmp_path, "a.json")
     assert "ring pairs: 0 hits, 0 misses, 1 not stored" in output
-    assert not list((tmp_path / "cache").glob(f"*{cache.PAIR_SUFFIX}"))
+    (entry,) = (tmp_path / "cache").glob(f"*{cache.PAIR_SUFFIX}")  # stage 1's choice alone
+    assert set(cache._members(entry.read_bytes())) == {"key", "features"}
     assert "rings: 2 hits" in _pair_run(tmp_path, "b.json")
+
+
+@pytest.mark.parametrize("name", ["coast-to-2", "at-to-a"])
+def test_a_large_pairs_rerun_takes_stage_ones_choice_from_its_entry(tmp_path, monkeypatch, name):
+    # Features kept (coast-to-2) or dropped for folding more (at-to-a's @): the rerun does
+    # not make the probe frames again to decide, and morphs the same bytes; a choice of the
+    # wrong shape is reported and decided again.
+    from polymorph_cli import cache
+    from polymorph_cli.core import pipeline
+
+    monkeypatch.setattr(cache, "PAIR_VECTORS_UP_TO", 0)
+    folded = []
+    original = pipeline._folded
+    monkeypatch.setattr(pipeline, "_folded", lambda *args: folded.append(1) or original(*args))
+
+    def run(out):
+        res = CliRunner().invoke(main, ["morph", str(SAMPLES / f"{name}.json"), "-v", "--cache-dir",
+                                        str(tmp_path / "cache"), "-o", str(tmp_path / out)])
+        assert res.exit_code == 0, res.output
+        return res.output
+
+    run("first.json")
+    assert folded
+    folded.clear()
+    run("again.json")
+    assert not folded
+    assert (tmp_path / "again.json").read_bytes() == (tmp_path / "first.json").read_bytes()
+    entries = [e for e in (tmp_path / "cache").glob(f"*{cache.PAIR_SUFFIX}")
+               if set(cache._members(e.read_bytes())) == {"key", "features"}]
+    assert entries
+    for entry in entries:
+        written = io.BytesIO()
+        arrays_file.write(written, {"key": cache._members(entry.read_bytes())["key"], "features": np.array([1, 0])})
+        entry.write_bytes(written.getvalue())
+    assert "a choice of the wrong shape" in run("third.json") and folded
+    assert (tmp_path / "third.json").read_bytes() == (tmp_path / "first.json").read_bytes()
 
 
 def test_a_rerun_from_the_pair_cache_imports_no_scipy(tmp_path):

@@ -335,6 +335,16 @@ def _global_turn(rep_p: Representation, rep_q: Representation, full: corresponde
     return global_turn(rep_p.roots(full.source, full.source_fraction), rep_q.roots(full.target, full.target_fraction))
 
 
+def _turns_no_further(rep_p: Representation, rep_q: Representation, by_arc: correspondence.Completion,
+                      aligned: correspondence.Completion, start: correspondence.StartChoice | None) -> bool:
+    """Whether the global rotation `aligned` implies lies at most EXTRA_TURN further from the
+    pair's own than arc length's (`by_arc`)."""
+    arc_turn = _global_turn(rep_p, rep_q, by_arc)
+    upright = arc_turn if start is None else start.rotation
+    turn = _global_turn(rep_p, rep_q, aligned)
+    return bool(abs(geometry.wrap_angle(turn - upright)) <= abs(geometry.wrap_angle(arc_turn - upright)) + EXTRA_TURN)
+
+
 def _interpolator(rep_p: Representation, rep_q: Representation, full: correspondence.Completion,
                   params: MorphParams) -> Interpolator:
     r0, r1 = representation.correlate(rep_p.take(full.source, full.source_fraction),
@@ -367,6 +377,7 @@ def prepare(
     names: tuple[str, str] = ("source", "target"),
     represent_fn: Represent = represent,
     rotation: float | None = None,
+    features: bool | None = None,
 ) -> Prepared:
     """Stages 1-3: complete the correspondence, build and correlate both representations.
 
@@ -383,6 +394,10 @@ def prepare(
     rotation : float or None
         For an automatic start pair: the rotation (radians) the pair is taken to turn by,
         as the other rings of its shape do; None decides it from this pair alone.
+    features : bool or None
+        Whether matched features are kept, as stage 1 decided it before for the same pair
+        and parameters (`features_matched` > 0; the pair cache keeps it for pairs too large
+        to store); None decides it (the turn and fold tests below).
     """
     params = params or MorphParams()
     if not isinstance(params, MorphParams):
@@ -420,15 +435,14 @@ def prepare(
         return (params.method == "gg" and params.corrections[1]
                 and len(probe_times()) * len(completion.source) <= KEEP_FRAMES_UP_TO)
     # A similar pair is aligned by arc length already: matching could only move it off that.
-    if params.align_used == "features" and not (start is not None and start.similar):
+    if params.align_used == "features" and features is not False and not (start is not None and start.similar):
         anchors = correspondence.align(p.points, q.points, ring_pairs, None if start is None else start.rotation,
                                        rep_p.coarsest(), rep_q.coarsest())
         if len(anchors) > len(ring_pairs):
             aligned = correspondence.complete(p.points, q.points, anchors, params.completion_used)
-            by_arc = _global_turn(rep_p, rep_q, full)
-            upright = by_arc if start is None else start.rotation
-            turn = _global_turn(rep_p, rep_q, aligned)
-            if abs(geometry.wrap_angle(turn - upright)) <= abs(geometry.wrap_angle(by_arc - upright)) + EXTRA_TURN:
+            if features:
+                full, matched = aligned, len(anchors) - len(ring_pairs)
+            elif _turns_no_further(rep_p, rep_q, full, aligned, start):
                 by_features = _interpolator(rep_p, rep_q, aligned, params)
                 folded, made = _folded(by_features, keep(aligned))
                 # (arc length's frames are made only where these fold: else none fold less)
