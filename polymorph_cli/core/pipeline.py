@@ -405,6 +405,8 @@ def prepare(
     if rotation is not None and not (isinstance(rotation, (int, float, np.integer, np.floating))
                                      and np.isfinite(rotation)):
         raise InputError(f"rotation must be a finite number of radians, got {rotation!r}")
+    if features is not None and not isinstance(features, bool):
+        raise InputError(f"features must be True, False or None, got {features!r}")
     p = make_ring(source, names[0])
     q = make_ring(target, names[1])
     # Evolution does not depend on the correspondence; the automatic start pair uses its

@@ -633,12 +633,13 @@ def test_whole_number_pairs_of_any_kind_are_the_same_pairs():
     (lambda: MorphParams(use_in_out="no"), "use_in_out must be True or False"),
     (lambda: prepare(_SQ, _STAR, params={"method": "gg"}), "must be a MorphParams"),
     (lambda: prepare(_SQ, _STAR, rotation=float("nan")), "rotation must be a finite number"),
+    (lambda: prepare(_SQ, _STAR, features=1), "features must be True, False or None"),
     (lambda: morph(_SQ, _STAR, frames="5"), "frames must be a whole number"),
     (lambda: morph(_SQ, _STAR, frames=10**12), "frames must be a whole number"),  # was a MemoryError
     (lambda: morph(_SQ.astype(complex) + 1j, _STAR), "number pairs"),  # the imaginary parts were dropped
     (lambda: morph(np.ma.masked_array(_SQ, mask=[[0, 0], [1, 1], [0, 0], [0, 0]]), _STAR), "masked"),
-], ids=["string-step", "bool-levels", "string-flag", "dict-params", "nan-rotation", "string-frames", "huge-frames",
-        "complex", "masked"])
+], ids=["string-step", "bool-levels", "string-flag", "dict-params", "nan-rotation", "int-features", "string-frames",
+        "huge-frames", "complex", "masked"])
 def test_bad_arguments_are_the_packages_errors(call, message):
     from polymorph_cli import PolymorphError
 
