@@ -325,9 +325,9 @@ def _both(represent_fn: Represent, p: FloatArray, q: FloatArray, params: MorphPa
 EXTRA_TURN = np.radians(10.0)
 #: ... and unless the raw frames they give fold over this many times as much as arc
 #: length's do (the folded parts of their areas, geometry.folded_area, summed over the
-#: probe times): matching the corners of @ and a made its frames fold 5.7 times as much,
+#: probe times): matching the corners of @ and a made its frames fold 5.8 times as much,
 #: and the repair's blobs popped 0.064 of the diagonal (arc length: 0.034). Where they fold
-#: less (coast-to-2, hand-to-turned-comb: 0.12, 0.16 times), they keep detail.
+#: less (coast-to-2, hand-to-turned-comb: 0.13, 0.16 times), they keep detail.
 FOLD_MARGIN = 2.0
 
 

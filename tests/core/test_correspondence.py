@@ -277,9 +277,9 @@ def test_points_inserted_near_a_sharp_tip_stay_off_its_other_edge():
 
 
 def test_features_whose_frames_fold_more_than_arc_lengths_are_not_kept(monkeypatch):
-    # @ into a: its corners matched, the raw frames fold 5.7 times the area arc length's do,
+    # @ into a: its corners matched, the raw frames fold 5.8 times as much as arc length's,
     # and the repair's blobs popped twice as much: arc length is kept. coast-to-2's and
-    # hand-to-turned-comb's matched features fold less than arc length (0.12, 0.16 times):
+    # hand-to-turned-comb's matched features fold less than arc length (0.13, 0.16 times):
     # they are kept.
     from polymorph_cli.core import pipeline
 
